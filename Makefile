@@ -1,0 +1,34 @@
+# make run   - set up a virtual environment and reproduce the paper's CSA case study into results/
+# make test  - set up the same environment and run the test suite
+PYTHON ?= python3
+VENV   ?= .venv
+PY      = $(VENV)/bin/python
+STAMP   = $(VENV)/.installed-$(EXTRAS)
+EXTRAS ?= test,dask
+
+.PHONY: run run-all test test-long bench clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e ".[$(EXTRAS)]"
+	touch $(STAMP)
+
+run: $(STAMP)
+	$(VENV)/bin/cdpm-nlp run scenarios/csa.yaml
+
+run-all: $(STAMP)
+	$(VENV)/bin/cdpm-nlp run scenarios/csa.yaml
+	$(VENV)/bin/cdpm-nlp run scenarios/csb.yaml
+
+test: $(STAMP)
+	$(PY) -m pytest -q
+
+test-long: $(STAMP)
+	CDPM_HYPOTHESIS_PROFILE=long $(PY) -m pytest -q
+
+bench: $(STAMP)
+	$(PY) benchmarks/bench.py
+
+clean:
+	rm -rf $(VENV) build src/*.egg-info .pytest_cache

@@ -1,0 +1,444 @@
+"""Sag-bounded inverse kinematics as a constrained NLP (CasADi + IPOPT).
+
+Unknowns per cable: H_i, V_i [N] and the unstretched length L0_i [m] (the paper's eta_i).
+
+    minimise   sum_i Lambda_i         ('sum')   or   max_i Lambda_i ('max', epigraph variable t)
+    subject to anchor_i + end_point_i(H_i, V_i, L0_i) = target      (2n: Eq. 5 plus targeting, Eq. 6)
+               sum H_i = 0,  sum (V_i - w_i L0_i) = M g             (2: Eq. 4)
+               Lambda_i = L0_i / l_i <= Lambda_max                   (sag bound)
+               T_anchor,i <= max_tension_i,  T_end,i >= min_tension_i
+               sign(H_i) = sign(x_T - x_anchor,i)                     (the catenary's span has H's sign)
+
+It is built once per cable count and objective in dimensionless variables (lengths over the largest
+chord, forces over the weight carried), with target, cable data and scales as parameters, and is
+reused for every target. A result is 'reached' only when IPOPT converged (not "acceptable level")
+and an independent NumPy re-evaluation puts every cable end within 1e-9 m of the target with the
+forces balanced within 1e-9 of the weight.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from . import cable
+from .direct import CableState, DirectSolver, chords
+from .errors import UsageError
+from .robot import OBJECTIVES, InverseSettings, Robot
+from .status import IKStatus, SolverStatus, from_ipopt
+from .verify import Verification, verify
+
+POSITION_TOL = 1e-9  # m
+FORCE_TOL = 1e-9  # relative to the weight carried
+BOUND_TOL = 1e-9  # relative slack allowed on Lambda_max and tension bounds in verification
+RESTART_LAMBDA0 = (1.0, 1.05, 1.2, 1.5, 2.0)
+
+
+def _ipopt_options(max_iter: int = 300) -> dict:
+    return {
+        "ipopt.print_level": 0,
+        "ipopt.sb": "yes",
+        "print_time": False,
+        "ipopt.tol": 1e-12,
+        "ipopt.constr_viol_tol": 1e-12,
+        "ipopt.max_iter": max_iter,
+        "ipopt.mu_strategy": "adaptive",
+        "error_on_fail": False,
+    }
+
+
+@dataclass(frozen=True)
+class _Nlp:
+    solver: ca.Function
+    eq_jac: ca.Function  # equality residual and its Jacobian, for the final polish
+    n: int
+    objective: str
+
+    @property
+    def nx(self) -> int:
+        return 3 * self.n + (1 if self.objective == "max" else 0)
+
+
+@lru_cache(maxsize=None)
+def build_nlp(n: int, objective: str) -> _Nlp:
+    """The IK NLP for n cables (dimensionless), built once and reused for every robot and target."""
+    if objective not in OBJECTIVES:
+        raise UsageError(f"objective: must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
+    h, v, ell = ca.SX.sym("h", n), ca.SX.sym("v", n), ca.SX.sym("L0", n)
+    anc, tgt = ca.SX.sym("anchor", n, 2), ca.SX.sym("target", 2)
+    om, ka, inv_l = ca.SX.sym("w", n), ca.SX.sym("EA", n), ca.SX.sym("inv_chord", n)
+    W = ca.SX.sym("W")
+    p = ca.vertcat(ca.vec(anc), tgt, om, ka, inv_l, W)
+    ends, ta2, te2 = [], [], []
+    for i in range(n):
+        x, y = cable.end_point(h[i], v[i], ell[i], om[i], ka[i])
+        ends += [anc[i, 0] + x - tgt[0], anc[i, 1] + y - tgt[1]]
+        ta2.append(h[i] ** 2 + v[i] ** 2)
+        te2.append(h[i] ** 2 + (om[i] * ell[i] - v[i]) ** 2)
+    eq = ca.vertcat(*ends, ca.sum1(h), ca.sum1(v) - ca.dot(om, ell) - W)
+    lam = ell * inv_l
+    xs = [h, v, ell]
+    g = [eq, ca.vertcat(*ta2), ca.vertcat(*te2), v - om * ell]
+    if objective == "sum":
+        f = ca.sum1(lam)
+    else:
+        t = ca.SX.sym("t")
+        xs.append(t)
+        g.append(lam - t)
+        f = t
+    X = ca.vertcat(*xs)
+    solver = ca.nlpsol(f"ik_{objective}_{n}", "ipopt", {"x": X, "p": p, "f": f, "g": ca.vertcat(*g)},
+                       _ipopt_options())
+    eq_jac = ca.Function(f"ik_eq_{n}_{objective}", [X, p], [eq, ca.jacobian(eq, X)])
+    return _Nlp(solver, eq_jac, n, objective)
+
+
+@dataclass(frozen=True)
+class InverseResult:
+    """Outcome of one inverse solve.
+
+    status: reached / unreachable / failed (after verification). cables and position are given only
+    when reached. required_lambda: the smallest Lambda_max that reaches the target (None when no
+    Lambda_max does, or when it was not computed). active: bounds the optimum sits on.
+    """
+
+    status: IKStatus
+    target: tuple[float, float]
+    lambda_max: float
+    objective: str
+    cables: tuple[CableState, ...] = ()
+    position: np.ndarray | None = None
+    required_lambda: float | None = None
+    verification: Verification | None = None
+    stable: bool = False
+    stiffness_eigenvalues: np.ndarray | None = None
+    active: tuple[str, ...] = ()
+    reason: str = ""
+    solver_status: SolverStatus | None = None
+    iterations: int = 0
+    solve_time: float = 0.0
+    fixed: tuple[tuple[int, float], ...] = ()
+    raw: tuple[np.ndarray, np.ndarray, np.ndarray] | None = field(default=None, repr=False)
+    robot: Robot | None = field(default=None, repr=False)
+
+    @property
+    def reached(self) -> bool:
+        return self.status is IKStatus.REACHED
+
+    @property
+    def aspect_ratios(self) -> np.ndarray:
+        return np.array([c.aspect_ratio for c in self.cables])
+
+    def to_dict(self) -> dict:
+        def num(x):
+            return None if x is None or not math.isfinite(x) else float(x)
+
+        return {
+            "status": self.status.value,
+            "target": list(self.target),
+            "lambda_max": num(self.lambda_max),
+            "objective": self.objective,
+            "fixed": {str(i + 1): lam for i, lam in self.fixed},
+            "required_lambda": num(self.required_lambda),
+            "position": None if self.position is None else [float(v) for v in self.position],
+            "stable": self.stable,
+            "stiffness_eigenvalues": None if self.stiffness_eigenvalues is None
+            else [float(v) for v in self.stiffness_eigenvalues],
+            "robot": self.robot.to_dict() if self.robot is not None else None,
+            "cables": [c.to_dict() for c in self.cables],
+            "verification": None if self.verification is None else self.verification.to_dict(),
+            "active_bounds": list(self.active),
+            "reason": self.reason,
+            "solver_status": None if self.solver_status is None else self.solver_status.value,
+            "iterations": self.iterations,
+            "solve_time": self.solve_time,
+        }
+
+
+def _in_hull_interior(points: np.ndarray, q: np.ndarray, tol: float) -> bool:
+    """Is q strictly inside the convex hull of the points (where internal forces are unbounded)?"""
+    d = points - q
+    ang = np.sort(np.arctan2(d[:, 1], d[:, 0]))
+    gaps = np.diff(np.concatenate([ang, ang[:1] + 2 * np.pi]))
+    return bool(np.all(np.hypot(*d.T) > tol) and np.max(gaps) < np.pi - 1e-12)
+
+
+def reachability_precheck(robot: Robot, target) -> str | None:
+    """Exact reasons why no Lambda_max reaches the target, or None when none applies.
+
+    - A cable's span has the sign of its H (x(L0) = H * positive), so the horizontal forces on the
+      end-effector can only balance with anchors strictly on both sides of the target, or with every
+      anchor on its vertical. A target on the vertical through the leftmost or rightmost anchor (the
+      paper's cases (a)) is therefore never reached: H -> 0 needs L0 -> infinity.
+    - A catenary is convex, so a cable from an anchor at or below the target pulls it down: some
+      anchor must lie strictly above the target to carry the weight.
+    """
+    a = robot.anchors
+    t = np.asarray(target, dtype=float)
+    scale = max(robot.span, float(np.max(np.hypot(*(a - t).T))))
+    tol = 1e-12 * scale
+    if np.min(np.hypot(*(a - t).T)) <= tol:
+        return "the target coincides with an anchor"
+    dx = a[:, 0] - t[0]
+    left, right = np.any(dx < -tol), np.any(dx > tol)
+    if (left or right) and not (left and right):
+        side = "left of" if left else "right of"
+        return (f"every anchor off the target's vertical lies {side} it: the horizontal cable forces "
+                "cannot balance for any cable length")
+    if not np.any(a[:, 1] - t[1] > tol):
+        return "no anchor lies above the target: sagging cables cannot carry the weight"
+    return None
+
+
+class InverseSolver:
+    """Sag-bounded IK for one robot. NLPs are built once (per cable count) and reused."""
+
+    def __init__(self, robot: Robot, settings: InverseSettings | None = None) -> None:
+        self.robot = robot
+        self.settings = settings or InverseSettings()
+        self.direct = DirectSolver(robot)
+        self._nlp = {obj: build_nlp(robot.n, obj) for obj in OBJECTIVES}
+
+    # ------------------------------------------------------------------ problem data per target
+    def _problem(self, target: np.ndarray, lambda_max: float, objective: str,
+                 fixed: tuple[tuple[int, float], ...]) -> dict:
+        r, n = self.robot, self.robot.n
+        l = chords(r, target)
+        Lr = float(np.max(l))
+        w = r.weight_per_length
+        Fr = r.weight + float(np.sum(w * l))
+        lbar = l / Lr
+        p = np.concatenate([(r.anchors / Lr).T.ravel(), target / Lr, w * Lr / Fr, r.EA / Fr, 1 / lbar,
+                            [r.weight / Fr]])
+        tmax = np.array([np.inf if c.max_tension is None else c.max_tension for c in r.cables])
+        auto = _in_hull_interior(r.anchors, target, 1e-12 * Lr)
+        if auto:
+            tmax = np.where([c.max_tension is None for c in r.cables], self.settings.max_strain * r.EA, tmax)
+        tmin = np.array([c.min_tension for c in r.cables])
+        # bounds on x = [h, v, L0, (t)]
+        dx = target[0] - r.anchors[:, 0]
+        vertical = np.abs(dx) <= 1e-12 * Lr
+        # A vertical cable's H is left free: its x equation pins H = 0, and the sign of its end
+        # force (below) keeps it on the smooth branch (no tension zero inside the span).
+        h_lo = np.where(vertical | (dx < 0), -np.inf, 0.0)
+        h_hi = np.where(vertical | (dx > 0), np.inf, 0.0)
+        above = r.anchors[:, 1] > target[1]
+        vf_lo = np.where(vertical & above, 0.0, -np.inf)  # hanging: V - w L0 >= 0
+        v_hi = np.where(vertical & ~above, 0.0, np.inf)  # standing: V <= 0
+        ell_lo = np.maximum(lbar / (1 + tmax / r.EA), 1e-3 * lbar)
+        ell_hi = np.full(n, np.inf) if math.isinf(lambda_max) else lambda_max * lbar
+        for i, lam in fixed:
+            ell_lo[i] = ell_hi[i] = lam * lbar[i]
+        lbx = np.concatenate([h_lo, np.full(n, -np.inf), ell_lo])
+        ubx = np.concatenate([h_hi, v_hi, ell_hi])
+        ta2_hi = np.where(np.isfinite(tmax), (tmax / Fr) ** 2, np.inf)
+        te2_lo = np.where(tmin > 0, (tmin / Fr) ** 2, -np.inf)
+        lbg = np.concatenate([np.zeros(2 * n + 2), np.full(n, -np.inf), te2_lo, vf_lo])
+        ubg = np.concatenate([np.zeros(2 * n + 2), ta2_hi, np.full(n, np.inf), np.full(n, np.inf)])
+        if objective == "max":
+            lbx, ubx = np.append(lbx, -np.inf), np.append(ubx, np.inf)
+            lbg, ubg = np.append(lbg, np.full(n, -np.inf)), np.append(ubg, np.zeros(n))
+        return dict(l=l, Lr=Lr, Fr=Fr, lbar=lbar, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg,
+                    tmax=tmax, tmin=tmin, auto_cap=auto, lambda_max=lambda_max)
+
+    def _x0(self, prob: dict, objective: str, H, V, L0) -> np.ndarray:
+        x = np.concatenate([H / prob["Fr"], V / prob["Fr"], L0 / prob["Lr"]])
+        x = np.clip(x, prob["lbx"][: x.size], prob["ubx"][: x.size])
+        if objective == "max":
+            x = np.append(x, np.max(L0 / prob["l"]))
+        return x
+
+    def warm_start(self, target, lambda0: float | None = None):
+        """DK solution (H, V, L0) at lambda0 times the chords to the target: the paper's start."""
+        lam0 = self.settings.lambda0 if lambda0 is None else lambda0
+        L0 = lam0 * chords(self.robot, target)
+        res = self.direct.solve(L0, trial=target)
+        H, V, L0 = res.arrays()
+        if not np.all(np.isfinite(np.concatenate([H, V]))):
+            H, V = self.direct.initial_guess(L0, target)
+        return H, V, L0
+
+    # ------------------------------------------------------------------ one NLP solve
+    def _solve_nlp(self, target, objective, lambda_max, fixed, start):
+        nlp = self._nlp[objective]
+        prob = self._problem(target, lambda_max, objective, fixed)
+        x0 = self._x0(prob, objective, *start)
+        sol = nlp.solver(x0=x0, p=prob["p"], lbx=prob["lbx"], ubx=prob["ubx"], lbg=prob["lbg"], ubg=prob["ubg"])
+        stats = nlp.solver.stats()
+        status = from_ipopt(stats.get("return_status", ""))
+        x = np.asarray(sol["x"]).ravel()
+        if status is SolverStatus.CONVERGED:
+            x = self._polish(nlp, prob, x)
+        n = self.robot.n
+        H, V, L0 = x[:n] * prob["Fr"], x[n:2 * n] * prob["Fr"], x[2 * n:3 * n] * prob["Lr"]
+        return status, (H, V, L0), prob, int(stats.get("iter_count", 0))
+
+    def _polish(self, nlp: _Nlp, prob: dict, x: np.ndarray) -> np.ndarray:
+        """Minimum-norm Newton corrections onto the equality constraints, moving only variables
+        that are off their bounds (so active bounds and prescribed lengths stay exact)."""
+        n = self.robot.n
+        lo, hi = prob["lbx"], prob["ubx"]
+        scale = np.maximum(1.0, np.abs(x))
+        free = (x - lo > 1e-9 * scale) & (hi - x > 1e-9 * scale)
+        free[3 * n:] = False
+        for _ in range(3):
+            c, J = nlp.eq_jac(x, prob["p"])
+            c = np.asarray(c).ravel()
+            if np.max(np.abs(c)) < 1e-15:
+                break
+            J = np.asarray(J)[:, free]
+            step = np.linalg.lstsq(J, -c, rcond=None)[0]
+            xn = x.copy()
+            xn[free] += step
+            cn = np.asarray(nlp.eq_jac(xn, prob["p"])[0]).ravel()
+            if not np.all(np.isfinite(cn)) or np.max(np.abs(cn)) >= np.max(np.abs(c)):
+                break
+            x = xn
+        return x
+
+    def _check(self, target, raw, prob) -> tuple[Verification, bool, tuple[str, ...]]:
+        """Independent verification of a candidate, including its bounds; returns (ver, ok, active)."""
+        r = self.robot
+        H, V, L0 = raw
+        ver, _ = verify(r, H, V, L0, position=target)
+        ok = ver.ok(max(POSITION_TOL, 1e-11 * prob["Lr"]), FORCE_TOL)
+        lam = L0 / prob["l"]
+        ta = np.hypot(H, V)
+        te = np.hypot(H, r.weight_per_length * L0 - V)
+        lm = prob["lambda_max"]
+        ok = ok and bool(np.all(lam <= lm * (1 + BOUND_TOL)))
+        ok = ok and bool(np.all(ta <= prob["tmax"] * (1 + BOUND_TOL)))
+        ok = ok and bool(np.all(te >= prob["tmin"] * (1 - BOUND_TOL)))
+        active = []
+        for i in range(r.n):
+            if math.isfinite(lm) and lam[i] >= lm * (1 - 1e-7):
+                active.append(f"cable {i + 1}: Lambda at lambda_max")
+            if math.isfinite(prob["tmax"][i]) and ta[i] >= prob["tmax"][i] * (1 - 1e-7):
+                kind = "default cap max_strain*EA" if prob["auto_cap"] and r.cables[i].max_tension is None else "max_tension"
+                active.append(f"cable {i + 1}: anchor tension at {kind}")
+            if prob["tmin"][i] > 0 and te[i] <= prob["tmin"][i] * (1 + 1e-7):
+                active.append(f"cable {i + 1}: end tension at min_tension")
+        return ver, ok, tuple(active)
+
+    # ------------------------------------------------------------------ public API
+    def solve(self, target, *, lambda_max: float | None = None, objective: str | None = None,
+              fixed=None, warm=None, required: bool = True) -> InverseResult:
+        """Sag-bounded IK at ``target`` [m].
+
+        lambda_max, objective, fixed default to the settings; fixed is a sequence of
+        (cable index from 0, Lambda). warm: (H, V, L0) of a nearby solution to start from (else the
+        DK solution at lambda0). required: also compute the smallest Lambda_max that reaches the
+        target when it is reached with objective 'sum' (one more solve).
+        """
+        t0 = time.perf_counter()
+        s = self.settings
+        lm = s.lambda_max if lambda_max is None else float(lambda_max)
+        obj = s.objective if objective is None else objective
+        if obj not in OBJECTIVES:
+            raise UsageError(f"objective: must be one of {', '.join(OBJECTIVES)}, got {obj!r}")
+        if not (lm > 0):
+            raise UsageError(f"lambda_max: must be > 0, got {lm!r}")
+        fx = tuple(s.fixed if fixed is None else ((int(i), float(v)) for i, v in fixed))
+        for i, lam in fx:
+            if not 0 <= i < self.robot.n:
+                raise UsageError(f"fix: cable number must be in 1..{self.robot.n}, got {i + 1}")
+            if not (math.isfinite(lam) and lam > 0):
+                raise UsageError(f"fix: aspect ratio of cable {i + 1} must be a finite number > 0")
+        target = np.asarray(target, dtype=float).reshape(-1)
+        if target.shape != (2,) or not np.all(np.isfinite(target)):
+            raise UsageError("target: must be two finite numbers X Y")
+        tgt = (float(target[0]), float(target[1]))
+        base = dict(target=tgt, lambda_max=lm, objective=obj, fixed=fx, robot=self.robot)
+
+        why = reachability_precheck(self.robot, target)
+        if why is not None:
+            return InverseResult(IKStatus.UNREACHABLE, reason=why, solve_time=time.perf_counter() - t0, **base)
+        for i, lam in fx:
+            if lam > lm * (1 + BOUND_TOL):
+                return InverseResult(IKStatus.UNREACHABLE, required_lambda=None, solve_time=time.perf_counter() - t0,
+                                     reason=f"cable {i + 1} is fixed at Lambda = {lam:g} > lambda_max", **base)
+
+        starts = [warm] if warm is not None else []
+        starts.append(self.warm_start(target))
+        iters = 0
+        best = None
+        for k, start in enumerate(starts):
+            status, raw, prob, it = self._solve_nlp(target, obj, lm, fx, start)
+            iters += it
+            ver, ok, active = self._check(target, raw, prob)
+            if status is SolverStatus.CONVERGED and ok:
+                best = (status, raw, prob, ver, active)
+                break
+            last_status = status
+        if best is not None:
+            status, raw, prob, ver, active = best
+            req = None
+            if obj == "max" and not fx:
+                req = float(np.max(raw[2] / prob["l"]))
+            elif required:
+                rq = self._required(target, fx, raw)
+                iters += rq[1]
+                req = rq[0]
+            return self._reached(raw, prob, ver, active, status, iters, req, t0, base)
+
+        # Not reached within the bound: find the smallest Lambda_max that reaches it.
+        req, it, rq_status, rq_raw = self._required(target, fx, None, want_raw=True)
+        iters += it
+        if req is not None and req > lm * (1 + BOUND_TOL):
+            return InverseResult(IKStatus.UNREACHABLE, required_lambda=req, solver_status=rq_status,
+                                 iterations=iters, solve_time=time.perf_counter() - t0,
+                                 reason=f"needs Lambda_max >= {req:.6g}", **base)
+        if req is not None:
+            # Feasible after all: restart the requested problem from the min-max solution.
+            status, raw, prob, it = self._solve_nlp(target, obj, lm, fx, rq_raw)
+            iters += it
+            ver, ok, active = self._check(target, raw, prob)
+            if status is SolverStatus.CONVERGED and ok:
+                return self._reached(raw, prob, ver, active, status, iters, req, t0, base)
+            last_status = status
+        elif rq_status is SolverStatus.INFEASIBLE:
+            return InverseResult(IKStatus.UNREACHABLE, required_lambda=None, solver_status=rq_status,
+                                 iterations=iters, solve_time=time.perf_counter() - t0,
+                                 reason="IPOPT found the constraints locally infeasible from every start "
+                                        "(tension bounds or geometry)", **base)
+        return InverseResult(IKStatus.FAILED, solver_status=last_status, iterations=iters,
+                             solve_time=time.perf_counter() - t0,
+                             reason="no verified solution from any start", **base)
+
+    def _required(self, target, fx, start, want_raw: bool = False):
+        """Smallest Lambda_max reaching the target: the 'max' NLP without the sag bound."""
+        starts = [start] if start is not None else []
+        starts += [self.warm_start(target, lam0) for lam0 in (self.settings.lambda0,) + RESTART_LAMBDA0]
+        iters, statuses = 0, []
+        for st in starts:
+            status, raw, prob, it = self._solve_nlp(target, "max", math.inf, fx, st)
+            iters += it
+            statuses.append(status)
+            ver, ok, _ = self._check(target, raw, prob)
+            if status is SolverStatus.CONVERGED and ok:
+                req = float(np.max(raw[2] / prob["l"]))
+                return (req, iters, status, raw) if want_raw else (req, iters)
+        agg = SolverStatus.INFEASIBLE if all(s is SolverStatus.INFEASIBLE for s in statuses) else statuses[-1]
+        return (None, iters, agg, None) if want_raw else (None, iters)
+
+    def _reached(self, raw, prob, ver, active, status, iters, req, t0, base) -> InverseResult:
+        H, V, L0 = raw
+        d = self.direct.evaluate(H, V, L0)
+        l = prob["l"]
+        cables = tuple(
+            CableState(c.H, c.V, c.L0, c.length, c.tension_end, c.tension_anchor, float(c.L0 / l[i]))
+            for i, c in enumerate(d.cables)
+        )
+        return InverseResult(IKStatus.REACHED, cables=cables, position=np.asarray(base["target"], dtype=float),
+                             required_lambda=req, verification=ver, stable=bool(np.all(d.stiffness_eigenvalues > 0)),
+                             stiffness_eigenvalues=d.stiffness_eigenvalues, active=active, solver_status=status,
+                             iterations=iters, solve_time=time.perf_counter() - t0, raw=(H, V, L0), **base)
+
+
+def solve_inverse(robot: Robot, target, settings: InverseSettings | None = None, **kw) -> InverseResult:
+    """Convenience wrapper: ``InverseSolver(robot, settings).solve(target, **kw)``."""
+    return InverseSolver(robot, settings).solve(target, **kw)

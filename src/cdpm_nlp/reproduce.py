@@ -1,0 +1,221 @@
+"""``cdpm-nlp run``: reproduce the paper's tables and figures for a scenario, then its workspace."""
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from .direct import DirectSolver, lengths_from_trial
+from .errors import ScenarioError
+from .inverse import InverseSolver
+from .io import write_json, write_text
+from .robot import Cable, Robot, Scenario
+
+REF_KEYS = ("x_D", "y_D", "x_I", "y_I", "N", "L", "Lambda")
+
+
+@dataclass
+class RunSummary:
+    lines: list[str] = field(default_factory=list)
+    files: list[Path] = field(default_factory=list)
+    ok: bool = True
+
+
+def _with_mass(robot: Robot, m: float) -> Robot:
+    return replace(robot, cables=tuple(replace(c, mass_per_length=m) for c in robot.cables))
+
+
+def _reference(sc: Scenario) -> dict | None:
+    ref = sc.paper
+    if not ref:
+        return None
+    k = len(sc.targets)
+    for key in REF_KEYS:
+        val = ref.get(key)
+        if not isinstance(val, list) or len(val) != k:
+            raise ScenarioError(f"reference.{key}", f"must be a list with one entry per target ({k})")
+    for key in ("N", "L", "Lambda"):
+        for j, row in enumerate(ref[key]):
+            if not isinstance(row, list) or len(row) != sc.robot.n:
+                raise ScenarioError(f"reference.{key}[{j}]", f"must list {sc.robot.n} values")
+    return ref
+
+
+def dk_position_error(robot: Robot, targets, x_d, y_d, lambda0: float) -> np.ndarray:
+    """DK positions at lambda0 minus the published (x_D, y_D) [m], one row per target."""
+    dk = DirectSolver(robot)
+    out = []
+    for t, xd, yd in zip(targets, x_d, y_d):
+        res = dk.solve(lengths_from_trial(robot, t, lambda0), trial=t)
+        out.append(res.position - np.array([xd, yd]))
+    return np.array(out)
+
+
+def identify_mass_per_length(robot: Robot, targets, x_d, y_d, lambda0: float,
+                             bounds=(1e-5, 1e-1)) -> tuple[float, float]:
+    """Least-squares fit of the cables' common mass per length [kg/m] to published DK positions.
+
+    A log-spaced scan, then golden-section refinement of the sum of squared position errors.
+    Returns (m, rms position error [m]).
+    """
+    def cost(logm: float) -> float:
+        e = dk_position_error(_with_mass(robot, 10.0**logm), targets, x_d, y_d, lambda0)
+        return float(np.sum(e**2))
+
+    lo, hi = math.log10(bounds[0]), math.log10(bounds[1])
+    grid = np.linspace(lo, hi, 25)
+    costs = [cost(g) for g in grid]
+    k = int(np.argmin(costs))
+    a, b = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
+    gr = (math.sqrt(5) - 1) / 2
+    c, d = b - gr * (b - a), a + gr * (b - a)
+    fc, fd = cost(c), cost(d)
+    for _ in range(40):
+        if fc < fd:
+            b, d, fd = d, c, fc
+            c = b - gr * (b - a)
+            fc = cost(c)
+        else:
+            a, c, fc = c, d, fd
+            d = a + gr * (b - a)
+            fd = cost(d)
+    best = 0.5 * (a + b)
+    m = 10.0**best
+    rms = math.sqrt(cost(best) / (2 * len(targets)))
+    return m, rms
+
+
+def _f(x, nd=4):
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "—"
+    return f"{x:.{nd}g}"
+
+
+def run_scenario(sc: Scenario, out: Path, *, jobs: int | None = None, workspace: bool = True,
+                 progress: bool = True) -> RunSummary:
+    """Write the reproduction report (and the workspace report) for a scenario under ``out``."""
+    t_start = time.perf_counter()
+    summary = RunSummary()
+    robot = sc.robot
+    n = robot.n
+    ref = _reference(sc)
+    dk = DirectSolver(robot)
+    ik = InverseSolver(robot, sc.inverse)
+    lam0, lmax = sc.inverse.lambda0, sc.inverse.lambda_max
+    labels = ref.get("cases", [str(k + 1) for k in range(len(sc.targets))]) if ref else \
+        [str(k + 1) for k in range(len(sc.targets))]
+    rows, cable_rows, cases, records = [], [], [], []
+    for k, t in enumerate(sc.targets):
+        d = dk.solve(lengths_from_trial(robot, t, lam0), trial=t)
+        r_sum = ik.solve(t, objective="sum")
+        r_max = ik.solve(t, objective="max", required=False)
+        fixed_res = None
+        fixed = ()
+        if ref:
+            lam = np.array(ref["Lambda"][k], dtype=float)
+            fixed = tuple((int(i), float(lam[i])) for i in np.argsort(-lam)[: n - 2])
+            fixed_res = ik.solve(t, fixed=fixed, lambda_max=math.inf, required=False)
+        ik_draw = fixed_res if fixed_res is not None and fixed_res.reached else r_sum
+        note = "" if r_sum.reached else f"IK {r_sum.status.value}" + (
+            " for every Λ_max" if r_sum.required_lambda is None else f" (needs Λ_max ≥ {r_sum.required_lambda:.3g})")
+        cases.append({"label": labels[k], "target": t, "dk": d.arrays() if d.solved else None,
+                      "ik": ik_draw.raw if ik_draw.reached else None, "note": note})
+        rec = {"case": labels[k], "target": list(t), "dk": d.to_dict(), "ik_sum": r_sum.to_dict(),
+               "ik_max": r_max.to_dict(), "ik_fixed": fixed_res.to_dict() if fixed_res else None}
+        records.append(rec)
+        rows.append((labels[k], t, d, r_sum, r_max, fixed_res))
+        if not d.solved or r_sum.status.value == "failed":
+            summary.ok = False
+        summary.lines.append(
+            f"case ({labels[k]}) target ({t[0]:g}, {t[1]:g}): DK at ({d.position[0]:.4f}, {d.position[1]:.4f}); "
+            f"IK {r_sum.status.value}" + (f", Lambda* = {r_max.required_lambda:.5g}" if r_max.reached else
+                                          f" ({r_sum.reason})"))
+    files = summary.files
+    md = [f"# {sc.name}: reproduction of Ottaviano et al., Sect. 3\n",
+          f"Robot: {n} cables, EA = {', '.join(f'{c.EA:g}' for c in robot.cables)} N, "
+          f"m = {', '.join(f'{c.mass_per_length:g}' for c in robot.cables)} kg/m, M = {robot.end_effector_mass:g} kg, "
+          f"g = {robot.gravity:g} m/s². DK with Λ⁰ = {lam0:g}; IK with Λ_max = {lmax:g}.\n",
+          "Every IK number below was re-evaluated independently (cable ends recomputed from H, V, L0; forces summed) "
+          "and is shown only when the target is reached within 1e-9 m.\n"]
+    if ref:
+        m_fit, rms = identify_mass_per_length(robot, sc.targets, ref["x_D"], ref["y_D"], lam0)
+        summary.lines.append(f"identified mass per length m = {m_fit:.4g} kg/m (rms DK position error {rms:.2e} m)")
+        md += ["## Identification of the cable mass per length\n",
+               f"The paper does not print m. Fitting the DK positions at Λ⁰ = {lam0:g} to the published "
+               f"x_D, y_D of {ref.get('table_positions', 'the table')} (least squares, golden section in log m) gives "
+               f"**m = {m_fit:.4g} kg/m** (rms position error {rms:.1e} m, i.e. the published 4-digit rounding). "
+               f"The scenario uses m = {robot.cables[0].mass_per_length:g} kg/m.\n"]
+        md += [f"## {ref.get('table_positions', 'Positions')}: targets, DK and IK positions\n",
+               "| case | x_T | y_T | x_D paper | y_D paper | x_D ours | y_D ours | x_I paper | y_I paper | ‖LHS‖ paper | IK ours (Λ ≤ Λ_max) | ours: max end error [m] |",
+               "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        csv = ["case,x_T,y_T,x_D_paper,y_D_paper,x_D,y_D,x_I_paper,y_I_paper,lhs_norm_paper,ik_status,ik_max_end_error_m,required_lambda"]
+        for k, (lab, t, d, r_sum, r_max, _) in enumerate(rows):
+            err = r_sum.verification.max_position_error if r_sum.reached else None
+            req = r_max.required_lambda if r_max.reached else None
+            status = r_sum.status.value + ("" if r_sum.reached else (" (no Λ_max reaches it)" if r_sum.required_lambda is None else f" (needs Λ ≥ {r_sum.required_lambda:.4g})"))
+            md.append(f"| ({lab}) | {t[0]:g} | {t[1]:g} | {ref['x_D'][k]:g} | {ref['y_D'][k]:g} | {d.position[0]:.4f} | "
+                      f"{d.position[1]:.4f} | {ref['x_I'][k]:g} | {ref['y_I'][k]:g} | {ref.get('lhs_norm', ['—'] * 9)[k]} | "
+                      f"{status} | {_f(err, 2)} |")
+            csv.append(",".join(str(v) for v in (lab, t[0], t[1], ref["x_D"][k], ref["y_D"][k], f"{d.position[0]:.10g}",
+                                                  f"{d.position[1]:.10g}", ref["x_I"][k], ref["y_I"][k],
+                                                  ref.get("lhs_norm", [""] * 9)[k], r_sum.status.value,
+                                                  "" if err is None else f"{err:.3e}", "" if req is None else f"{req:.10g}")))
+        files.append(write_text(out / "positions.csv", "\n".join(csv) + "\n"))
+        md += ["", "Cases (a) lie on the vertical through the leftmost anchor: no cable lengths balance the horizontal "
+               "forces there (see README, *Where the paper is wrong*), so the paper's residual of 1e-2 was not a "
+               "solution; we report them unreachable for every Λ_max.\n"]
+        md += [f"## {ref.get('table_cables', 'Cables')}: tensions N_i [N] at the end-effector, stretched lengths L_i [m], aspect ratios Λ_i\n",
+               "The inverse problem has an (n−2)-dimensional family of exact solutions; the paper's random search "
+               "picked one. *ours (paper's member)* prescribes the n−2 most slack cables' Λ at the published values "
+               "(marked *) and solves for the rest; *ours (min Σ Λ)* is this tool's default optimum.\n"]
+        hdr = " | ".join([f"N{i + 1}" for i in range(n)] + [f"L{i + 1}" for i in range(n)] + [f"Λ{i + 1}" for i in range(n)])
+        md += [f"| case | source | {hdr} |", "|---|---|" + "---|" * (3 * n)]
+        ccsv = ["case,source," + ",".join([f"N{i + 1}" for i in range(n)] + [f"L{i + 1}" for i in range(n)] + [f"Lambda{i + 1}" for i in range(n)])]
+        for k, (lab, t, d, r_sum, r_max, fx) in enumerate(rows):
+            paper = list(ref["N"][k]) + list(ref["L"][k]) + list(ref["Lambda"][k])
+            md.append(f"| ({lab}) | paper | " + " | ".join(f"{v:g}" for v in paper) + " |")
+            ccsv.append(f"{lab},paper," + ",".join(f"{v:g}" for v in paper))
+            for name, res in (("ours (paper's member)", fx), ("ours (min Σ Λ)", r_sum)):
+                if res is not None and res.reached:
+                    fixed_idx = {i for i, _ in res.fixed}
+                    vals = ([f"{c.tension_end:.4f}" for c in res.cables] + [f"{c.length:.4f}" for c in res.cables] +
+                            [f"{c.aspect_ratio:.4f}" + ("*" if i in fixed_idx else "") for i, c in enumerate(res.cables)])
+                    ccsv.append(f"{lab},{name.replace(',', ';')}," + ",".join(v.rstrip("*") for v in vals))
+                else:
+                    vals = ["—"] * (3 * n)
+                    ccsv.append(f"{lab},{name}," + ",".join("" for _ in vals))
+                md.append(f"| ({lab}) | {name} | " + " | ".join(vals) + " |")
+        files.append(write_text(out / "cables.csv", "\n".join(ccsv) + "\n"))
+        md.append("")
+    from .plots import configuration_figure
+
+    fig = configuration_figure(robot, cases, out / "configurations.png",
+                               f"{sc.name}: DK at Λ⁰ = {lam0:g} (blue) vs IK (red); chords dashed")
+    files.append(fig)
+    md += ["## Configurations (paper Fig. 2 / Fig. 4)\n", f"![configurations]({fig.name})\n"]
+    if workspace and sc.workspace is not None:
+        from .report import workspace_markdown, write_workspace_files
+        from .workspace import sweep
+
+        result = sweep(sc, sc.workspace, jobs=jobs, progress=progress)
+        files += write_workspace_files(sc, result, out)
+        md.append(workspace_markdown(sc, result, heading_level=2))
+        summary.lines.append(result.summary_line())
+        if result.counts.get("failed", 0):
+            summary.ok = False
+    meta = {"scenario": sc.name, "targets": records, "wall_time_s": time.perf_counter() - t_start}
+    files.append(write_text(out / "run.json", json.dumps(meta, indent=1, allow_nan=False, default=_jd) + "\n"))
+    files.append(write_text(out / "report.md", "\n".join(md) + "\n"))
+    return summary
+
+
+def _jd(o):
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    return str(o)

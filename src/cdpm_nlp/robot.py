@@ -1,0 +1,205 @@
+"""Descriptions of a planar CDPM and of the settings that act on it (frozen dataclasses, SI units)."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from .errors import ScenarioError
+
+OBJECTIVES = ("sum", "max")
+
+
+def _finite(value: float, name: str, *, positive: bool = False, nonneg: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise ScenarioError(name, f"must be a number, got {type(value).__name__}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise ScenarioError(name, f"must be finite, got {v}")
+    if positive and v <= 0:
+        raise ScenarioError(name, f"must be > 0, got {v:g}")
+    if nonneg and v < 0:
+        raise ScenarioError(name, f"must be >= 0, got {v:g}")
+    return v
+
+
+@dataclass(frozen=True)
+class Cable:
+    """One cable.
+
+    anchor: fixed end (x, y) [m], x right, y up.  EA: axial stiffness [N].
+    mass_per_length: mass per unit unstretched length [kg/m] (0 for a weightless cable).
+    max_tension: cap on the tension at the anchor end, where a heavy cable's tension is largest [N];
+    None: no cap given (the inverse problem then applies its default where one is needed).
+    min_tension: lower bound on the tension at the end-effector end [N].
+    """
+
+    anchor: tuple[float, float]
+    EA: float
+    mass_per_length: float
+    max_tension: float | None = None
+    min_tension: float = 0.0
+
+    def validated(self, where: str) -> "Cable":
+        if len(self.anchor) != 2:
+            raise ScenarioError(f"{where}.anchor", "must be a pair [x, y]")
+        anchor = (_finite(self.anchor[0], f"{where}.anchor[0]"), _finite(self.anchor[1], f"{where}.anchor[1]"))
+        ea = _finite(self.EA, f"{where}.EA", positive=True)
+        m = _finite(self.mass_per_length, f"{where}.mass_per_length", nonneg=True)
+        tmin = _finite(self.min_tension, f"{where}.min_tension", nonneg=True)
+        tmax = self.max_tension
+        if tmax is not None:
+            if isinstance(tmax, bool) or not isinstance(tmax, (int, float)) or math.isnan(tmax):
+                raise ScenarioError(f"{where}.max_tension", "must be a number or .inf")
+            tmax = float(tmax)
+            if tmax <= max(tmin, 0.0):
+                raise ScenarioError(f"{where}.max_tension", f"must be > min_tension ({tmin:g}), got {tmax:g}")
+        return Cable(anchor, ea, m, tmax, tmin)
+
+
+@dataclass(frozen=True)
+class Robot:
+    """A planar CDPM: n >= 2 cables joined at a point-mass end-effector.
+
+    end_effector_mass [kg] (> 0), gravity [m/s^2] (> 0, acting along -y).
+    """
+
+    cables: tuple[Cable, ...]
+    end_effector_mass: float
+    gravity: float = 9.81
+    name: str = "robot"
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.cables, (tuple, list)) or len(self.cables) < 2:
+            raise ScenarioError("cables", "a planar CDPM needs at least 2 cables")
+        cables = tuple(c.validated(f"cables[{i}]") for i, c in enumerate(self.cables))
+        object.__setattr__(self, "cables", cables)
+        object.__setattr__(self, "end_effector_mass", _finite(self.end_effector_mass, "end_effector.mass", positive=True))
+        object.__setattr__(self, "gravity", _finite(self.gravity, "gravity", positive=True))
+        a = self.anchors
+        span = float(np.max(np.ptp(a, axis=0)))
+        for i in range(len(cables)):
+            for j in range(i):
+                if np.hypot(*(a[i] - a[j])) <= 1e-12 * max(span, 1e-300):
+                    raise ScenarioError(f"cables[{i}].anchor", f"coincides with the anchor of cables[{j}]")
+
+    @property
+    def n(self) -> int:
+        return len(self.cables)
+
+    @property
+    def anchors(self) -> np.ndarray:
+        """(n, 2) anchor coordinates [m]."""
+        return np.array([c.anchor for c in self.cables], dtype=float)
+
+    @property
+    def EA(self) -> np.ndarray:
+        return np.array([c.EA for c in self.cables])
+
+    @property
+    def weight_per_length(self) -> np.ndarray:
+        """w_i = m_i g [N/m]."""
+        return np.array([c.mass_per_length for c in self.cables]) * self.gravity
+
+    @property
+    def weight(self) -> float:
+        """End-effector weight M g [N]."""
+        return self.end_effector_mass * self.gravity
+
+    @property
+    def span(self) -> float:
+        """Largest distance between two anchors [m]: the robot's length scale."""
+        a = self.anchors
+        return float(max(np.hypot(*(a[i] - a[j])) for i in range(self.n) for j in range(i)))
+
+    def mirrored(self) -> "Robot":
+        """The robot reflected x -> -x (cable order kept)."""
+        cables = tuple(replace(c, anchor=(-c.anchor[0], c.anchor[1])) for c in self.cables)
+        return replace(self, cables=cables, name=f"{self.name}-mirrored")
+
+    def to_dict(self) -> dict:
+        return {
+            "gravity": self.gravity,
+            "end_effector_mass": self.end_effector_mass,
+            "cables": [
+                {"anchor": list(c.anchor), "EA": c.EA, "mass_per_length": c.mass_per_length}
+                for c in self.cables
+            ],
+        }
+
+
+@dataclass(frozen=True)
+class InverseSettings:
+    """Settings of the sag-bounded inverse problem.
+
+    lambda_max: sag bound on every aspect ratio L0_i / l_i [-].  lambda0: aspect ratio of the DK warm
+    start [-].  objective: 'sum' (minimise sum of Lambda_i) or 'max' (minimise the largest).
+    max_strain: default tension cap as a strain, max_tension = max_strain * EA [-], applied to cables
+    without their own max_tension where the target lies inside the anchors' convex hull (there the
+    internal forces, and so the stretch, are otherwise unbounded).
+    fixed: prescribed aspect ratios, pairs (cable index from 0, Lambda) [-].
+    """
+
+    lambda_max: float = 1.1
+    lambda0: float = 1.01
+    objective: str = "sum"
+    max_strain: float = 0.01
+    fixed: tuple[tuple[int, float], ...] = field(default=())
+
+    def __post_init__(self) -> None:
+        lm = self.lambda_max
+        if isinstance(lm, bool) or not isinstance(lm, (int, float)) or math.isnan(lm) or lm <= 0:
+            raise ScenarioError("inverse.lambda_max", f"must be a number > 0 (or .inf), got {lm!r}")
+        _finite(self.lambda0, "inverse.lambda0", positive=True)
+        if self.objective not in OBJECTIVES:
+            raise ScenarioError("inverse.objective", f"must be one of {', '.join(OBJECTIVES)}, got {self.objective!r}")
+        _finite(self.max_strain, "inverse.max_strain", positive=True)
+        seen = set()
+        for i, lam in self.fixed:
+            if i in seen:
+                raise ScenarioError("inverse.fixed", f"cable {i + 1} is fixed twice")
+            seen.add(i)
+            _finite(lam, f"inverse.fixed[{i + 1}]", positive=True)
+
+
+@dataclass(frozen=True)
+class WorkspaceGrid:
+    """A rectangular grid of targets: x from x0 to x1 in nx points, y likewise [m]."""
+
+    x0: float
+    x1: float
+    nx: int
+    y0: float
+    y1: float
+    ny: int
+
+    def __post_init__(self) -> None:
+        for name in ("x0", "x1", "y0", "y1"):
+            _finite(getattr(self, name), f"workspace.{name[0]}")
+        for name in ("nx", "ny"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= 10_000:
+                raise ScenarioError(f"workspace.{name[1]}", f"count must be an integer in 1..10000, got {v!r}")
+        if self.x1 < self.x0 or self.y1 < self.y0:
+            raise ScenarioError("workspace", "stop must not be below start")
+
+    @property
+    def xs(self) -> np.ndarray:
+        return np.linspace(self.x0, self.x1, self.nx)
+
+    @property
+    def ys(self) -> np.ndarray:
+        return np.linspace(self.y0, self.y1, self.ny)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A robot with its inverse settings, optional targets [m] and workspace grid."""
+
+    name: str
+    robot: Robot
+    inverse: InverseSettings = InverseSettings()
+    targets: tuple[tuple[float, float], ...] = ()
+    workspace: WorkspaceGrid | None = None
+    paper: dict | None = None

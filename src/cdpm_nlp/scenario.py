@@ -1,0 +1,223 @@
+"""YAML scenario files: load, validate (one-line errors naming the field), and describe."""
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .errors import ScenarioError
+from .robot import Cable, InverseSettings, Robot, Scenario, WorkspaceGrid
+
+MAX_BYTES = 1 << 20
+TOP_KEYS = {"name", "description", "gravity", "end_effector", "cable_defaults", "cables", "inverse",
+            "targets", "workspace", "reference"}
+CABLE_KEYS = {"anchor", "EA", "mass_per_length", "max_tension", "min_tension", "name"}
+DEFAULT_KEYS = CABLE_KEYS - {"anchor", "name"}
+INVERSE_KEYS = {"lambda_max", "lambda0", "objective", "max_strain", "fixed"}
+
+
+class _StrictLoader(yaml.SafeLoader):
+    """Safe YAML without aliases (no alias bombs) and without duplicated keys."""
+
+    def compose_node(self, parent, index):  # type: ignore[override]
+        if self.check_event(yaml.AliasEvent):
+            event = self.peek_event()
+            raise ScenarioError("", f"YAML aliases are not supported (line {event.start_mark.line + 1})")
+        return super().compose_node(parent, index)
+
+    def construct_mapping(self, node, deep=False):  # type: ignore[override]
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            try:
+                dup = key in seen
+            except TypeError:
+                raise ScenarioError("", f"unhashable mapping key (line {key_node.start_mark.line + 1})") from None
+            if dup:
+                raise ScenarioError(str(key), f"duplicated key (line {key_node.start_mark.line + 1})")
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
+
+
+def _num(value: Any, field: str, *, positive=False, nonneg=False, allow_inf=False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ScenarioError(field, f"must be a number, got {_typename(value)}")
+    v = float(value)
+    if math.isnan(v) or (math.isinf(v) and not allow_inf):
+        raise ScenarioError(field, f"must be finite, got {v}")
+    if positive and v <= 0:
+        raise ScenarioError(field, f"must be > 0, got {v:g}")
+    if nonneg and v < 0:
+        raise ScenarioError(field, f"must be >= 0, got {v:g}")
+    return v
+
+
+def _typename(v: Any) -> str:
+    return {dict: "a mapping", list: "a list", str: "a string", type(None): "nothing"}.get(type(v), type(v).__name__)
+
+
+def _mapping(value: Any, field: str, allowed: set[str]) -> dict:
+    if not isinstance(value, dict):
+        raise ScenarioError(field, f"must be a mapping, got {_typename(value)}")
+    for k in value:
+        if not isinstance(k, str):
+            raise ScenarioError(field, f"keys must be strings, got {k!r}")
+        if k not in allowed:
+            raise ScenarioError(f"{field}.{k}" if field else k, f"unknown key (allowed: {', '.join(sorted(allowed))})")
+    return value
+
+
+def _point(value: Any, field: str) -> tuple[float, float]:
+    if not isinstance(value, list) or len(value) != 2:
+        raise ScenarioError(field, f"must be a pair [x, y], got {_typename(value)}")
+    return (_num(value[0], f"{field}[0]"), _num(value[1], f"{field}[1]"))
+
+
+def scenario_from_dict(doc: Any, default_name: str = "scenario") -> Scenario:
+    """Validate a parsed document and build the scenario."""
+    doc = _mapping(doc, "", TOP_KEYS)
+    name = doc.get("name", default_name)
+    if not isinstance(name, str) or not name.strip() or len(name) > 200:
+        raise ScenarioError("name", "must be a non-empty string")
+    if "description" in doc and not isinstance(doc["description"], str):
+        raise ScenarioError("description", "must be a string")
+    gravity = _num(doc.get("gravity", 9.81), "gravity", positive=True)
+    if "end_effector" not in doc:
+        raise ScenarioError("end_effector", "missing (needs {mass: kg})")
+    ee = _mapping(doc["end_effector"], "end_effector", {"mass"})
+    if "mass" not in ee:
+        raise ScenarioError("end_effector.mass", "missing")
+    mass = _num(ee["mass"], "end_effector.mass", positive=True)
+    defaults = _mapping(doc.get("cable_defaults", {}), "cable_defaults", DEFAULT_KEYS)
+    if "cables" not in doc:
+        raise ScenarioError("cables", "missing")
+    raw = doc["cables"]
+    if not isinstance(raw, list):
+        raise ScenarioError("cables", f"must be a list, got {_typename(raw)}")
+    if len(raw) < 2:
+        raise ScenarioError("cables", f"a planar CDPM needs at least 2 cables, got {len(raw)}")
+    if len(raw) > 64:
+        raise ScenarioError("cables", f"at most 64 cables are supported, got {len(raw)}")
+    cables = []
+    for i, c in enumerate(raw):
+        f = f"cables[{i}]"
+        c = _mapping(c, f, CABLE_KEYS)
+        if "anchor" not in c:
+            raise ScenarioError(f"{f}.anchor", "missing")
+        merged = {**defaults, **c}
+        for key in ("EA", "mass_per_length"):
+            if key not in merged:
+                raise ScenarioError(f"{f}.{key}", "missing (give it here or in cable_defaults)")
+        where = lambda k: f"{f}.{k}" if k in c else f"cable_defaults.{k}"  # noqa: E731
+        tmax = merged.get("max_tension")
+        cables.append(Cable(
+            anchor=_point(c["anchor"], f"{f}.anchor"),
+            EA=_num(merged["EA"], where("EA"), positive=True),
+            mass_per_length=_num(merged["mass_per_length"], where("mass_per_length"), nonneg=True),
+            max_tension=None if tmax is None else _num(tmax, where("max_tension"), positive=True, allow_inf=True),
+            min_tension=_num(merged.get("min_tension", 0.0), where("min_tension"), nonneg=True),
+        ))
+    robot = Robot(tuple(cables), mass, gravity, name)
+    inverse = _inverse(doc.get("inverse", {}), robot.n)
+    targets = ()
+    if "targets" in doc:
+        t = doc["targets"]
+        if not isinstance(t, list):
+            raise ScenarioError("targets", f"must be a list of [x, y], got {_typename(t)}")
+        targets = tuple(_point(p, f"targets[{k}]") for k, p in enumerate(t))
+    workspace = _workspace(doc["workspace"]) if "workspace" in doc else None
+    reference = doc.get("reference")
+    if reference is not None and not isinstance(reference, dict):
+        raise ScenarioError("reference", "must be a mapping")
+    return Scenario(name, robot, inverse, targets, workspace, reference)
+
+
+def _inverse(value: Any, n: int) -> InverseSettings:
+    v = _mapping(value, "inverse", INVERSE_KEYS)
+    kw: dict[str, Any] = {}
+    if "lambda_max" in v:
+        kw["lambda_max"] = _num(v["lambda_max"], "inverse.lambda_max", positive=True, allow_inf=True)
+    if "lambda0" in v:
+        kw["lambda0"] = _num(v["lambda0"], "inverse.lambda0", positive=True)
+    if "max_strain" in v:
+        kw["max_strain"] = _num(v["max_strain"], "inverse.max_strain", positive=True)
+    if "objective" in v:
+        if v["objective"] not in ("sum", "max"):
+            raise ScenarioError("inverse.objective", f"must be 'sum' or 'max', got {v['objective']!r}")
+        kw["objective"] = v["objective"]
+    if "fixed" in v:
+        fx = v["fixed"]
+        if not isinstance(fx, dict):
+            raise ScenarioError("inverse.fixed", "must be a mapping {cable number (1..n): aspect ratio}")
+        pairs = []
+        for k, lam in fx.items():
+            if isinstance(k, bool) or not isinstance(k, int) or not 1 <= k <= n:
+                raise ScenarioError("inverse.fixed", f"cable number must be an integer in 1..{n}, got {k!r}")
+            pairs.append((k - 1, _num(lam, f"inverse.fixed.{k}", positive=True)))
+        kw["fixed"] = tuple(pairs)
+    return InverseSettings(**kw)
+
+
+def _workspace(value: Any) -> WorkspaceGrid:
+    v = _mapping(value, "workspace", {"x", "y"})
+    spans = []
+    for axis in ("x", "y"):
+        if axis not in v:
+            raise ScenarioError(f"workspace.{axis}", "missing (give [start, stop, count])")
+        s = v[axis]
+        if not isinstance(s, list) or len(s) != 3:
+            raise ScenarioError(f"workspace.{axis}", "must be [start, stop, count]")
+        a = _num(s[0], f"workspace.{axis}[0]")
+        b = _num(s[1], f"workspace.{axis}[1]")
+        c = s[2]
+        if isinstance(c, bool) or not isinstance(c, int) or not 1 <= c <= 10_000:
+            raise ScenarioError(f"workspace.{axis}[2]", f"count must be an integer in 1..10000, got {c!r}")
+        if b < a:
+            raise ScenarioError(f"workspace.{axis}", f"stop ({b:g}) is below start ({a:g})")
+        spans.append((a, b, c))
+    (x0, x1, nx), (y0, y1, ny) = spans
+    return WorkspaceGrid(x0, x1, nx, y0, y1, ny)
+
+
+def load_scenario(path: str | os.PathLike) -> Scenario:
+    """Read and validate a YAML scenario file; raises ScenarioError with the field and reason."""
+    p = Path(path)
+    try:
+        if not p.is_file():
+            raise ScenarioError(str(p), "no such file")
+        if p.stat().st_size > MAX_BYTES:
+            raise ScenarioError(str(p), f"file larger than {MAX_BYTES} bytes")
+        data = p.read_bytes()
+    except OSError as exc:
+        raise ScenarioError(str(p), f"cannot read: {exc.strerror or exc}") from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise ScenarioError(str(p), "not a UTF-8 text file") from None
+    return parse_scenario(text, default_name=p.stem)
+
+
+def parse_scenario(text: str, default_name: str = "scenario") -> Scenario:
+    """Validate a scenario given as YAML text."""
+    if "\x00" in text:
+        raise ScenarioError("", "not a text file (NUL byte)")
+    try:
+        doc = yaml.load(text, Loader=_StrictLoader)  # noqa: S506 - a SafeLoader subclass
+    except ScenarioError:
+        raise
+    except RecursionError:
+        raise ScenarioError("", "YAML nested too deeply") from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(exc, "problem", None) or "invalid YAML"
+        raise ScenarioError("", f"invalid YAML{where}: {problem}") from None
+    if doc is None:
+        raise ScenarioError("", "empty scenario file")
+    try:
+        return scenario_from_dict(doc, default_name)
+    except RecursionError:
+        raise ScenarioError("", "document nested too deeply") from None

@@ -1,0 +1,90 @@
+"""Independent re-evaluation of a reported solution in plain NumPy (no CasADi, no solver state).
+
+Each cable's end point is recomputed from the reported H, V, L0 with the closed form of Eq. (3) in the
+general form derived in ``cable.py``; the forces on the end-effector are summed (Eq. 4). A solution
+is only called solved or reached when these numbers are within tolerance.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .robot import Robot
+
+
+def _asinhc(z: np.ndarray) -> np.ndarray:
+    z = np.asarray(z, dtype=float)
+    out = np.ones_like(z)
+    big = np.abs(z) >= 1e-2
+    out[big] = np.arcsinh(z[big]) / z[big]
+    z2 = z[~big] ** 2
+    out[~big] = 1.0 - z2 / 6.0 + 3.0 * z2**2 / 40.0 - 5.0 * z2**3 / 112.0
+    return out
+
+
+def cable_ends(robot: Robot, H, V, L0) -> np.ndarray:
+    """(n, 2) positions [m] of the cables' free ends, anchor + catenary offset."""
+    H, V, L0 = (np.asarray(v, dtype=float) for v in (H, V, L0))
+    w, EA = robot.weight_per_length, robot.EA
+    a, b = -V, w * L0 - V
+    Na, Nb = np.hypot(H, a), np.hypot(H, b)
+    Q = H * H + a * b + Na * Nb
+    Q = np.where(Q > 0, Q, 1.0)  # Q = 0 only with H = 0, where the terms over Q vanish
+    with np.errstate(divide="ignore", invalid="ignore"):
+        z = w * L0 * (Na + Nb) / Q
+        x = H * L0 / EA + H * L0 * (Na + Nb) / Q * _asinhc(z)
+        y = L0 * (w * L0 / 2 - V) / EA + L0 * (a + b) / (Na + Nb)
+    return robot.anchors + np.column_stack([x, y])
+
+
+def force_scale(robot: Robot, L0) -> float:
+    """Total weight carried, M g + sum w_i L0_i [N]: the scale of the equilibrium error."""
+    return float(robot.weight + np.sum(robot.weight_per_length * np.asarray(L0, dtype=float)))
+
+
+def net_force(robot: Robot, H, V, L0) -> np.ndarray:
+    """Resultant [N] of cable forces and weight on the end-effector (zero at equilibrium, Eq. 4)."""
+    H, V, L0 = (np.asarray(v, dtype=float) for v in (H, V, L0))
+    fx = -np.sum(H)
+    fy = np.sum(V - robot.weight_per_length * L0) - robot.weight
+    return np.array([fx, fy])
+
+
+@dataclass(frozen=True)
+class Verification:
+    """Independent check of a solution.
+
+    max_position_error [m]: largest distance of a cable end from the reported position (or target).
+    equilibrium_error [-]: norm of the net force over the total weight carried.
+    """
+
+    max_position_error: float
+    equilibrium_error: float
+
+    def ok(self, position_tol: float, force_tol: float) -> bool:
+        return bool(
+            np.isfinite(self.max_position_error)
+            and np.isfinite(self.equilibrium_error)
+            and self.max_position_error <= position_tol
+            and self.equilibrium_error <= force_tol
+        )
+
+    def to_dict(self) -> dict:
+        return {"max_position_error": self.max_position_error, "equilibrium_error": self.equilibrium_error}
+
+
+def verify(robot: Robot, H, V, L0, position=None) -> tuple[Verification, np.ndarray]:
+    """Check a solution; ``position`` (a target) defaults to the mean of the cable ends.
+
+    Returns the verification and the position it refers to.
+    """
+    ends = cable_ends(robot, H, V, L0)
+    p = ends.mean(axis=0) if position is None else np.asarray(position, dtype=float)
+    err = float(np.max(np.hypot(*(ends - p).T)))
+    eq = float(np.hypot(*net_force(robot, H, V, L0)) / force_scale(robot, L0))
+    if not np.isfinite(err):
+        err = float("inf")
+    if not np.isfinite(eq):
+        eq = float("inf")
+    return Verification(err, eq), p

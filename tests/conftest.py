@@ -1,0 +1,30 @@
+import os
+from pathlib import Path
+
+import pytest
+
+from cdpm_nlp import load_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIOS = ROOT / "scenarios"
+
+try:  # property-test profiles: CI default, `make test-long` ten times more examples
+    from hypothesis import HealthCheck, settings
+
+    settings.register_profile("ci", max_examples=40, deadline=None,
+                              suppress_health_check=[HealthCheck.too_slow])
+    settings.register_profile("long", max_examples=400, deadline=None,
+                              suppress_health_check=[HealthCheck.too_slow])
+    settings.load_profile(os.environ.get("CDPM_HYPOTHESIS_PROFILE", "ci"))
+except ImportError:  # pragma: no cover
+    pass
+
+
+@pytest.fixture(scope="session")
+def csa():
+    return load_scenario(SCENARIOS / "csa.yaml")
+
+
+@pytest.fixture(scope="session")
+def csb():
+    return load_scenario(SCENARIOS / "csb.yaml")
