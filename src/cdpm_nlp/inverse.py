@@ -6,7 +6,7 @@ Unknowns per cable: H_i, V_i [N] and the unstretched length L0_i [m] (the paper'
     subject to anchor_i + end_point_i(H_i, V_i, L0_i) = target      (2n: Eq. 5 plus targeting, Eq. 6)
                sum H_i = 0,  sum (V_i - w_i L0_i) = M g             (2: Eq. 4)
                Lambda_i = L0_i / l_i <= Lambda_max                   (sag bound)
-               T_anchor,i <= max_tension_i,  T_end,i >= min_tension_i
+               T_anchor,i <= max_tension_i,  T_end,i >= min_tension_i (default 1e-3 M g)
                sign(H_i) = sign(x_T - x_anchor,i)                     (the catenary's span has H's sign)
 
 It is built once per cable count and objective in dimensionless variables (lengths over the largest
@@ -46,7 +46,7 @@ def _ipopt_options(max_iter: int = 300) -> dict:
         "ipopt.tol": 1e-12,
         "ipopt.constr_viol_tol": 1e-12,
         "ipopt.max_iter": max_iter,
-        "ipopt.mu_strategy": "adaptive",
+        "ipopt.mu_strategy": "monotone",
         "error_on_fail": False,
     }
 
@@ -54,7 +54,7 @@ def _ipopt_options(max_iter: int = 300) -> dict:
 @dataclass(frozen=True)
 class _Nlp:
     solver: ca.Function
-    eq_jac: ca.Function  # equality residual and its Jacobian, for the final polish
+    g_jac: ca.Function  # all constraints and their Jacobian, for the final polish
     n: int
     objective: str
 
@@ -72,11 +72,18 @@ def build_nlp(n: int, objective: str) -> _Nlp:
     anc, tgt = ca.SX.sym("anchor", n, 2), ca.SX.sym("target", 2)
     om, ka, inv_l = ca.SX.sym("w", n), ca.SX.sym("EA", n), ca.SX.sym("inv_chord", n)
     W = ca.SX.sym("W")
-    p = ca.vertcat(ca.vec(anc), tgt, om, ka, inv_l, W)
+    vdir = ca.SX.sym("vertical", n)  # -1: hanging straight down to the target, +1: standing, 0: neither
+    p = ca.vertcat(ca.vec(anc), tgt, om, ka, inv_l, W, vdir)
     ends, ta2, te2 = [], [], []
     for i in range(n):
         x, y = cable.end_point(h[i], v[i], ell[i], om[i], ka[i])
-        ends += [anc[i, 0] + x - tgt[0], anc[i, 1] + y - tgt[1]]
+        # A vertical cable (target on its anchor's vertical) has H = 0 and, on the branch kept by
+        # the sign of its end force, y = L0 (w L0/2 - V)/EA -/+ L0 (Eq. 3 at H = 0). Stating it so
+        # keeps the problem smooth where the cable goes unloaded (end tension 0, a kink of Eq. 3).
+        y_vert = ell[i] * (om[i] * ell[i] / 2 - v[i]) / ka[i] + vdir[i] * ell[i]
+        is_vert = vdir[i] * vdir[i] > 0.5
+        ends += [ca.if_else(is_vert, h[i], anc[i, 0] + x - tgt[0]),
+                 ca.if_else(is_vert, anc[i, 1] + y_vert - tgt[1], anc[i, 1] + y - tgt[1])]
         ta2.append(h[i] ** 2 + v[i] ** 2)
         te2.append(h[i] ** 2 + (om[i] * ell[i] - v[i]) ** 2)
     eq = ca.vertcat(*ends, ca.sum1(h), ca.sum1(v) - ca.dot(om, ell) - W)
@@ -93,8 +100,9 @@ def build_nlp(n: int, objective: str) -> _Nlp:
     X = ca.vertcat(*xs)
     solver = ca.nlpsol(f"ik_{objective}_{n}", "ipopt", {"x": X, "p": p, "f": f, "g": ca.vertcat(*g)},
                        _ipopt_options())
-    eq_jac = ca.Function(f"ik_eq_{n}_{objective}", [X, p], [eq, ca.jacobian(eq, X)])
-    return _Nlp(solver, eq_jac, n, objective)
+    G = ca.vertcat(*g)
+    g_jac = ca.Function(f"ik_g_{n}_{objective}", [X, p], [G, ca.jacobian(G, X)])
+    return _Nlp(solver, g_jac, n, objective)
 
 
 @dataclass(frozen=True)
@@ -212,21 +220,24 @@ class InverseSolver:
         w = r.weight_per_length
         Fr = r.weight + float(np.sum(w * l))
         lbar = l / Lr
+        dx = target[0] - r.anchors[:, 0]
+        # within a tenth of the position tolerance of the anchor's vertical, H = 0 is exact enough
+        vertical = np.abs(dx) <= 0.1 * min(POSITION_TOL, 1e-11 * Lr) + 1e-12 * Lr
+        above = r.anchors[:, 1] > target[1]
+        vdir = np.where(vertical, np.where(above, -1.0, 1.0), 0.0)
         p = np.concatenate([(r.anchors / Lr).T.ravel(), target / Lr, w * Lr / Fr, r.EA / Fr, 1 / lbar,
-                            [r.weight / Fr]])
+                            [r.weight / Fr], vdir])
         tmax = np.array([np.inf if c.max_tension is None else c.max_tension for c in r.cables])
         auto = _in_hull_interior(r.anchors, target, 1e-12 * Lr)
         if auto:
             tmax = np.where([c.max_tension is None for c in r.cables], self.settings.max_strain * r.EA, tmax)
-        tmin = np.array([c.min_tension for c in r.cables])
+        default_min = self.settings.min_tension_ratio * r.weight
+        tmin = np.array([default_min if c.min_tension is None else c.min_tension for c in r.cables])
         # bounds on x = [h, v, L0, (t)]
-        dx = target[0] - r.anchors[:, 0]
-        vertical = np.abs(dx) <= 1e-12 * Lr
         # A vertical cable's H is left free: its x equation pins H = 0, and the sign of its end
         # force (below) keeps it on the smooth branch (no tension zero inside the span).
         h_lo = np.where(vertical | (dx < 0), -np.inf, 0.0)
         h_hi = np.where(vertical | (dx > 0), np.inf, 0.0)
-        above = r.anchors[:, 1] > target[1]
         vf_lo = np.where(vertical & above, 0.0, -np.inf)  # hanging: V - w L0 >= 0
         v_hi = np.where(vertical & ~above, 0.0, np.inf)  # standing: V <= 0
         ell_lo = np.maximum(lbar / (1 + tmax / r.EA), 1e-3 * lbar)
@@ -267,10 +278,19 @@ class InverseSolver:
         nlp = self._nlp[objective]
         prob = self._problem(target, lambda_max, objective, fixed)
         x0 = self._x0(prob, objective, *start)
-        sol = nlp.solver(x0=x0, p=prob["p"], lbx=prob["lbx"], ubx=prob["ubx"], lbg=prob["lbg"], ubg=prob["ubg"])
+        args = dict(p=prob["p"], lbx=prob["lbx"], ubx=prob["ubx"], lbg=prob["lbg"], ubg=prob["ubg"])
+        sol = nlp.solver(x0=x0, **args)
         stats = nlp.solver.stats()
         status = from_ipopt(stats.get("return_status", ""))
         x = np.asarray(sol["x"]).ravel()
+        if status is SolverStatus.ACCEPTABLE and np.all(np.isfinite(x)):
+            # "acceptable" is not success: restart once from there with the multipliers
+            sol = nlp.solver(x0=x, lam_g0=sol["lam_g"], lam_x0=sol["lam_x"], **args)
+            it0 = int(stats.get("iter_count", 0))
+            stats = dict(nlp.solver.stats())
+            stats["iter_count"] = it0 + int(stats.get("iter_count", 0))
+            status = from_ipopt(stats.get("return_status", ""))
+            x = np.asarray(sol["x"]).ravel()
         if status is SolverStatus.CONVERGED:
             x = self._polish(nlp, prob, x)
         n = self.robot.n
@@ -278,26 +298,39 @@ class InverseSolver:
         return status, (H, V, L0), prob, int(stats.get("iter_count", 0))
 
     def _polish(self, nlp: _Nlp, prob: dict, x: np.ndarray) -> np.ndarray:
-        """Minimum-norm Newton corrections onto the equality constraints, moving only variables
-        that are off their bounds (so active bounds and prescribed lengths stay exact)."""
+        """Minimum-norm Newton corrections onto the equality constraints and the active inequality
+        constraints (held at their bounds), moving only variables that are off their bounds, so
+        that prescribed lengths and active bounds hold exactly rather than to IPOPT's tolerance."""
         n = self.robot.n
         lo, hi = prob["lbx"], prob["ubx"]
+        lbg, ubg = prob["lbg"], prob["ubg"]
         scale = np.maximum(1.0, np.abs(x))
         free = (x - lo > 1e-9 * scale) & (hi - x > 1e-9 * scale)
-        free[3 * n:] = False
-        for _ in range(3):
-            c, J = nlp.eq_jac(x, prob["p"])
-            c = np.asarray(c).ravel()
-            if np.max(np.abs(c)) < 1e-15:
+        free[3 * n:] = False  # the epigraph variable follows from the lengths
+        g0 = np.asarray(nlp.g_jac(x, prob["p"])[0]).ravel()
+        tol = 1e-6 * np.maximum(1.0, np.abs(g0))
+        at_lo = np.isfinite(lbg) & (np.abs(g0 - lbg) <= tol)
+        at_hi = np.isfinite(ubg) & (np.abs(g0 - ubg) <= tol)
+        rows = at_lo | at_hi
+        target = np.where(at_lo, lbg, ubg)[rows]
+        if self._nlp["max"] is nlp:  # active epigraph rows Lambda_i - t = 0 pin t to the largest Lambda_i
+            rows[-n:] = False
+            target = np.where(at_lo, lbg, ubg)[rows]
+        for _ in range(4):
+            G, J = nlp.g_jac(x, prob["p"])
+            c = np.asarray(G).ravel()[rows] - target
+            if np.max(np.abs(c), initial=0.0) < 1e-15:
                 break
-            J = np.asarray(J)[:, free]
-            step = np.linalg.lstsq(J, -c, rcond=None)[0]
+            A = np.asarray(J)[rows][:, free]
+            step = np.linalg.lstsq(A, -c, rcond=None)[0]
             xn = x.copy()
             xn[free] += step
-            cn = np.asarray(nlp.eq_jac(xn, prob["p"])[0]).ravel()
+            cn = np.asarray(nlp.g_jac(xn, prob["p"])[0]).ravel()[rows] - target
             if not np.all(np.isfinite(cn)) or np.max(np.abs(cn)) >= np.max(np.abs(c)):
                 break
             x = xn
+        if nlp.objective == "max":
+            x[3 * n] = float(np.max(x[2 * n:3 * n] * prob["p"][2 * n + 2 + 2 * n:2 * n + 2 + 3 * n]))
         return x
 
     def _check(self, target, raw, prob) -> tuple[Verification, bool, tuple[str, ...]]:
@@ -321,7 +354,8 @@ class InverseSolver:
                 kind = "default cap max_strain*EA" if prob["auto_cap"] and r.cables[i].max_tension is None else "max_tension"
                 active.append(f"cable {i + 1}: anchor tension at {kind}")
             if prob["tmin"][i] > 0 and te[i] <= prob["tmin"][i] * (1 + 1e-7):
-                active.append(f"cable {i + 1}: end tension at min_tension")
+                kind = "default min_tension_ratio*M*g" if r.cables[i].min_tension is None else "min_tension"
+                active.append(f"cable {i + 1}: end tension at {kind}")
         return ver, ok, tuple(active)
 
     # ------------------------------------------------------------------ public API
@@ -363,10 +397,12 @@ class InverseSolver:
                                      reason=f"cable {i + 1} is fixed at Lambda = {lam:g} > lambda_max", **base)
 
         starts = [warm] if warm is not None else []
-        starts.append(self.warm_start(target))
+        starts.append(None)  # the DK warm start, computed only when needed
         iters = 0
         best = None
-        for k, start in enumerate(starts):
+        for start in starts:
+            if start is None:
+                start = self.warm_start(target)
             status, raw, prob, it = self._solve_nlp(target, obj, lm, fx, start)
             iters += it
             ver, ok, active = self._check(target, raw, prob)

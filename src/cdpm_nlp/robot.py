@@ -32,14 +32,15 @@ class Cable:
     mass_per_length: mass per unit unstretched length [kg/m] (0 for a weightless cable).
     max_tension: cap on the tension at the anchor end, where a heavy cable's tension is largest [N];
     None: no cap given (the inverse problem then applies its default where one is needed).
-    min_tension: lower bound on the tension at the end-effector end [N].
+    min_tension: lower bound on the tension at the end-effector end [N]; None: the inverse
+    problem's default (InverseSettings.min_tension_ratio times the end-effector weight).
     """
 
     anchor: tuple[float, float]
     EA: float
     mass_per_length: float
     max_tension: float | None = None
-    min_tension: float = 0.0
+    min_tension: float | None = None
 
     def validated(self, where: str) -> "Cable":
         if len(self.anchor) != 2:
@@ -47,14 +48,14 @@ class Cable:
         anchor = (_finite(self.anchor[0], f"{where}.anchor[0]"), _finite(self.anchor[1], f"{where}.anchor[1]"))
         ea = _finite(self.EA, f"{where}.EA", positive=True)
         m = _finite(self.mass_per_length, f"{where}.mass_per_length", nonneg=True)
-        tmin = _finite(self.min_tension, f"{where}.min_tension", nonneg=True)
+        tmin = None if self.min_tension is None else _finite(self.min_tension, f"{where}.min_tension", nonneg=True)
         tmax = self.max_tension
         if tmax is not None:
             if isinstance(tmax, bool) or not isinstance(tmax, (int, float)) or math.isnan(tmax):
                 raise ScenarioError(f"{where}.max_tension", "must be a number or .inf")
             tmax = float(tmax)
-            if tmax <= max(tmin, 0.0):
-                raise ScenarioError(f"{where}.max_tension", f"must be > min_tension ({tmin:g}), got {tmax:g}")
+            if tmax <= (tmin or 0.0):
+                raise ScenarioError(f"{where}.max_tension", f"must be > min_tension ({tmin or 0.0:g}), got {tmax:g}")
         return Cable(anchor, ea, m, tmax, tmin)
 
 
@@ -139,6 +140,10 @@ class InverseSettings:
     without their own max_tension where the target lies inside the anchors' convex hull (there the
     internal forces, and so the stretch, are otherwise unbounded).
     fixed: prescribed aspect ratios, pairs (cable index from 0, Lambda) [-].
+    min_tension_ratio: default lower bound on each cable's tension at the end-effector, as a fraction
+    of the end-effector weight, for cables without their own min_tension [-]. A cable with zero end
+    tension is slack and useless, and there the catenary is singular (its free end has infinite
+    horizontal compliance), which stalls any Newton-type solver; 1e-3 M g keeps the problem regular.
     """
 
     lambda_max: float = 1.1
@@ -146,6 +151,7 @@ class InverseSettings:
     objective: str = "sum"
     max_strain: float = 0.01
     fixed: tuple[tuple[int, float], ...] = field(default=())
+    min_tension_ratio: float = 1e-3
 
     def __post_init__(self) -> None:
         lm = self.lambda_max
@@ -155,6 +161,7 @@ class InverseSettings:
         if self.objective not in OBJECTIVES:
             raise ScenarioError("inverse.objective", f"must be one of {', '.join(OBJECTIVES)}, got {self.objective!r}")
         _finite(self.max_strain, "inverse.max_strain", positive=True)
+        _finite(self.min_tension_ratio, "inverse.min_tension_ratio", nonneg=True)
         seen = set()
         for i, lam in self.fixed:
             if i in seen:

@@ -16,7 +16,7 @@ TOP_KEYS = {"name", "description", "gravity", "end_effector", "cable_defaults", 
             "targets", "workspace", "reference"}
 CABLE_KEYS = {"anchor", "EA", "mass_per_length", "max_tension", "min_tension", "name"}
 DEFAULT_KEYS = CABLE_KEYS - {"anchor", "name"}
-INVERSE_KEYS = {"lambda_max", "lambda0", "objective", "max_strain", "fixed"}
+INVERSE_KEYS = {"lambda_max", "lambda0", "objective", "max_strain", "min_tension_ratio", "fixed"}
 
 
 class _StrictLoader(yaml.SafeLoader):
@@ -118,7 +118,8 @@ def scenario_from_dict(doc: Any, default_name: str = "scenario") -> Scenario:
             EA=_num(merged["EA"], where("EA"), positive=True),
             mass_per_length=_num(merged["mass_per_length"], where("mass_per_length"), nonneg=True),
             max_tension=None if tmax is None else _num(tmax, where("max_tension"), positive=True, allow_inf=True),
-            min_tension=_num(merged.get("min_tension", 0.0), where("min_tension"), nonneg=True),
+            min_tension=None if merged.get("min_tension") is None
+            else _num(merged["min_tension"], where("min_tension"), nonneg=True),
         ))
     robot = Robot(tuple(cables), mass, gravity, name)
     inverse = _inverse(doc.get("inverse", {}), robot.n)
@@ -144,6 +145,8 @@ def _inverse(value: Any, n: int) -> InverseSettings:
         kw["lambda0"] = _num(v["lambda0"], "inverse.lambda0", positive=True)
     if "max_strain" in v:
         kw["max_strain"] = _num(v["max_strain"], "inverse.max_strain", positive=True)
+    if "min_tension_ratio" in v:
+        kw["min_tension_ratio"] = _num(v["min_tension_ratio"], "inverse.min_tension_ratio", nonneg=True)
     if "objective" in v:
         if v["objective"] not in ("sum", "max"):
             raise ScenarioError("inverse.objective", f"must be 'sum' or 'max', got {v['objective']!r}")

@@ -1,0 +1,135 @@
+"""Workspace reports: CSV, JSON metadata, figures, and a Markdown summary (all written atomically)."""
+from __future__ import annotations
+
+import math
+import platform
+from pathlib import Path
+
+import numpy as np
+
+from .io import write_json, write_text
+from .robot import Scenario
+from .workspace import WorkspaceResult
+
+FIGURES = {
+    "reachability": "workspace_reachability.png",
+    "required_lambda": "workspace_required_lambda.png",
+    "tension_end": "workspace_tension_end.png",
+    "tension_anchor": "workspace_tension_anchor.png",
+    "length": "workspace_length.png",
+}
+
+
+def _num(v: float) -> str:
+    return "" if not np.isfinite(v) else repr(float(v))
+
+
+def workspace_csv(res: WorkspaceResult) -> str:
+    """One row per target: x, y, status, required_lambda, then per cable lambda, tensions, lengths."""
+    n = res.n
+    cols = ["x", "y", "status", "required_lambda"]
+    for i in range(1, n + 1):
+        cols += [f"lambda_{i}", f"tension_end_{i}", f"tension_anchor_{i}", f"L0_{i}", f"length_{i}"]
+    lines = [",".join(cols)]
+    xs, ys = res.grid.xs, res.grid.ys
+    for iy, y in enumerate(ys):
+        for ix, x in enumerate(xs):
+            row = [repr(float(x)), repr(float(y)), res.status[iy, ix], _num(res.required_lambda[iy, ix])]
+            for i in range(n):
+                row += [_num(res.lam[iy, ix, i]), _num(res.tension_end[iy, ix, i]),
+                        _num(res.tension_anchor[iy, ix, i]), _num(res.L0[iy, ix, i]), _num(res.length[iy, ix, i])]
+            lines.append(",".join(row))
+    return "\n".join(lines) + "\n"
+
+
+def workspace_metadata(sc: Scenario, res: WorkspaceResult) -> dict:
+    import casadi
+
+    from . import __version__
+
+    g = res.grid
+    pt = res.point_time
+    return {
+        "scenario": sc.name,
+        "grid": {"x": [g.x0, g.x1, g.nx], "y": [g.y0, g.y1, g.ny]},
+        "solver": {"lambda_max": None if math.isinf(res.settings.lambda_max) else res.settings.lambda_max,
+                   "objective": res.settings.objective, "nlp": "IPOPT via CasADi",
+                   "reached_means": "IPOPT Solve_Succeeded and independent re-evaluation within 1e-9 m, 1e-9 of weight",
+                   "boundary_tol_m": res.settings.boundary_tol},
+        "versions": {"cdpm_nlp": __version__, "casadi": casadi.__version__, "numpy": np.__version__,
+                     "python": platform.python_version()},
+        "counts": res.counts,
+        "points": res.points,
+        "reachable_area_m2": res.area,
+        "grid_area_m2": res.grid_area,
+        "reachable_fraction": res.area_fraction,
+        "boundary_points": len(res.boundary),
+        "timings": {"wall_s": res.wall_time, "boundary_s": res.boundary_time,
+                    "points_per_s": res.points / res.wall_time if res.wall_time > 0 else None,
+                    "point_median_ms": float(np.median(pt)) * 1e3, "point_p90_ms": float(np.percentile(pt, 90)) * 1e3,
+                    "jobs": res.jobs, "executor": res.executor},
+    }
+
+
+def write_workspace_files(sc: Scenario, res: WorkspaceResult, out: Path) -> list[Path]:
+    """workspace.csv, workspace.json, workspace_boundary.csv and the figures."""
+    from . import plots
+
+    out = Path(out)
+    files = [write_text(out / "workspace.csv", workspace_csv(res))]
+    files.append(write_text(out / "workspace_boundary.csv",
+                            "x,y\n" + "".join(f"{x!r},{y!r}\n" for x, y in sorted(res.boundary))))
+    files.append(write_json(out / "workspace.json", workspace_metadata(sc, res)))
+    r = sc.robot
+    files.append(plots.reachability_map(r, res, out / FIGURES["reachability"]))
+    files.append(plots.required_lambda_map(r, res, out / FIGURES["required_lambda"]))
+    lm = res.settings.lambda_max
+    obj = res.settings.objective
+    files.append(plots.cable_maps(r, res, "tension_end", "tension at the end-effector N_i [N]",
+                                  out / FIGURES["tension_end"], f"{sc.name}: axial force N_i at the end-effector "
+                                  f"(objective {obj}, Λ_max = {lm:g}; paper Figs. 3/5)"))
+    files.append(plots.cable_maps(r, res, "tension_anchor", "tension at the anchor [N]",
+                                  out / FIGURES["tension_anchor"], f"{sc.name}: tension at the anchor (largest along a heavy cable)"))
+    files.append(plots.cable_maps(r, res, "length", "stretched length L_i [m]", out / FIGURES["length"],
+                                  f"{sc.name}: stretched cable lengths L_i (paper Figs. 3/5)"))
+    return files
+
+
+def workspace_markdown(sc: Scenario, res: WorkspaceResult, heading_level: int = 1) -> str:
+    h = "#" * heading_level
+    c = res.counts
+    g = res.grid
+    lm = res.settings.lambda_max
+    finite = np.isfinite(res.required_lambda)
+    reached = res.status == "reached"
+    lines = [f"{h} {sc.name}: workspace reachability at Λ_max = {lm:g}\n",
+             f"Grid x ∈ [{g.x0:g}, {g.x1:g}] m × y ∈ [{g.y0:g}, {g.y1:g}] m, {g.nx} × {g.ny} = {res.points} targets; "
+             f"objective `{res.settings.objective}`. Each target: the required sag Λ* = min over exact solutions of "
+             f"max_i Λ_i (IPOPT, `max` objective, no sag bound), then the cables at Λ_max. A target is *reached* only "
+             f"after an independent re-evaluation puts every cable end within 1e-9 m of it.\n",
+             "| quantity | value |", "|---|---|",
+             f"| reached (all Λ_i ≤ Λ_max) | {c['reached']} |",
+             f"| unreachable, needs a larger Λ_max | {int(np.sum((res.status == 'unreachable') & finite))} |",
+             f"| unreachable for every Λ_max | {int(np.sum((res.status == 'unreachable') & ~finite))} |",
+             f"| failed | {c['failed']} |",
+             f"| reachable area | {res.area:.5g} m² ({100 * res.area_fraction:.2f}% of {res.grid_area:.4g} m²) |",
+             f"| boundary points (Λ* = Λ_max, to {res.settings.boundary_tol:g} m along grid lines) | {len(res.boundary)} |"]
+    if np.any(reached):
+        lines.append(f"| Λ* over reached targets | {np.nanmin(res.required_lambda[reached]):.5f} … "
+                     f"{np.nanmax(res.required_lambda[reached]):.5f} |")
+        lines.append(f"| largest end-effector tension N_i | {np.nanmax(res.tension_end[reached]):.4g} N |")
+        lines.append(f"| largest anchor tension | {np.nanmax(res.tension_anchor[reached]):.4g} N |")
+    rate = res.points / res.wall_time if res.wall_time > 0 else float("nan")
+    lines.append(f"| wall time | {res.wall_time:.2f} s ({rate:.0f} points/s, {res.jobs} job(s), boundary {res.boundary_time:.2f} s) |")
+    lines.append("")
+    lines += [f"![reachability]({FIGURES['reachability']})\n", f"![required lambda]({FIGURES['required_lambda']})\n",
+              f"![tension at the end-effector]({FIGURES['tension_end']})\n",
+              f"![tension at the anchor]({FIGURES['tension_anchor']})\n", f"![stretched lengths]({FIGURES['length']})\n",
+              "Data: `workspace.csv` (one row per target), `workspace_boundary.csv`, `workspace.json` (settings, versions, timings).\n"]
+    return "\n".join(lines)
+
+
+def write_workspace_report(sc: Scenario, res: WorkspaceResult, out: Path) -> list[Path]:
+    files = write_workspace_files(sc, res, out)
+    files.append(write_text(Path(out) / "report.md", workspace_markdown(sc, res)))
+    return files

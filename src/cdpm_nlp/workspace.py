@@ -1,0 +1,394 @@
+"""Workspace reachability sweeps: per target the IK status, the required sag Lambda*, and the
+cables' aspect ratios, tensions and lengths at the scenario's Lambda_max; the exact boundary
+Lambda* = Lambda_max; the reachable area.
+
+The grid is cut into fixed chunks (one grid column each, solved bottom-up with continuation: each
+point starts from its converged neighbour, falling back to the DK warm start). Chunks do not depend
+on the number of workers, so ``jobs=1``, ``jobs=N`` and a Dask cluster give bit-identical results.
+"""
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import UsageError
+from .inverse import InverseSolver
+from .robot import InverseSettings, Scenario, WorkspaceGrid
+from .status import IKStatus
+
+STATUSES = ("reached", "unreachable", "failed")
+
+
+@dataclass(frozen=True)
+class SweepSettings:
+    """What a sweep solves: sag bound Lambda_max [-] and objective for the per-point cable data."""
+
+    lambda_max: float
+    objective: str
+    boundary_tol: float = 1e-9  # m, precision of the boundary points along grid lines
+
+
+@dataclass
+class PointData:
+    status: str
+    required_lambda: float  # nan when no Lambda_max reaches the target
+    lam: np.ndarray
+    tension_end: np.ndarray
+    tension_anchor: np.ndarray
+    L0: np.ndarray
+    length: np.ndarray
+    time: float
+    reason: str = ""
+
+
+@dataclass
+class WorkspaceResult:
+    """Arrays indexed [iy, ix] (and [iy, ix, cable]); NaN where a quantity does not exist."""
+
+    scenario: str
+    grid: WorkspaceGrid
+    settings: SweepSettings
+    n: int
+    status: np.ndarray  # (ny, nx) str
+    required_lambda: np.ndarray  # (ny, nx)
+    lam: np.ndarray  # (ny, nx, n)
+    tension_end: np.ndarray
+    tension_anchor: np.ndarray
+    L0: np.ndarray
+    length: np.ndarray
+    point_time: np.ndarray  # (ny, nx) s
+    boundary: list[tuple[float, float]] = field(default_factory=list)
+    boundary_segments: list[tuple[tuple[float, float], tuple[float, float]]] = field(default_factory=list)
+    area: float = 0.0
+    grid_area: float = 0.0
+    wall_time: float = 0.0
+    boundary_time: float = 0.0
+    jobs: int = 1
+    executor: str = "local"
+
+    @property
+    def counts(self) -> dict[str, int]:
+        return {s: int(np.sum(self.status == s)) for s in STATUSES}
+
+    @property
+    def points(self) -> int:
+        return int(self.status.size)
+
+    @property
+    def area_fraction(self) -> float:
+        return self.area / self.grid_area if self.grid_area > 0 else float("nan")
+
+    def summary_line(self) -> str:
+        c = self.counts
+        rate = self.points / self.wall_time if self.wall_time > 0 else float("nan")
+        return (f"{self.scenario} workspace {self.grid.nx}x{self.grid.ny} at Lambda_max = {self.settings.lambda_max:g}: "
+                f"{c['reached']} reached, {c['unreachable']} unreachable, {c['failed']} failed; "
+                f"reachable area {self.area:.4g} m^2 ({100 * self.area_fraction:.1f}% of the grid); "
+                f"{self.wall_time:.2f} s ({rate:.0f} points/s, {self.jobs} job{'s' if self.jobs != 1 else ''})")
+
+
+# ---------------------------------------------------------------------------------------------- points
+def _nan_point(n: int, status: str, req: float, t: float, reason: str = "") -> PointData:
+    nan = np.full(n, np.nan)
+    return PointData(status, req, nan, nan.copy(), nan.copy(), nan.copy(), nan.copy(), t, reason)
+
+
+def solve_point(solver: InverseSolver, target, s: SweepSettings, warm=None):
+    """One grid point: Lambda* from the 'max' objective without sag bound, then the requested
+    objective at Lambda_max. Returns (PointData, warm start for the neighbour or None)."""
+    t0 = time.perf_counter()
+    n = solver.robot.n
+    star = solver.solve(target, objective="max", lambda_max=math.inf, warm=warm, required=False)
+    if star.status is IKStatus.UNREACHABLE:
+        return _nan_point(n, "unreachable", np.nan, time.perf_counter() - t0, star.reason), None
+    if not star.reached:
+        return _nan_point(n, "failed", np.nan, time.perf_counter() - t0, star.reason), None
+    req = float(star.required_lambda)
+    if req > s.lambda_max * (1 + 1e-9):
+        return _nan_point(n, "unreachable", req, time.perf_counter() - t0, "needs a larger Lambda_max"), star.raw
+    if s.objective == "max":
+        res = star
+    else:
+        res = solver.solve(target, objective=s.objective, lambda_max=s.lambda_max, warm=star.raw, required=False)
+        if not res.reached:
+            return _nan_point(n, "failed", req, time.perf_counter() - t0, res.reason), star.raw
+    c = res.cables
+    pd = PointData("reached", req, np.array([x.aspect_ratio for x in c]), np.array([x.tension_end for x in c]),
+                   np.array([x.tension_anchor for x in c]), np.array([x.L0 for x in c]),
+                   np.array([x.length for x in c]), time.perf_counter() - t0)
+    return pd, star.raw
+
+
+def _solve_column(args) -> list[PointData]:
+    """A chunk: one grid column, bottom-up with continuation (worker entry point)."""
+    scenario, settings, x, ys = args
+    solver = _solver_for(scenario)
+    out, warm = [], None
+    for y in ys:
+        pd, nxt = solve_point(solver, (x, y), settings, warm)
+        out.append(pd)
+        warm = nxt if nxt is not None else None
+    return out
+
+
+_SOLVERS: dict[tuple, InverseSolver] = {}
+
+
+def _solver_for(scenario: Scenario) -> InverseSolver:
+    """One solver per robot and settings in each process (workers receive pickled copies)."""
+    key = (scenario.robot, scenario.inverse)
+    if key not in _SOLVERS:
+        _SOLVERS.clear()
+        _SOLVERS[key] = InverseSolver(scenario.robot, scenario.inverse)
+    return _SOLVERS[key]
+
+
+# ---------------------------------------------------------------------------------------------- executors
+class _Progress:
+    def __init__(self, total: int, enabled: bool) -> None:
+        self.total, self.done, self.t0 = total, 0, time.perf_counter()
+        self.enabled = enabled and sys.stderr.isatty()
+        self._last = 0.0
+
+    def update(self, k: int) -> None:
+        self.done += k
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        if now - self._last < 0.1 and self.done < self.total:
+            return
+        self._last = now
+        el = now - self.t0
+        rate = self.done / el if el > 0 else 0.0
+        eta = (self.total - self.done) / rate if rate > 0 else float("inf")
+        w = 30
+        fill = int(w * self.done / self.total) if self.total else w
+        sys.stderr.write(f"\r[{'#' * fill}{'.' * (w - fill)}] {self.done}/{self.total} points "
+                         f"{rate:6.0f} pts/s ETA {eta:5.1f} s")
+        if self.done >= self.total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
+def _map(fn, tasks, jobs: int, executor: str, scheduler: str | None, progress: _Progress, weight) -> list:
+    if executor == "dask":
+        try:
+            from distributed import Client, as_completed
+        except ImportError:
+            raise UsageError("--executor dask needs the optional extra: pip install 'cdpm_nlp[dask]'") from None
+        try:
+            client = Client(scheduler, timeout="20s") if isinstance(scheduler, str) else scheduler
+        except (OSError, TimeoutError) as exc:
+            raise UsageError(f"--scheduler: cannot connect to {scheduler!r}: {exc}") from None
+        try:
+            futures = client.map(fn, tasks, pure=False)
+            index = {f.key: i for i, f in enumerate(futures)}
+            out = [None] * len(tasks)
+            for fut in as_completed(futures):
+                out[index[fut.key]] = fut.result()
+                progress.update(weight(out[index[fut.key]]))
+            return out
+        finally:
+            if isinstance(scheduler, str):
+                client.close()
+    if jobs <= 1:
+        out = []
+        for t in tasks:
+            out.append(fn(t))
+            progress.update(weight(out[-1]))
+        return out
+    import concurrent.futures as cf
+    import multiprocessing as mp
+
+    ctx = mp.get_context("fork") if sys.platform.startswith("linux") else mp.get_context("spawn")
+    with cf.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+        futs = {pool.submit(fn, t): i for i, t in enumerate(tasks)}
+        out = [None] * len(tasks)
+        try:
+            for f in cf.as_completed(futs):
+                out[futs[f]] = f.result()
+                progress.update(weight(out[futs[f]]))
+        except BaseException:
+            for f in futs:
+                f.cancel()
+            raise
+        return out
+
+
+# ---------------------------------------------------------------------------------------------- boundary
+def _inside(status: str) -> bool:
+    return status == "reached"
+
+
+def _lam_star(solver: InverseSolver, target, warm=None) -> tuple[float, object]:
+    r = solver.solve(target, objective="max", lambda_max=math.inf, warm=warm, required=False)
+    if r.reached:
+        return float(r.required_lambda), r.raw
+    return (math.inf if r.status is IKStatus.UNREACHABLE else math.nan), None
+
+
+def _refine_edge(args) -> tuple[float, float] | None:
+    """Locate Lambda*(p) = Lambda_max on the segment p0-p1 (one end inside).
+
+    Root of g = 1/Lambda_max - 1/Lambda*, which stays finite where no Lambda reaches the target
+    (1/Lambda* = 0 there) and is smooth where Lambda* blows up; Illinois regula falsi, with
+    bisection steps whenever the secant leaves the bracket.
+    """
+    scenario, settings, p0, p1, f0, f1 = args
+    solver = _solver_for(scenario)
+    lm = settings.lambda_max
+    p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
+
+    def g(lam: float) -> float:
+        return 1.0 / lm - (0.0 if math.isinf(lam) else 1.0 / lam)
+
+    a, b, ga, gb = 0.0, 1.0, g(f0), g(f1)
+    L = float(np.hypot(*(p1 - p0)))
+    side, warm = 0, None
+    for _ in range(80):
+        if (b - a) * L <= settings.boundary_tol:
+            break
+        s = b - gb * (b - a) / (gb - ga) if gb != ga else 0.5 * (a + b)
+        if not (a < s < b):
+            s = 0.5 * (a + b)
+        lam, warm_new = _lam_star(solver, p0 + s * (p1 - p0), warm)
+        if math.isnan(lam):
+            return None
+        warm = warm_new if warm_new is not None else warm
+        gs = g(lam)
+        if gs == 0.0:
+            a = b = s
+            break
+        if (gs > 0) == (ga > 0):
+            a, ga = s, gs
+            if side == -1:
+                gb *= 0.5
+            side = -1
+        else:
+            b, gb = s, gs
+            if side == 1:
+                ga *= 0.5
+            side = 1
+    q = p0 + 0.5 * (a + b) * (p1 - p0)
+    return float(q[0]), float(q[1])
+
+
+def _cell_area(corners, inside, cross) -> float:
+    """Inside area of a grid cell: corners CCW, inside flags, crossing points on edges (k -> k+1)."""
+    poly = []
+    for k in range(4):
+        if inside[k]:
+            poly.append(corners[k])
+        c = cross.get(k)
+        if c is not None:
+            poly.append(c)
+    if len(poly) < 3:
+        return 0.0
+    x, y = np.array(poly).T
+    return 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+
+
+# ---------------------------------------------------------------------------------------------- sweep
+def sweep(scenario: Scenario, grid: WorkspaceGrid | None = None, *, lambda_max: float | None = None,
+          objective: str | None = None, jobs: int | None = None, executor: str = "local",
+          scheduler=None, progress: bool = False, boundary: bool = True) -> WorkspaceResult:
+    """Solve every grid target; ``jobs`` local processes (default: all cores) or a Dask scheduler
+    (address or distributed.Client) with ``executor='dask'``."""
+    grid = grid or scenario.workspace
+    if grid is None:
+        raise UsageError("no workspace grid: the scenario has no workspace block and none was given")
+    inv = scenario.inverse
+    lm = inv.lambda_max if lambda_max is None else float(lambda_max)
+    obj = inv.objective if objective is None else objective
+    InverseSettings(lambda_max=lm, objective=obj)  # validates
+    if executor not in ("local", "dask"):
+        raise UsageError(f"executor: must be 'local' or 'dask', got {executor!r}")
+    jobs = (os.cpu_count() or 1) if jobs is None else int(jobs)
+    if jobs < 1:
+        raise UsageError(f"jobs: must be >= 1, got {jobs}")
+    settings = SweepSettings(lm, obj)
+    xs, ys = grid.xs, grid.ys
+    n = scenario.robot.n
+    t0 = time.perf_counter()
+    bar = _Progress(xs.size * ys.size, progress)
+    tasks = [(scenario, settings, float(x), [float(y) for y in ys]) for x in xs]
+    cols = _map(_solve_column, tasks, jobs, executor, scheduler, bar, len)
+    ny, nx = ys.size, xs.size
+    status = np.empty((ny, nx), dtype=object)
+    req = np.full((ny, nx), np.nan)
+    arr = {k: np.full((ny, nx, n), np.nan) for k in ("lam", "tension_end", "tension_anchor", "L0", "length")}
+    pt = np.zeros((ny, nx))
+    for ix, col in enumerate(cols):
+        for iy, pd in enumerate(col):
+            status[iy, ix] = pd.status
+            req[iy, ix] = pd.required_lambda
+            pt[iy, ix] = pd.time
+            for k in arr:
+                arr[k][iy, ix] = getattr(pd, k)
+    status = status.astype(str)
+    res = WorkspaceResult(scenario.name, grid, settings, n, status, req, point_time=pt, jobs=jobs,
+                          executor=executor, **arr)
+    res.grid_area = float((grid.x1 - grid.x0) * (grid.y1 - grid.y0))
+    res.wall_time = time.perf_counter() - t0
+    if boundary and nx > 1 and ny > 1:
+        tb = time.perf_counter()
+        _boundary(res, scenario, settings, jobs, executor, scheduler)
+        res.boundary_time = time.perf_counter() - tb
+        res.wall_time = time.perf_counter() - t0
+    return res
+
+
+def _boundary(res: WorkspaceResult, scenario, settings, jobs, executor, scheduler) -> None:
+    xs, ys = res.grid.xs, res.grid.ys
+    st, lam = res.status, res.required_lambda
+    if np.any(st == "failed"):
+        failed = st == "failed"
+    else:
+        failed = np.zeros(st.shape, bool)
+
+    def fval(iy, ix):
+        return lam[iy, ix] if np.isfinite(lam[iy, ix]) else math.inf
+
+    edges, keys = [], []
+    ny, nx = st.shape
+    for iy in range(ny):
+        for ix in range(nx):
+            for dy, dx in ((0, 1), (1, 0)):
+                jy, jx = iy + dy, ix + dx
+                if jy >= ny or jx >= nx or failed[iy, ix] or failed[jy, jx]:
+                    continue
+                if _inside(st[iy, ix]) != _inside(st[jy, jx]):
+                    edges.append((scenario, settings, (xs[ix], ys[iy]), (xs[jx], ys[jy]), fval(iy, ix), fval(jy, jx)))
+                    keys.append(((iy, ix), (jy, jx)))
+    pts = _map(_refine_edge, edges, jobs, executor, scheduler, _Progress(len(edges), False), lambda _: 1)
+    cross = {k: p for k, p in zip(keys, pts) if p is not None}
+    res.boundary = [p for p in pts if p is not None]
+    area = 0.0
+    for iy in range(ny - 1):
+        for ix in range(nx - 1):
+            idx = [(iy, ix), (iy, ix + 1), (iy + 1, ix + 1), (iy + 1, ix)]  # CCW in (x, y)
+            corners = [(xs[j], ys[i]) for i, j in idx]
+            inside = [_inside(st[i, j]) for i, j in idx]
+            if not any(inside):
+                continue
+            cr = {}
+            for k in range(4):
+                a, b = idx[k], idx[(k + 1) % 4]
+                c = cross.get((a, b)) or cross.get((b, a))
+                if c is not None:
+                    cr[k] = c
+                elif inside[k] != inside[(k + 1) % 4]:  # unrefined edge: midpoint
+                    cr[k] = tuple(0.5 * (np.array(corners[k]) + np.array(corners[(k + 1) % 4])))
+            area += _cell_area(corners, inside, cr)
+            ks = sorted(cr)
+            if len(ks) == 2:
+                res.boundary_segments.append((cr[ks[0]], cr[ks[1]]))
+            elif len(ks) == 4:  # saddle cell: pair the crossings around the inside corners
+                pairs = ((0, 1), (2, 3)) if inside[1] else ((1, 2), (3, 0))
+                res.boundary_segments += [(cr[i], cr[j]) for i, j in pairs]
+    res.area = area
