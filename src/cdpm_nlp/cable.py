@@ -45,7 +45,10 @@ def _parts(H, V, L0, w):
     b = w * L0 - V
     Na = ca.sqrt(H**2 + a**2)
     Nb = ca.sqrt(H**2 + b**2)
-    Q = H**2 + a * b + Na * Nb
+    # Q = H^2 + a b + Na Nb; when a b < 0 (lowest point inside the span) the last two terms cancel,
+    # so use a b + Na Nb = H^2 (H^2 + a^2 + b^2) / (Na Nb - a b) there.
+    ab = a * b
+    Q = H**2 + ca.if_else(ab < 0, H**2 * (H**2 + a**2 + b**2) / ca.fmax(Na * Nb - ab, 1e-300), ab + Na * Nb)
     # Q = 0 only for H = 0 with a zero of tension inside the span (a folded vertical cable); there
     # every term that divides by Q carries a factor H (or H^2) and is 0.
     Q = ca.if_else(Q > 0, Q, 1.0)

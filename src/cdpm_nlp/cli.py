@@ -285,7 +285,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
         return COMMANDS[args.command](args)
     except CdpmError as exc:
-        print(f"cdpm-nlp: error: {exc}", file=sys.stderr)
+        msg = " ".join(str(exc).split())  # one line, whatever the message holds
+        print(f"cdpm-nlp: error: {msg}", file=sys.stderr)
         return EXIT_FAILED if type(exc).__name__ == "OutputError" else EXIT_INPUT
     except KeyboardInterrupt:
         print("cdpm-nlp: interrupted; files already written are complete, nothing was half-written",

@@ -173,7 +173,19 @@ class DirectSolver:
         if not np.all(np.isfinite(L0)) or np.any(L0 <= 0):
             raise UsageError("lengths: every unstretched length must be a finite number > 0")
         Lr, Fr = self._scales(L0)
-        H0, V0 = guess if guess is not None else self.initial_guess(L0, trial)
+        if guess is not None:
+            try:
+                H0, V0 = (np.asarray(v, dtype=float).reshape(r.n) for v in guess)
+            except (TypeError, ValueError):
+                raise UsageError(f"guess: expected (H, V) with {r.n} values each") from None
+            if not (np.all(np.isfinite(H0)) and np.all(np.isfinite(V0))):
+                raise UsageError("guess: H and V must be finite")
+            # move the guess onto the equilibrium constraints (sum H = 0, sum V = weight carried)
+            Wt = r.weight + float(np.sum(r.weight_per_length * L0))
+            H0 = H0 - H0.mean()
+            V0 = V0 + (Wt - V0.sum()) / r.n
+        else:
+            H0, V0 = self.initial_guess(L0, trial)
         args = (L0 / Lr, r.weight_per_length * Lr / Fr, r.EA / Fr, r.anchors / Lr)
         u, iters, ok = self._newton(np.concatenate([H0, V0]) / Fr, args)
         method = "newton"

@@ -25,7 +25,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from . import cable
+from . import cable, newton
 from .direct import CableState, DirectSolver, chords
 from .errors import UsageError
 from .robot import OBJECTIVES, InverseSettings, Robot
@@ -55,6 +55,7 @@ def _ipopt_options(max_iter: int = 300) -> dict:
 class _Nlp:
     solver: ca.Function
     g_jac: ca.Function  # all constraints and their Jacobian, for the final polish
+    kkt: ca.Function  # gradient, constraints, Jacobian, Hessian of the Lagrangian: the Newton fast path
     n: int
     objective: str
 
@@ -102,7 +103,32 @@ def build_nlp(n: int, objective: str) -> _Nlp:
                        _ipopt_options())
     G = ca.vertcat(*g)
     g_jac = ca.Function(f"ik_g_{n}_{objective}", [X, p], [G, ca.jacobian(G, X)])
-    return _Nlp(solver, g_jac, n, objective)
+    kkt = newton.kkt_function(f"ik_kkt_{objective}_{n}", X, p, f, G)
+    return _Nlp(solver, g_jac, kkt, n, objective)
+
+
+@dataclass(frozen=True)
+class WarmStart:
+    """A converged neighbour: its (H, V, L0) [N, N, m], and for the Newton fast path its scaled
+    multipliers and active set, valid for the same objective, prescribed cables and sag bound."""
+
+    raw: tuple[np.ndarray, np.ndarray, np.ndarray]
+    objective: str
+    fixed: tuple[tuple[int, float], ...]
+    lambda_max: float
+    lam_g: np.ndarray
+    active: newton.ActiveSet
+
+
+@dataclass
+class _Sol:
+    status: SolverStatus
+    raw: tuple[np.ndarray, np.ndarray, np.ndarray]
+    prob: dict
+    iterations: int
+    x: np.ndarray
+    lam_g: np.ndarray
+    method: str
 
 
 @dataclass(frozen=True)
@@ -132,6 +158,8 @@ class InverseResult:
     fixed: tuple[tuple[int, float], ...] = ()
     raw: tuple[np.ndarray, np.ndarray, np.ndarray] | None = field(default=None, repr=False)
     robot: Robot | None = field(default=None, repr=False)
+    method: str = ""
+    warm: WarmStart | None = field(default=None, repr=False)
 
     @property
     def reached(self) -> bool:
@@ -162,6 +190,7 @@ class InverseResult:
             "active_bounds": list(self.active),
             "reason": self.reason,
             "solver_status": None if self.solver_status is None else self.solver_status.value,
+            "method": self.method,
             "iterations": self.iterations,
             "solve_time": self.solve_time,
         }
@@ -274,28 +303,47 @@ class InverseSolver:
         return H, V, L0
 
     # ------------------------------------------------------------------ one NLP solve
-    def _solve_nlp(self, target, objective, lambda_max, fixed, start):
+    def _solve_nlp(self, target, objective, lambda_max, fixed, start) -> _Sol:
+        """One solve: the active-set Newton fast path when ``start`` is a compatible WarmStart,
+        else (or when it is not accepted) IPOPT."""
         nlp = self._nlp[objective]
         prob = self._problem(target, lambda_max, objective, fixed)
-        x0 = self._x0(prob, objective, *start)
+        raw0 = start.raw if isinstance(start, WarmStart) else start
+        x0 = self._x0(prob, objective, *raw0)
+        n = self.robot.n
+        if (isinstance(start, WarmStart) and start.objective == objective and start.fixed == fixed
+                and start.lambda_max == lambda_max):
+            r = newton.solve(nlp.kkt, prob["p"], x0, start.lam_g, prob["lbx"], prob["ubx"], prob["lbg"],
+                             prob["ubg"], start.active)
+            if r.ok:
+                return self._finish(SolverStatus.CONVERGED, prob, r.x, r.lam_g, r.iterations, "newton")
         args = dict(p=prob["p"], lbx=prob["lbx"], ubx=prob["ubx"], lbg=prob["lbg"], ubg=prob["ubg"])
         sol = nlp.solver(x0=x0, **args)
         stats = nlp.solver.stats()
         status = from_ipopt(stats.get("return_status", ""))
+        iters = int(stats.get("iter_count", 0))
         x = np.asarray(sol["x"]).ravel()
         if status is SolverStatus.ACCEPTABLE and np.all(np.isfinite(x)):
             # "acceptable" is not success: restart once from there with the multipliers
             sol = nlp.solver(x0=x, lam_g0=sol["lam_g"], lam_x0=sol["lam_x"], **args)
-            it0 = int(stats.get("iter_count", 0))
-            stats = dict(nlp.solver.stats())
-            stats["iter_count"] = it0 + int(stats.get("iter_count", 0))
+            stats = nlp.solver.stats()
+            iters += int(stats.get("iter_count", 0))
             status = from_ipopt(stats.get("return_status", ""))
             x = np.asarray(sol["x"]).ravel()
         if status is SolverStatus.CONVERGED:
             x = self._polish(nlp, prob, x)
+        return self._finish(status, prob, x, np.asarray(sol["lam_g"]).ravel(), iters, "ipopt")
+
+    def _finish(self, status, prob, x, lam_g, iters, method) -> _Sol:
         n = self.robot.n
-        H, V, L0 = x[:n] * prob["Fr"], x[n:2 * n] * prob["Fr"], x[2 * n:3 * n] * prob["Lr"]
-        return status, (H, V, L0), prob, int(stats.get("iter_count", 0))
+        raw = (x[:n] * prob["Fr"], x[n:2 * n] * prob["Fr"], x[2 * n:3 * n] * prob["Lr"])
+        return _Sol(status, raw, prob, iters, x, lam_g, method)
+
+    def _warm_of(self, sol: _Sol, objective, fixed, lambda_max) -> WarmStart:
+        g = np.asarray(self._nlp[objective].g_jac(sol.x, sol.prob["p"])[0]).ravel()
+        pr = sol.prob
+        act = newton.identify(sol.x, g, pr["lbx"], pr["ubx"], pr["lbg"], pr["ubg"])
+        return WarmStart(sol.raw, objective, fixed, lambda_max, sol.lam_g, act)
 
     def _polish(self, nlp: _Nlp, prob: dict, x: np.ndarray) -> np.ndarray:
         """Minimum-norm Newton corrections onto the equality constraints and the active inequality
@@ -364,8 +412,9 @@ class InverseSolver:
         """Sag-bounded IK at ``target`` [m].
 
         lambda_max, objective, fixed default to the settings; fixed is a sequence of
-        (cable index from 0, Lambda). warm: (H, V, L0) of a nearby solution to start from (else the
-        DK solution at lambda0). required: also compute the smallest Lambda_max that reaches the
+        (cable index from 0, Lambda). warm: a nearby solution to start from, either (H, V, L0) or
+        the ``warm`` of a previous result (enables the active-set Newton fast path); else the DK
+        solution at lambda0. required: also compute the smallest Lambda_max that reaches the
         target when it is reached with objective 'sum' (one more solve).
         """
         t0 = time.perf_counter()
@@ -400,26 +449,27 @@ class InverseSolver:
         starts.append(None)  # the DK warm start, computed only when needed
         iters = 0
         best = None
+        last_status = None
         for start in starts:
             if start is None:
                 start = self.warm_start(target)
-            status, raw, prob, it = self._solve_nlp(target, obj, lm, fx, start)
-            iters += it
-            ver, ok, active = self._check(target, raw, prob)
-            if status is SolverStatus.CONVERGED and ok:
-                best = (status, raw, prob, ver, active)
+            sol = self._solve_nlp(target, obj, lm, fx, start)
+            iters += sol.iterations
+            ver, ok, active = self._check(target, sol.raw, sol.prob)
+            if sol.status is SolverStatus.CONVERGED and ok:
+                best = (sol, ver, active)
                 break
-            last_status = status
+            last_status = sol.status
         if best is not None:
-            status, raw, prob, ver, active = best
+            sol, ver, active = best
             req = None
             if obj == "max" and not fx:
-                req = float(np.max(raw[2] / prob["l"]))
+                req = float(np.max(sol.raw[2] / sol.prob["l"]))
             elif required:
-                rq = self._required(target, fx, raw)
+                rq = self._required(target, fx, sol.raw)
                 iters += rq[1]
                 req = rq[0]
-            return self._reached(raw, prob, ver, active, status, iters, req, t0, base)
+            return self._reached(sol, ver, active, iters, req, t0, base)
 
         # Not reached within the bound: find the smallest Lambda_max that reaches it.
         req, it, rq_status, rq_raw = self._required(target, fx, None, want_raw=True)
@@ -430,12 +480,12 @@ class InverseSolver:
                                  reason=f"needs Lambda_max >= {req:.6g}", **base)
         if req is not None:
             # Feasible after all: restart the requested problem from the min-max solution.
-            status, raw, prob, it = self._solve_nlp(target, obj, lm, fx, rq_raw)
-            iters += it
-            ver, ok, active = self._check(target, raw, prob)
-            if status is SolverStatus.CONVERGED and ok:
-                return self._reached(raw, prob, ver, active, status, iters, req, t0, base)
-            last_status = status
+            sol = self._solve_nlp(target, obj, lm, fx, rq_raw)
+            iters += sol.iterations
+            ver, ok, active = self._check(target, sol.raw, sol.prob)
+            if sol.status is SolverStatus.CONVERGED and ok:
+                return self._reached(sol, ver, active, iters, req, t0, base)
+            last_status = sol.status
         elif rq_status is SolverStatus.INFEASIBLE:
             return InverseResult(IKStatus.UNREACHABLE, required_lambda=None, solver_status=rq_status,
                                  iterations=iters, solve_time=time.perf_counter() - t0,
@@ -451,28 +501,30 @@ class InverseSolver:
         starts += [self.warm_start(target, lam0) for lam0 in (self.settings.lambda0,) + RESTART_LAMBDA0]
         iters, statuses = 0, []
         for st in starts:
-            status, raw, prob, it = self._solve_nlp(target, "max", math.inf, fx, st)
-            iters += it
-            statuses.append(status)
-            ver, ok, _ = self._check(target, raw, prob)
-            if status is SolverStatus.CONVERGED and ok:
-                req = float(np.max(raw[2] / prob["l"]))
-                return (req, iters, status, raw) if want_raw else (req, iters)
+            sol = self._solve_nlp(target, "max", math.inf, fx, st)
+            iters += sol.iterations
+            statuses.append(sol.status)
+            ver, ok, _ = self._check(target, sol.raw, sol.prob)
+            if sol.status is SolverStatus.CONVERGED and ok:
+                req = float(np.max(sol.raw[2] / sol.prob["l"]))
+                return (req, iters, sol.status, sol.raw) if want_raw else (req, iters)
         agg = SolverStatus.INFEASIBLE if all(s is SolverStatus.INFEASIBLE for s in statuses) else statuses[-1]
         return (None, iters, agg, None) if want_raw else (None, iters)
 
-    def _reached(self, raw, prob, ver, active, status, iters, req, t0, base) -> InverseResult:
-        H, V, L0 = raw
+    def _reached(self, sol: _Sol, ver, active, iters, req, t0, base) -> InverseResult:
+        H, V, L0 = sol.raw
         d = self.direct.evaluate(H, V, L0)
-        l = prob["l"]
+        l = sol.prob["l"]
         cables = tuple(
             CableState(c.H, c.V, c.L0, c.length, c.tension_end, c.tension_anchor, float(c.L0 / l[i]))
             for i, c in enumerate(d.cables)
         )
+        warm = self._warm_of(sol, base["objective"], base["fixed"], base["lambda_max"])
         return InverseResult(IKStatus.REACHED, cables=cables, position=np.asarray(base["target"], dtype=float),
                              required_lambda=req, verification=ver, stable=bool(np.all(d.stiffness_eigenvalues > 0)),
-                             stiffness_eigenvalues=d.stiffness_eigenvalues, active=active, solver_status=status,
-                             iterations=iters, solve_time=time.perf_counter() - t0, raw=(H, V, L0), **base)
+                             stiffness_eigenvalues=d.stiffness_eigenvalues, active=active, solver_status=sol.status,
+                             iterations=iters, solve_time=time.perf_counter() - t0, raw=(H, V, L0),
+                             method=sol.method, warm=warm, **base)
 
 
 def solve_inverse(robot: Robot, target, settings: InverseSettings | None = None, **kw) -> InverseResult:

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from pathlib import Path
 from typing import Any
 
@@ -20,7 +21,8 @@ INVERSE_KEYS = {"lambda_max", "lambda0", "objective", "max_strain", "min_tension
 
 
 class _StrictLoader(yaml.SafeLoader):
-    """Safe YAML without aliases (no alias bombs) and without duplicated keys."""
+    """Safe YAML without aliases (no alias bombs) and without duplicated keys; floats as in YAML 1.2
+    (``1e5`` is a number, not the string YAML 1.1 makes of it)."""
 
     def compose_node(self, parent, index):  # type: ignore[override]
         if self.check_event(yaml.AliasEvent):
@@ -37,15 +39,31 @@ class _StrictLoader(yaml.SafeLoader):
             except TypeError:
                 raise ScenarioError("", f"unhashable mapping key (line {key_node.start_mark.line + 1})") from None
             if dup:
-                raise ScenarioError(str(key), f"duplicated key (line {key_node.start_mark.line + 1})")
+                raise ScenarioError(_key(key), f"duplicated key (line {key_node.start_mark.line + 1})")
             seen.add(key)
         return super().construct_mapping(node, deep=deep)
+
+
+_StrictLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+    list("-+0123456789"),
+)
+
+
+def _key(k: Any) -> str:
+    """A key as it may appear in a one-line message."""
+    text = str(k)
+    return text if text.isprintable() and len(text) <= 80 else repr(text[:80])
 
 
 def _num(value: Any, field: str, *, positive=False, nonneg=False, allow_inf=False) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ScenarioError(field, f"must be a number, got {_typename(value)}")
-    v = float(value)
+    try:
+        v = float(value)
+    except OverflowError:
+        raise ScenarioError(field, "number too large") from None
     if math.isnan(v) or (math.isinf(v) and not allow_inf):
         raise ScenarioError(field, f"must be finite, got {v}")
     if positive and v <= 0:
@@ -64,9 +82,9 @@ def _mapping(value: Any, field: str, allowed: set[str]) -> dict:
         raise ScenarioError(field, f"must be a mapping, got {_typename(value)}")
     for k in value:
         if not isinstance(k, str):
-            raise ScenarioError(field, f"keys must be strings, got {k!r}")
+            raise ScenarioError(field, f"keys must be strings, got {_key(k)}")
         if k not in allowed:
-            raise ScenarioError(f"{field}.{k}" if field else k, f"unknown key (allowed: {', '.join(sorted(allowed))})")
+            raise ScenarioError(f"{field}.{_key(k)}" if field else _key(k), f"unknown key (allowed: {', '.join(sorted(allowed))})")
     return value
 
 

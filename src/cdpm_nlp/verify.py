@@ -29,7 +29,9 @@ def cable_ends(robot: Robot, H, V, L0) -> np.ndarray:
     w, EA = robot.weight_per_length, robot.EA
     a, b = -V, w * L0 - V
     Na, Nb = np.hypot(H, a), np.hypot(H, b)
-    Q = H * H + a * b + Na * Nb
+    ab = a * b
+    with np.errstate(divide="ignore", invalid="ignore"):
+        Q = H * H + np.where(ab < 0, H * H * (H * H + a * a + b * b) / np.maximum(Na * Nb - ab, 1e-300), ab + Na * Nb)
     Q = np.where(Q > 0, Q, 1.0)  # Q = 0 only with H = 0, where the terms over Q vanish
     with np.errstate(divide="ignore", invalid="ignore"):
         z = w * L0 * (Na + Nb) / Q

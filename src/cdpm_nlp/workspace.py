@@ -98,41 +98,44 @@ def _nan_point(n: int, status: str, req: float, t: float, reason: str = "") -> P
     return PointData(status, req, nan, nan.copy(), nan.copy(), nan.copy(), nan.copy(), t, reason)
 
 
-def solve_point(solver: InverseSolver, target, s: SweepSettings, warm=None):
+def solve_point(solver: InverseSolver, target, s: SweepSettings, warm=(None, None)):
     """One grid point: Lambda* from the 'max' objective without sag bound, then the requested
-    objective at Lambda_max. Returns (PointData, warm start for the neighbour or None)."""
+    objective at Lambda_max. ``warm`` holds the neighbour's two solutions (max, objective);
+    returns (PointData, warm starts for the next point)."""
     t0 = time.perf_counter()
     n = solver.robot.n
-    star = solver.solve(target, objective="max", lambda_max=math.inf, warm=warm, required=False)
+    w_star, w_obj = warm
+    star = solver.solve(target, objective="max", lambda_max=math.inf, warm=w_star, required=False)
     if star.status is IKStatus.UNREACHABLE:
-        return _nan_point(n, "unreachable", np.nan, time.perf_counter() - t0, star.reason), None
+        return _nan_point(n, "unreachable", np.nan, time.perf_counter() - t0, star.reason), (None, None)
     if not star.reached:
-        return _nan_point(n, "failed", np.nan, time.perf_counter() - t0, star.reason), None
+        return _nan_point(n, "failed", np.nan, time.perf_counter() - t0, star.reason), (None, None)
     req = float(star.required_lambda)
     if req > s.lambda_max * (1 + 1e-9):
-        return _nan_point(n, "unreachable", req, time.perf_counter() - t0, "needs a larger Lambda_max"), star.raw
+        return (_nan_point(n, "unreachable", req, time.perf_counter() - t0, "needs a larger Lambda_max"),
+                (star.warm, None))
     if s.objective == "max":
         res = star
     else:
-        res = solver.solve(target, objective=s.objective, lambda_max=s.lambda_max, warm=star.raw, required=False)
+        res = solver.solve(target, objective=s.objective, lambda_max=s.lambda_max,
+                           warm=w_obj if w_obj is not None else star.raw, required=False)
         if not res.reached:
-            return _nan_point(n, "failed", req, time.perf_counter() - t0, res.reason), star.raw
+            return _nan_point(n, "failed", req, time.perf_counter() - t0, res.reason), (star.warm, None)
     c = res.cables
     pd = PointData("reached", req, np.array([x.aspect_ratio for x in c]), np.array([x.tension_end for x in c]),
                    np.array([x.tension_anchor for x in c]), np.array([x.L0 for x in c]),
                    np.array([x.length for x in c]), time.perf_counter() - t0)
-    return pd, star.raw
+    return pd, (star.warm, res.warm)
 
 
 def _solve_column(args) -> list[PointData]:
     """A chunk: one grid column, bottom-up with continuation (worker entry point)."""
     scenario, settings, x, ys = args
     solver = _solver_for(scenario)
-    out, warm = [], None
+    out, warm = [], (None, None)
     for y in ys:
-        pd, nxt = solve_point(solver, (x, y), settings, warm)
+        pd, warm = solve_point(solver, (x, y), settings, warm)
         out.append(pd)
-        warm = nxt if nxt is not None else None
     return out
 
 
@@ -228,7 +231,7 @@ def _inside(status: str) -> bool:
 def _lam_star(solver: InverseSolver, target, warm=None) -> tuple[float, object]:
     r = solver.solve(target, objective="max", lambda_max=math.inf, warm=warm, required=False)
     if r.reached:
-        return float(r.required_lambda), r.raw
+        return float(r.required_lambda), r.warm
     return (math.inf if r.status is IKStatus.UNREACHABLE else math.nan), None
 
 

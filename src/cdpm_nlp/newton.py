@@ -1,0 +1,128 @@
+"""Active-set Newton method for a CasADi NLP: the fast path for warm-started solves.
+
+Given an active set guessed from a neighbouring solution, the KKT conditions
+
+    grad f + J_E^T lam_E = 0 (free variables),   g_E(x) = b_E
+
+are solved by Newton's method (exact Hessian of the Lagrangian). The answer is accepted only when
+it is a verified strict local minimum of the full NLP: every inactive constraint and bound holds,
+every active multiplier has the sign of its bound, and the reduced Hessian is positive definite.
+Otherwise the caller falls back to IPOPT. Multiplier signs follow CasADi: lam > 0 at an upper
+bound, lam < 0 at a lower bound, and grad f + J^T lam_g + lam_x = 0.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+
+@dataclass(frozen=True)
+class ActiveSet:
+    """Which bounds hold with equality: variables at lower/upper bound, constraint rows at lower/upper."""
+
+    x_lo: np.ndarray
+    x_hi: np.ndarray
+    g_lo: np.ndarray
+    g_hi: np.ndarray
+
+
+def identify(x, g, lbx, ubx, lbg, ubg, tol: float = 1e-7) -> ActiveSet:
+    """Active set of a solution: bounds met within ``tol`` (relative, floor 1)."""
+    def at(v, b):
+        return np.isfinite(b) & (np.abs(v - b) <= tol * np.maximum(1.0, np.abs(b)))
+
+    return ActiveSet(at(x, lbx), at(x, ubx), at(g, lbg), at(g, ubg))
+
+
+@dataclass
+class NewtonResult:
+    x: np.ndarray
+    lam_g: np.ndarray
+    lam_x: np.ndarray
+    ok: bool
+    iterations: int
+    reason: str = ""
+
+
+def kkt_function(name: str, X: ca.SX, p: ca.SX, f: ca.SX, G: ca.SX) -> ca.Function:
+    """(x, p, lam_g) -> (grad f, g, jac g, Hessian of f + lam_g' g), built once per NLP."""
+    lam = ca.SX.sym("lam_g", G.shape[0])
+    hess, _ = ca.hessian(f + ca.dot(lam, G), X)
+    return ca.Function(name, [X, p, lam], [ca.gradient(f, X), G, ca.jacobian(G, X), hess])
+
+
+def solve(kkt: ca.Function, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet,
+          max_iter: int = 15, tol: float = 1e-12) -> NewtonResult:
+    """Newton on the KKT system with the active set ``act``; see the module docstring."""
+    x = np.array(x0, dtype=float)
+    lam = np.array(lam_g0, dtype=float)
+    fixed = act.x_lo | act.x_hi | (lbx == ubx)
+    x[act.x_lo] = lbx[act.x_lo]
+    x[act.x_hi & ~act.x_lo] = ubx[act.x_hi & ~act.x_lo]
+    free = ~fixed
+    eq = (lbg == ubg) | act.g_lo | act.g_hi
+    b = np.where(act.g_hi & ~act.g_lo, ubg, lbg)[eq]
+    lam[~eq] = 0.0
+    nf, ne = int(free.sum()), int(eq.sum())
+    if ne > nf:
+        return NewtonResult(x, lam, np.zeros_like(x), False, 0, "more active constraints than free variables")
+    K = np.zeros((nf + ne, nf + ne))
+    it = 0
+    for it in range(1, max_iter + 1):
+        gf, G, J, HL = (np.asarray(v, dtype=float) for v in kkt(x, p, lam))
+        gf, G = gf.ravel(), G.ravel()
+        JE = J[eq][:, free]
+        rp = G[eq] - b
+        rd = gf[free] + JE.T @ lam[eq]
+        if not (np.all(np.isfinite(rp)) and np.all(np.isfinite(rd)) and np.all(np.isfinite(HL))):
+            return NewtonResult(x, lam, np.zeros_like(x), False, it, "non-finite KKT residual")
+        if it > 1 and np.max(np.abs(rp), initial=0) <= 1e-14 and np.max(np.abs(rd), initial=0) <= tol:
+            break
+        K[:nf, :nf] = HL[np.ix_(free, free)]
+        K[:nf, nf:] = JE.T
+        K[nf:, :nf] = JE
+        K[nf:, nf:] = 0.0
+        try:
+            sol = np.linalg.solve(K, -np.concatenate([gf[free], rp]))
+        except np.linalg.LinAlgError:
+            return NewtonResult(x, lam, np.zeros_like(x), False, it, "singular KKT matrix")
+        dx = sol[:nf]
+        if not np.all(np.isfinite(sol)) or np.max(np.abs(dx)) > 0.5 * max(1.0, np.max(np.abs(x))):
+            return NewtonResult(x, lam, np.zeros_like(x), False, it, "step outside the Newton region")
+        x[free] += dx
+        lam[eq] = sol[nf:]
+    else:
+        return NewtonResult(x, lam, np.zeros_like(x), False, it, "no quadratic convergence")
+    # first-order conditions of the full problem
+    lam_x = -(gf + J.T @ lam)
+    lam_x[free] = 0.0
+    sl = 1e-10
+    ineq = ~((lbg == ubg))
+    if np.any(G < lbg - sl * np.maximum(1, np.abs(lbg))) or np.any(G > ubg + sl * np.maximum(1, np.abs(ubg))):
+        return NewtonResult(x, lam, lam_x, False, it, "an inactive constraint is violated")
+    if np.any(x < lbx - sl * np.maximum(1, np.abs(lbx))) or np.any(x > ubx + sl * np.maximum(1, np.abs(ubx))):
+        return NewtonResult(x, lam, lam_x, False, it, "a bound is violated")
+    mtol = 1e-10 * max(1.0, float(np.max(np.abs(lam), initial=0)))
+    lo_only = ineq & act.g_lo & ~act.g_hi
+    hi_only = ineq & act.g_hi & ~act.g_lo
+    if np.any(lam[lo_only] > mtol) or np.any(lam[hi_only] < -mtol):
+        return NewtonResult(x, lam, lam_x, False, it, "a constraint multiplier has the wrong sign")
+    bx = lbx != ubx
+    if np.any(lam_x[act.x_lo & ~act.x_hi & bx] > mtol) or np.any(lam_x[act.x_hi & ~act.x_lo & bx] < -mtol):
+        return NewtonResult(x, lam, lam_x, False, it, "a bound multiplier has the wrong sign")
+    # second-order condition: Hessian of the Lagrangian positive definite on the null space of J_E
+    if nf > ne:
+        HF = HL[np.ix_(free, free)]
+        if ne:
+            _, s, vt = np.linalg.svd(JE)
+            rank = int(np.sum(s > 1e-12 * max(1.0, s[0])))
+            Z = vt[rank:].T
+        else:
+            Z = np.eye(nf)
+        if Z.shape[1]:
+            ev = np.linalg.eigvalsh(Z.T @ HF @ Z)
+            if ev[0] <= 1e-12 * max(1.0, abs(ev[-1])):
+                return NewtonResult(x, lam, lam_x, False, it, "reduced Hessian not positive definite")
+    return NewtonResult(x, lam, lam_x, True, it)

@@ -1,0 +1,94 @@
+"""Workspace sweeps: definite answers on a coarse grid, exact boundary facts, jobs-invariance, Dask."""
+import math
+
+import numpy as np
+import pytest
+
+from cdpm_nlp import WorkspaceGrid
+from cdpm_nlp.report import workspace_csv, write_workspace_report
+from cdpm_nlp.verify import cable_ends
+from cdpm_nlp.workspace import sweep
+
+
+@pytest.fixture(scope="module")
+def coarse_grid():
+    # includes x = 0, 0.5 (CSB anchor 2), 1.0 (CSA anchor 2), 1.25 (CSB anchor 3), 2.0: vertical cables
+    return WorkspaceGrid(0.0, 2.0, 9, -2.2, -0.2, 6)
+
+
+@pytest.mark.parametrize("name", ["csa", "csb"])
+def test_coarse_grid_definite_answers(name, coarse_grid, request):
+    sc = request.getfixturevalue(name)
+    res = sweep(sc, coarse_grid, jobs=1)
+    assert res.counts["failed"] == 0
+    xs = coarse_grid.xs
+    # targets on the vertical through an outer anchor: unreachable for every Lambda
+    for ix in (0, xs.size - 1):
+        assert np.all(res.status[:, ix] == "unreachable")
+        assert np.all(np.isnan(res.required_lambda[:, ix]))
+    reached = res.status == "reached"
+    assert reached.sum() > 0
+    # reached means the sag bound holds, and Lambda* (the min-max sag) is within it
+    assert np.all(res.required_lambda[reached] <= sc.inverse.lambda_max * (1 + 1e-9))
+    assert np.all(res.lam[reached] <= sc.inverse.lambda_max * (1 + 1e-9))
+    assert 0 < res.area <= res.grid_area
+
+
+def test_reached_points_verify_independently(csa):
+    """Re-solve a few reached grid points and check the cable ends against the target."""
+    from cdpm_nlp import InverseSolver
+
+    grid = WorkspaceGrid(0.25, 1.75, 3, -1.8, -0.6, 3)
+    res = sweep(csa, grid, jobs=1, boundary=False)
+    ik = InverseSolver(csa.robot, csa.inverse)
+    for iy, y in enumerate(grid.ys):
+        for ix, x in enumerate(grid.xs):
+            assert res.status[iy, ix] == "reached"
+            r = ik.solve((x, y), required=False)
+            ends = cable_ends(csa.robot, *r.raw)
+            assert np.max(np.hypot(*(ends - [x, y]).T)) < 1e-9
+            np.testing.assert_allclose(r.aspect_ratios, res.lam[iy, ix], rtol=1e-8)
+
+
+def test_jobs_invariance_bit_for_bit(csb):
+    grid = WorkspaceGrid(0.0, 2.0, 5, -2.0, -0.4, 4)
+    a = workspace_csv(sweep(csb, grid, jobs=1))
+    b = workspace_csv(sweep(csb, grid, jobs=2))
+    assert a == b
+
+
+def test_boundary_is_on_lambda_max(csa):
+    """Refined boundary points have Lambda* = Lambda_max (to the bisection tolerance)."""
+    from cdpm_nlp import InverseSolver
+
+    grid = WorkspaceGrid(0.0, 0.2, 3, -0.5, -0.2, 2)
+    res = sweep(csa, grid, jobs=1)
+    assert len(res.boundary) > 0
+    ik = InverseSolver(csa.robot, csa.inverse)
+    for x, y in res.boundary:
+        r = ik.solve((x, y), objective="max", lambda_max=math.inf, required=False)
+        assert r.reached
+        assert abs(r.required_lambda - csa.inverse.lambda_max) < 1e-4
+
+
+def test_report_files(csa, tmp_path):
+    grid = WorkspaceGrid(0.0, 2.0, 5, -2.0, -0.4, 3)
+    res = sweep(csa, grid, jobs=1)
+    files = write_workspace_report(csa, res, tmp_path)
+    names = {f.name for f in files}
+    assert {"workspace.csv", "workspace.json", "report.md", "workspace_reachability.png"} <= names
+    assert not list(tmp_path.glob(".*.tmp"))
+    header = (tmp_path / "workspace.csv").read_text().splitlines()[0].split(",")
+    assert header[:4] == ["x", "y", "status", "required_lambda"]
+    assert header[4:9] == ["lambda_1", "tension_end_1", "tension_anchor_1", "L0_1", "length_1"]
+
+
+def test_dask_local_cluster(csa):
+    distributed = pytest.importorskip("distributed")
+    grid = WorkspaceGrid(0.0, 2.0, 4, -2.0, -0.5, 3)
+    ref = workspace_csv(sweep(csa, grid, jobs=1))
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        res = sweep(csa, grid, executor="dask", scheduler=cluster.scheduler_address)
+    assert workspace_csv(res) == ref
+    assert res.executor == "dask"
