@@ -22,6 +22,7 @@ import numpy as np
 
 from . import cable
 from .errors import UsageError
+from .fastcall import Packed, pack
 from .robot import Robot
 from .verify import Verification, verify
 
@@ -109,8 +110,9 @@ def lengths_from_trial(robot: Robot, trial, lambda0: float = 1.01) -> np.ndarray
 
 
 @lru_cache(maxsize=None)
-def _oracle(n: int) -> tuple[ca.Function, ca.Function]:
-    """Scaled complementary-energy objective, gradient and Hessian for n cables (built once per n)."""
+def _oracle(n: int):
+    """Scaled complementary-energy objective (f) and its value, gradient and Hessian (fgh) for n
+    cables, as packed functions (``fastcall.pack``), built once per n."""
     u = ca.SX.sym("u", 2 * n)
     ell, om, ka = ca.SX.sym("L0", n), ca.SX.sym("w", n), ca.SX.sym("EA", n)
     anc = ca.SX.sym("anchor", n, 2)
@@ -120,8 +122,23 @@ def _oracle(n: int) -> tuple[ca.Function, ca.Function]:
         f += cable.complementary_energy(h, v, ell[i], om[i], ka[i]) + anc[i, 0] * h - anc[i, 1] * v
     hess, grad = ca.hessian(f, u)
     ins = [u, ell, om, ka, anc]
-    return (ca.Function("dk_objective", ins, [f]),
-            ca.Function("dk_newton", ins, [f, grad, hess]))
+    return pack("dk_objective", ins, [f]), pack("dk_newton", ins, [f, grad, hess])
+
+
+@lru_cache(maxsize=None)
+def _state(n: int):
+    """Per-cable tensions (anchor, end), stretched lengths and flexibility blocks for n cables."""
+    H, V, L0, w, EA = (ca.SX.sym(k, n) for k in ("H", "V", "L0", "w", "EA"))
+    ta, te, length, flex = [], [], [], []
+    for i in range(n):
+        a, e = cable.tensions(H[i], V[i], L0[i], w[i])
+        x, y = cable.end_point(H[i], V[i], L0[i], w[i], EA[i])
+        ta.append(a)
+        te.append(e)
+        length.append(cable.stretched_length(H[i], V[i], L0[i], w[i], EA[i]))
+        flex.append(ca.vec(ca.jacobian(ca.vertcat(x, y), ca.vertcat(H[i], V[i]))))
+    return pack("cable_states", [H, V, L0, w, EA],
+                [ca.vertcat(*ta), ca.vertcat(*te), ca.vertcat(*length), ca.vertcat(*flex)])
 
 
 class DirectSolver:
@@ -130,10 +147,9 @@ class DirectSolver:
     def __init__(self, robot: Robot, *, max_iter: int = 200) -> None:
         self.robot = robot
         self.max_iter = max_iter
-        self._f, self._fgh = _oracle(robot.n)
-        self._flex = cable.functions()["flexibility"].map(robot.n)
-        self._tens = cable.functions()["tensions"].map(robot.n)
-        self._len = cable.functions()["stretched_length"].map(robot.n)
+        f, fgh = _oracle(robot.n)
+        self._f, self._fgh = Packed(*f), Packed(*fgh)
+        self._states = Packed(*_state(robot.n))
 
     # -- scaling: lengths by Lr, forces by the total weight carried, so that sum V = 1
     def _scales(self, L0: np.ndarray) -> tuple[float, float]:
@@ -205,9 +221,8 @@ class DirectSolver:
         K[: 2 * n, 2 * n:] = A.T
         rhs = np.zeros(2 * n + 2)
         for it in range(1, self.max_iter + 1):
-            f, g, Hs = (np.asarray(v, dtype=float) for v in self._fgh(u, *args))
-            f = float(f.item())
-            g = g.ravel()
+            f, g, Hs = self._fgh(u, *args)
+            f = float(f[0])
             if not (np.isfinite(f) and np.all(np.isfinite(g)) and np.all(np.isfinite(Hs))):
                 return u, it, False
             K[: 2 * n, : 2 * n] = Hs
@@ -225,7 +240,7 @@ class DirectSolver:
             t = 1.0
             while t > 1e-12:
                 un = u + t * du
-                fn = float(self._f(un, *args))
+                fn = float(self._f(un, *args)[0][0])
                 if np.isfinite(fn) and fn <= f - 1e-4 * t * dec:
                     break
                 t *= 0.5
@@ -237,8 +252,8 @@ class DirectSolver:
     def _ipopt(self, u0: np.ndarray, args) -> tuple[np.ndarray, int, bool]:
         n = self.robot.n
         u = ca.MX.sym("u", 2 * n)
-        ell, om, ka, anc = (ca.DM(np.asarray(a)) for a in args)
-        f = self._f(u, ell, om, ka, anc)
+        z = ca.vertcat(u, *(ca.DM(np.asarray(a, dtype=float).ravel(order="F")) for a in args))
+        f = self._f.function(z)
         g = ca.vertcat(ca.sum1(u[:n]), ca.sum1(u[n:]))
         solver = ca.nlpsol("dk_ipopt", "ipopt", {"x": u, "f": f, "g": g},
                            {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
@@ -253,10 +268,8 @@ class DirectSolver:
         r = self.robot
         H, V, L0 = (np.asarray(v, dtype=float).reshape(-1) for v in (H, V, L0))
         ver, p = verify(r, H, V, L0)
-        w, EA = r.weight_per_length, r.EA
-        ta, te = (np.asarray(v).ravel() for v in self._tens(H, V, L0, w, EA))
-        length = np.asarray(self._len(H, V, L0, w, EA)).ravel()
-        eig = self.stiffness_eigenvalues(H, V, L0)
+        ta, te, length, flex = self._states(H, V, L0, r.weight_per_length, r.EA)
+        eig = self._stiffness_eigenvalues(flex)
         l = chords(r, p)
         states = tuple(
             CableState(float(H[i]), float(V[i]), float(L0[i]), float(length[i]), float(te[i]),
@@ -272,15 +285,18 @@ class DirectSolver:
     def stiffness_eigenvalues(self, H, V, L0) -> np.ndarray:
         """Eigenvalues [N/m] of the tangent stiffness of the cable forces on the end-effector."""
         r = self.robot
-        J = np.asarray(self._flex(H, V, L0, r.weight_per_length, r.EA))  # 2 x 2n, blocks per cable
-        D = np.diag([-1.0, 1.0])  # d(force on EE)/d(H, V)
-        K = np.zeros((2, 2))
-        for i in range(r.n):
-            Ji = J[:, 2 * i: 2 * i + 2]
-            try:
-                K -= D @ np.linalg.inv(Ji)
-            except np.linalg.LinAlgError:
-                return np.full(2, np.nan)
+        return self._stiffness_eigenvalues(self._states(H, V, L0, r.weight_per_length, r.EA)[3])
+
+    def _stiffness_eigenvalues(self, flex: np.ndarray) -> np.ndarray:
+        # K = sum_i -D J_i^-1 with D = d(force on EE)/d(H, V) = diag(-1, 1), J_i the flexibility
+        J = flex.reshape(self.robot.n, 2, 2).transpose(0, 2, 1)  # column-major blocks
+        det = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0]
+        if not np.all(np.isfinite(det)) or np.any(det == 0):
+            return np.full(2, np.nan)
+        inv = np.empty_like(J)
+        inv[:, 0, 0], inv[:, 1, 1] = J[:, 1, 1] / det, J[:, 0, 0] / det
+        inv[:, 0, 1], inv[:, 1, 0] = -J[:, 0, 1] / det, -J[:, 1, 0] / det
+        K = np.einsum("ij,njk->ik", -np.diag([-1.0, 1.0]), inv)
         if not np.all(np.isfinite(K)):
             return np.full(2, np.nan)
         return np.linalg.eigvalsh(0.5 * (K + K.T))

@@ -18,6 +18,7 @@ forces balanced within 1e-9 of the weight.
 from __future__ import annotations
 
 import math
+import threading
 import time
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -26,6 +27,7 @@ import casadi as ca
 import numpy as np
 
 from . import cable, newton
+from .fastcall import Packed, pack
 from .direct import CableState, DirectSolver, chords
 from .errors import UsageError
 from .robot import OBJECTIVES, InverseSettings, Robot
@@ -54,19 +56,20 @@ def _ipopt_options(max_iter: int = 300) -> dict:
 @dataclass(frozen=True)
 class _Nlp:
     solver: ca.Function
-    g_jac: ca.Function  # all constraints and their Jacobian, for the final polish
-    kkt: ca.Function  # gradient, constraints, Jacobian, Hessian of the Lagrangian: the Newton fast path
+    g_jac: tuple  # packed (x, p) -> (g, jac g), for the final polish
+    kkt: tuple  # packed (x, p, lam_g) -> (grad f, g, jac g, Hessian of the Lagrangian): Newton fast path
     n: int
     objective: str
 
-    @property
-    def nx(self) -> int:
-        return 3 * self.n + (1 if self.objective == "max" else 0)
+
+def build_nlp(n: int, objective: str) -> _Nlp:
+    """The IK NLP for n cables (dimensionless), built once per thread and reused for every robot
+    and target (CasADi solver objects must not be shared between threads)."""
+    return _build_nlp(n, objective, threading.get_ident())
 
 
 @lru_cache(maxsize=None)
-def build_nlp(n: int, objective: str) -> _Nlp:
-    """The IK NLP for n cables (dimensionless), built once and reused for every robot and target."""
+def _build_nlp(n: int, objective: str, _thread: int) -> _Nlp:
     if objective not in OBJECTIVES:
         raise UsageError(f"objective: must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
     h, v, ell = ca.SX.sym("h", n), ca.SX.sym("v", n), ca.SX.sym("L0", n)
@@ -102,7 +105,7 @@ def build_nlp(n: int, objective: str) -> _Nlp:
     solver = ca.nlpsol(f"ik_{objective}_{n}", "ipopt", {"x": X, "p": p, "f": f, "g": ca.vertcat(*g)},
                        _ipopt_options())
     G = ca.vertcat(*g)
-    g_jac = ca.Function(f"ik_g_{n}_{objective}", [X, p], [G, ca.jacobian(G, X)])
+    g_jac = pack(f"ik_g_{n}_{objective}", [X, p], [G, ca.jacobian(G, X)])
     kkt = newton.kkt_function(f"ik_kkt_{objective}_{n}", X, p, f, G)
     return _Nlp(solver, g_jac, kkt, n, objective)
 
@@ -239,6 +242,8 @@ class InverseSolver:
         self.settings = settings or InverseSettings()
         self.direct = DirectSolver(robot)
         self._nlp = {obj: build_nlp(robot.n, obj) for obj in OBJECTIVES}
+        self._kkt = {obj: Packed(*nlp.kkt) for obj, nlp in self._nlp.items()}
+        self._gjac = {obj: Packed(*nlp.g_jac) for obj, nlp in self._nlp.items()}
 
     # ------------------------------------------------------------------ problem data per target
     def _problem(self, target: np.ndarray, lambda_max: float, objective: str,
@@ -313,7 +318,7 @@ class InverseSolver:
         n = self.robot.n
         if (isinstance(start, WarmStart) and start.objective == objective and start.fixed == fixed
                 and start.lambda_max == lambda_max):
-            r = newton.solve(nlp.kkt, prob["p"], x0, start.lam_g, prob["lbx"], prob["ubx"], prob["lbg"],
+            r = newton.solve(self._kkt[objective], prob["p"], x0, start.lam_g, prob["lbx"], prob["ubx"], prob["lbg"],
                              prob["ubg"], start.active)
             if r.ok:
                 return self._finish(SolverStatus.CONVERGED, prob, r.x, r.lam_g, r.iterations, "newton")
@@ -340,7 +345,7 @@ class InverseSolver:
         return _Sol(status, raw, prob, iters, x, lam_g, method)
 
     def _warm_of(self, sol: _Sol, objective, fixed, lambda_max) -> WarmStart:
-        g = np.asarray(self._nlp[objective].g_jac(sol.x, sol.prob["p"])[0]).ravel()
+        g = self._gjac[objective](sol.x, sol.prob["p"])[0]
         pr = sol.prob
         act = newton.identify(sol.x, g, pr["lbx"], pr["ubx"], pr["lbg"], pr["ubg"])
         return WarmStart(sol.raw, objective, fixed, lambda_max, sol.lam_g, act)
@@ -355,7 +360,8 @@ class InverseSolver:
         scale = np.maximum(1.0, np.abs(x))
         free = (x - lo > 1e-9 * scale) & (hi - x > 1e-9 * scale)
         free[3 * n:] = False  # the epigraph variable follows from the lengths
-        g0 = np.asarray(nlp.g_jac(x, prob["p"])[0]).ravel()
+        gj = self._gjac[nlp.objective]
+        g0 = gj(x, prob["p"])[0]
         tol = 1e-6 * np.maximum(1.0, np.abs(g0))
         at_lo = np.isfinite(lbg) & (np.abs(g0 - lbg) <= tol)
         at_hi = np.isfinite(ubg) & (np.abs(g0 - ubg) <= tol)
@@ -365,15 +371,15 @@ class InverseSolver:
             rows[-n:] = False
             target = np.where(at_lo, lbg, ubg)[rows]
         for _ in range(4):
-            G, J = nlp.g_jac(x, prob["p"])
-            c = np.asarray(G).ravel()[rows] - target
+            G, J = gj(x, prob["p"])
+            c = G[rows] - target
             if np.max(np.abs(c), initial=0.0) < 1e-15:
                 break
-            A = np.asarray(J)[rows][:, free]
+            A = J[rows][:, free]
             step = np.linalg.lstsq(A, -c, rcond=None)[0]
             xn = x.copy()
             xn[free] += step
-            cn = np.asarray(nlp.g_jac(xn, prob["p"])[0]).ravel()[rows] - target
+            cn = gj(xn, prob["p"])[0][rows] - target
             if not np.all(np.isfinite(cn)) or np.max(np.abs(cn)) >= np.max(np.abs(c)):
                 break
             x = xn

@@ -17,6 +17,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from .fastcall import pack
+
 
 @dataclass(frozen=True)
 class ActiveSet:
@@ -46,14 +48,15 @@ class NewtonResult:
     reason: str = ""
 
 
-def kkt_function(name: str, X: ca.SX, p: ca.SX, f: ca.SX, G: ca.SX) -> ca.Function:
-    """(x, p, lam_g) -> (grad f, g, jac g, Hessian of f + lam_g' g), built once per NLP."""
+def kkt_function(name: str, X: ca.SX, p: ca.SX, f: ca.SX, G: ca.SX):
+    """(x, p, lam_g) -> (grad f, g, jac g, Hessian of f + lam_g' g) as a packed function
+    (``fastcall.pack``), built once per NLP."""
     lam = ca.SX.sym("lam_g", G.shape[0])
     hess, _ = ca.hessian(f + ca.dot(lam, G), X)
-    return ca.Function(name, [X, p, lam], [ca.gradient(f, X), G, ca.jacobian(G, X), hess])
+    return pack(name, [X, p, lam], [ca.gradient(f, X), G, ca.jacobian(G, X), hess])
 
 
-def solve(kkt: ca.Function, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet,
+def solve(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet,
           max_iter: int = 15, tol: float = 1e-12) -> NewtonResult:
     """Newton on the KKT system with the active set ``act``; see the module docstring."""
     x = np.array(x0, dtype=float)
@@ -71,8 +74,7 @@ def solve(kkt: ca.Function, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet,
     K = np.zeros((nf + ne, nf + ne))
     it = 0
     for it in range(1, max_iter + 1):
-        gf, G, J, HL = (np.asarray(v, dtype=float) for v in kkt(x, p, lam))
-        gf, G = gf.ravel(), G.ravel()
+        gf, G, J, HL = kkt(x, p, lam)
         JE = J[eq][:, free]
         rp = G[eq] - b
         rd = gf[free] + JE.T @ lam[eq]

@@ -1,0 +1,57 @@
+"""Calling small CasADi functions from NumPy without per-call conversions.
+
+A CasADi call converts every NumPy input to a DM and every output back (tens of microseconds for
+the few-microsecond functions of this package). ``Packed`` concatenates the inputs into one dense
+vector and the outputs into another, and evaluates through preallocated buffers
+(``Function.buffer``): one copy in, one copy out. Instances are not thread-safe; each solver owns its
+own.
+"""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+
+def pack(name: str, inputs: list, outputs: list) -> tuple[ca.Function, list[tuple[int, ...]]]:
+    """A function of the concatenated inputs returning the concatenated dense outputs, and the
+    output shapes (column-major, as CasADi stores them)."""
+    z = [ca.SX.sym(f"z{k}", *x.shape) for k, x in enumerate(inputs)]
+    f = ca.Function(f"{name}_inner", inputs, outputs)
+    res = f(*z)
+    res = list(res) if isinstance(res, (list, tuple)) else [res]
+    flat_in = ca.vertcat(*[ca.vec(v) for v in z])
+    flat_out = ca.vertcat(*[ca.vec(ca.densify(r)) for r in res])
+    return ca.Function(name, [flat_in], [flat_out]), [tuple(r.shape) for r in res]
+
+
+class Packed:
+    """Evaluate a ``pack``-ed function through its own buffers; ``__call__(*inputs)`` returns the
+    outputs as arrays (vectors 1-D, matrices 2-D)."""
+
+    def __init__(self, function: ca.Function, shapes: list[tuple[int, ...]]) -> None:
+        self.function, self.shapes = function, shapes
+        self._in = np.zeros(function.nnz_in(0))
+        self._out = np.zeros(function.nnz_out(0))
+        self._buf, self._trigger = function.buffer()
+        self._buf.set_arg(0, memoryview(self._in))
+        self._buf.set_res(0, memoryview(self._out))
+        self._slices = []
+        k = 0
+        for shape in shapes:
+            size = int(np.prod(shape))
+            self._slices.append((k, k + size, shape))
+            k += size
+
+    @classmethod
+    def build(cls, name: str, inputs: list, outputs: list) -> "Packed":
+        return cls(*pack(name, inputs, outputs))
+
+    def __call__(self, *args) -> list[np.ndarray]:
+        k = 0
+        for a in args:
+            a = np.asarray(a, dtype=float).ravel(order="F")
+            self._in[k:k + a.size] = a
+            k += a.size
+        self._trigger()
+        return [self._out[a:b].reshape(shape, order="F").copy() if len(shape) == 2 and shape[1] > 1
+                else self._out[a:b].copy() for a, b, shape in self._slices]
