@@ -256,7 +256,7 @@ def cmd_workspace(args) -> int:
     out = Path(args.out) if args.out else Path("results") / sc.name.lower()
     result = sweep(sc, grid, lambda_max=args.lambda_max, objective=args.objective, jobs=args.jobs,
                    executor=args.executor, scheduler=args.scheduler, progress=not args.quiet)
-    files = write_workspace_report(sc, result, out)
+    files = write_workspace_report(sc, result, out)  # written only once the sweep is complete
     if not args.quiet:
         print(result.summary_line())
         print(f"wrote {len(files)} files to {out}/")
@@ -289,7 +289,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"cdpm-nlp: error: {msg}", file=sys.stderr)
         return EXIT_FAILED if type(exc).__name__ == "OutputError" else EXIT_INPUT
     except KeyboardInterrupt:
-        print("cdpm-nlp: interrupted; files already written are complete, nothing was half-written",
+        print("cdpm-nlp: interrupted before the results were written; previous result files are unchanged",
               file=sys.stderr)
         return EXIT_INTERRUPT
     except BrokenPipeError:

@@ -110,24 +110,24 @@ def reachability_map(robot: Robot, res, path: Path) -> Path:
 
 def required_lambda_map(robot: Robot, res, path: Path) -> Path:
     """Heat map of the required sag Lambda* (log colour scale), with the boundary."""
-    from matplotlib.colors import LogNorm
+    from matplotlib.colors import PowerNorm
 
     xs, ys = res.grid.xs, res.grid.ys
     fig, ax = plt.subplots(figsize=(6.8, 6.0))
     lam = np.where(np.isfinite(res.required_lambda), res.required_lambda, np.nan)
-    ok = np.isfinite(lam)
-    if np.any(ok):
+    if np.any(np.isfinite(lam)):
         lo, hi = float(np.nanmin(lam)), float(np.nanmax(lam))
-        if hi <= lo:
-            hi = lo * (1 + 1e-6)
+        hi = max(hi, lo * (1 + 1e-6))
         dx = (xs[1] - xs[0]) if xs.size > 1 else 1.0
         dy = (ys[1] - ys[0]) if ys.size > 1 else 1.0
         extent = (xs[0] - dx / 2, xs[-1] + dx / 2, ys[0] - dy / 2, ys[-1] + dy / 2)
-        im = ax.imshow(np.ma.masked_invalid(lam - 1.0 + 1e-6) if lo > 1 else np.ma.masked_invalid(lam),
-                       origin="lower", extent=extent, cmap="viridis", aspect="equal",
-                       norm=LogNorm(vmin=max(lo, 1e-3), vmax=max(hi, lo * 1.0001)), interpolation="nearest")
+        # a power norm spreads the colours over the many targets with Lambda* close to its minimum
+        im = ax.imshow(np.ma.masked_invalid(lam), origin="lower", extent=extent, cmap="viridis",
+                       aspect="equal", norm=PowerNorm(gamma=0.35, vmin=lo, vmax=hi), interpolation="nearest")
         cb = fig.colorbar(im, ax=ax, shrink=0.85)
-        cb.set_label(r"required sag $\Lambda^* = \min \max_i L_{0,i}/l_i$ [-]" + (r" minus 1" if lo > 1 else ""))
+        cb.set_label(r"required sag $\Lambda^* = \min\,\max_i\, L_{0,i}/l_i$ [-]")
+        if lo < res.settings.lambda_max < hi:
+            cb.ax.axhline(res.settings.lambda_max, color="tab:orange", lw=2)
     _grid_axes(ax, robot, xs, ys, res.boundary_segments)
     ax.set_title(f"{res.scenario}: required aspect ratio $\\Lambda^*$ (blank: no $\\Lambda$ reaches the target)", fontsize=10)
     return _save(fig, path)

@@ -135,6 +135,7 @@ def run_scenario(sc: Scenario, out: Path, *, jobs: int | None = None, workspace:
             f"IK {r_sum.status.value}" + (f", Lambda* = {r_max.required_lambda:.5g}" if r_max.reached else
                                           f" ({r_sum.reason})"))
     files = summary.files
+    pending: list = []
     md = [f"# {sc.name}: reproduction of Ottaviano et al., Sect. 3\n",
           f"Robot: {n} cables, EA = {', '.join(f'{c.EA:g}' for c in robot.cables)} N, "
           f"m = {', '.join(f'{c.mass_per_length:g}' for c in robot.cables)} kg/m, M = {robot.end_effector_mass:g} kg, "
@@ -164,7 +165,7 @@ def run_scenario(sc: Scenario, out: Path, *, jobs: int | None = None, workspace:
                                                   f"{d.position[1]:.10g}", ref["x_I"][k], ref["y_I"][k],
                                                   ref.get("lhs_norm", [""] * 9)[k], r_sum.status.value,
                                                   "" if err is None else f"{err:.3e}", "" if req is None else f"{req:.10g}")))
-        files.append(write_text(out / "positions.csv", "\n".join(csv) + "\n"))
+        pending.append(lambda csv=csv: write_text(out / "positions.csv", "\n".join(csv) + "\n"))
         md += ["", "Cases (a) lie on the vertical through the leftmost anchor: no cable lengths balance the horizontal "
                "forces there (see README, *Where the paper is wrong*), so the paper's residual of 1e-2 was not a "
                "solution; we report them unreachable for every Λ_max.\n"]
@@ -189,27 +190,31 @@ def run_scenario(sc: Scenario, out: Path, *, jobs: int | None = None, workspace:
                     vals = ["—"] * (3 * n)
                     ccsv.append(f"{lab},{name}," + ",".join("" for _ in vals))
                 md.append(f"| ({lab}) | {name} | " + " | ".join(vals) + " |")
-        files.append(write_text(out / "cables.csv", "\n".join(ccsv) + "\n"))
+        pending.append(lambda: write_text(out / "cables.csv", "\n".join(ccsv) + "\n"))
         md.append("")
     from .plots import configuration_figure
 
-    fig = configuration_figure(robot, cases, out / "configurations.png",
-                               f"{sc.name}: DK at Λ⁰ = {lam0:g} (blue) vs IK (red); chords dashed")
-    files.append(fig)
-    md += ["## Configurations (paper Fig. 2 / Fig. 4)\n", f"![configurations]({fig.name})\n"]
+    pending.append(lambda: configuration_figure(robot, cases, out / "configurations.png",
+                                                f"{sc.name}: DK at Λ⁰ = {lam0:g} (blue) vs IK (red); chords dashed"))
+    md += ["## Configurations (paper Fig. 2 / Fig. 4)\n", "![configurations](configurations.png)\n"]
     if workspace and sc.workspace is not None:
         from .report import workspace_markdown, write_workspace_files
         from .workspace import sweep
 
         result = sweep(sc, sc.workspace, jobs=jobs, progress=progress)
-        files += write_workspace_files(sc, result, out)
+        pending.append(lambda: write_workspace_files(sc, result, out))
         md.append(workspace_markdown(sc, result, heading_level=2))
         summary.lines.append(result.summary_line())
         if result.counts.get("failed", 0):
             summary.ok = False
     meta = {"scenario": sc.name, "targets": records, "wall_time_s": time.perf_counter() - t_start}
-    files.append(write_text(out / "run.json", json.dumps(meta, indent=1, allow_nan=False, default=_jd) + "\n"))
-    files.append(write_text(out / "report.md", "\n".join(md) + "\n"))
+    pending.append(lambda: write_text(out / "run.json", json.dumps(meta, indent=1, allow_nan=False, default=_jd) + "\n"))
+    pending.append(lambda: write_text(out / "report.md", "\n".join(md) + "\n"))
+    # Everything is computed before anything is written: an interrupted run leaves the previous
+    # results as they were; each file is itself written atomically.
+    for write in pending:
+        written = write()
+        files.extend(written if isinstance(written, list) else [written])
     return summary
 
 
