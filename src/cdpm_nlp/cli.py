@@ -281,6 +281,9 @@ COMMANDS = {"validate": cmd_validate, "dk": cmd_dk, "ik": cmd_ik, "workspace": c
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    from .status import install_interrupt_handler
+
+    install_interrupt_handler()
     try:
         args = build_parser().parse_args(argv)
         return COMMANDS[args.command](args)

@@ -22,6 +22,7 @@ import numpy as np
 
 from . import cable
 from .errors import UsageError
+from .status import check_interrupted
 from .fastcall import Packed, pack
 from .robot import Robot
 from .verify import Verification, verify
@@ -259,6 +260,7 @@ class DirectSolver:
                            {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
                             "ipopt.tol": 1e-14, "ipopt.max_iter": 500})
         sol = solver(x0=u0, lbg=[0.0, 1.0], ubg=[0.0, 1.0])
+        check_interrupted()
         ok = solver.stats()["return_status"] == "Solve_Succeeded"
         return np.asarray(sol["x"]).ravel(), int(solver.stats().get("iter_count", 0)), ok
 

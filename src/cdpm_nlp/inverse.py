@@ -31,7 +31,7 @@ from .fastcall import Packed, pack
 from .direct import CableState, DirectSolver, chords
 from .errors import UsageError
 from .robot import OBJECTIVES, InverseSettings, Robot
-from .status import IKStatus, SolverStatus, from_ipopt
+from .status import IKStatus, SolverStatus, check_interrupted, from_ipopt
 from .verify import Verification, verify
 
 POSITION_TOL = 1e-9  # m
@@ -53,9 +53,20 @@ def _ipopt_options(max_iter: int = 300) -> dict:
     }
 
 
+def _ipopt_warm_options() -> dict:
+    """IPOPT from a neighbour's primal-dual solution: small barrier, little push off the bounds."""
+    o = _ipopt_options()
+    o.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
+              "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_bound_frac": 1e-9,
+              "ipopt.warm_start_slack_bound_push": 1e-9, "ipopt.warm_start_slack_bound_frac": 1e-9,
+              "ipopt.warm_start_mult_bound_push": 1e-9})
+    return o
+
+
 @dataclass(frozen=True)
 class _Nlp:
     solver: ca.Function
+    solver_warm: ca.Function  # the same NLP, for primal-dual warm starts
     g_jac: tuple  # packed (x, p) -> (g, jac g), for the final polish
     kkt: tuple  # packed (x, p, lam_g) -> (grad f, g, jac g, Hessian of the Lagrangian): Newton fast path
     n: int
@@ -102,12 +113,13 @@ def _build_nlp(n: int, objective: str, _thread: int) -> _Nlp:
         g.append(lam - t)
         f = t
     X = ca.vertcat(*xs)
-    solver = ca.nlpsol(f"ik_{objective}_{n}", "ipopt", {"x": X, "p": p, "f": f, "g": ca.vertcat(*g)},
-                       _ipopt_options())
+    problem = {"x": X, "p": p, "f": f, "g": ca.vertcat(*g)}
+    solver = ca.nlpsol(f"ik_{objective}_{n}", "ipopt", problem, _ipopt_options())
+    solver_warm = ca.nlpsol(f"ik_{objective}_{n}_warm", "ipopt", problem, _ipopt_warm_options())
     G = ca.vertcat(*g)
     g_jac = pack(f"ik_g_{n}_{objective}", [X, p], [G, ca.jacobian(G, X)])
     kkt = newton.kkt_function(f"ik_kkt_{objective}_{n}", X, p, f, G)
-    return _Nlp(solver, g_jac, kkt, n, objective)
+    return _Nlp(solver, solver_warm, g_jac, kkt, n, objective)
 
 
 @dataclass(frozen=True)
@@ -120,6 +132,7 @@ class WarmStart:
     fixed: tuple[tuple[int, float], ...]
     lambda_max: float
     lam_g: np.ndarray
+    lam_x: np.ndarray
     active: newton.ActiveSet
 
 
@@ -131,6 +144,7 @@ class _Sol:
     iterations: int
     x: np.ndarray
     lam_g: np.ndarray
+    lam_x: np.ndarray
     method: str
 
 
@@ -321,9 +335,18 @@ class InverseSolver:
             r = newton.solve(self._kkt[objective], prob["p"], x0, start.lam_g, prob["lbx"], prob["ubx"], prob["lbg"],
                              prob["ubg"], start.active)
             if r.ok:
-                return self._finish(SolverStatus.CONVERGED, prob, r.x, r.lam_g, r.iterations, "newton")
+                return self._finish(SolverStatus.CONVERGED, prob, r.x, r.lam_g, r.lam_x, r.iterations, "newton")
         args = dict(p=prob["p"], lbx=prob["lbx"], ubx=prob["ubx"], lbg=prob["lbg"], ubg=prob["ubg"])
+        if isinstance(start, WarmStart) and start.objective == objective and start.lam_x.size == x0.size:
+            sol = nlp.solver_warm(x0=x0, lam_g0=start.lam_g, lam_x0=start.lam_x, **args)
+            check_interrupted()
+            if from_ipopt(nlp.solver_warm.stats().get("return_status", "")) is SolverStatus.CONVERGED:
+                x = self._polish(nlp, prob, np.asarray(sol["x"]).ravel())
+                return self._finish(SolverStatus.CONVERGED, prob, x, np.asarray(sol["lam_g"]).ravel(),
+                                    np.asarray(sol["lam_x"]).ravel(),
+                                    int(nlp.solver_warm.stats().get("iter_count", 0)), "ipopt")
         sol = nlp.solver(x0=x0, **args)
+        check_interrupted()
         stats = nlp.solver.stats()
         status = from_ipopt(stats.get("return_status", ""))
         iters = int(stats.get("iter_count", 0))
@@ -337,18 +360,19 @@ class InverseSolver:
             x = np.asarray(sol["x"]).ravel()
         if status is SolverStatus.CONVERGED:
             x = self._polish(nlp, prob, x)
-        return self._finish(status, prob, x, np.asarray(sol["lam_g"]).ravel(), iters, "ipopt")
+        return self._finish(status, prob, x, np.asarray(sol["lam_g"]).ravel(), np.asarray(sol["lam_x"]).ravel(),
+                            iters, "ipopt")
 
-    def _finish(self, status, prob, x, lam_g, iters, method) -> _Sol:
+    def _finish(self, status, prob, x, lam_g, lam_x, iters, method) -> _Sol:
         n = self.robot.n
         raw = (x[:n] * prob["Fr"], x[n:2 * n] * prob["Fr"], x[2 * n:3 * n] * prob["Lr"])
-        return _Sol(status, raw, prob, iters, x, lam_g, method)
+        return _Sol(status, raw, prob, iters, x, lam_g, lam_x, method)
 
     def _warm_of(self, sol: _Sol, objective, fixed, lambda_max) -> WarmStart:
         g = self._gjac[objective](sol.x, sol.prob["p"])[0]
         pr = sol.prob
         act = newton.identify(sol.x, g, pr["lbx"], pr["ubx"], pr["lbg"], pr["ubg"])
-        return WarmStart(sol.raw, objective, fixed, lambda_max, sol.lam_g, act)
+        return WarmStart(sol.raw, objective, fixed, lambda_max, sol.lam_g, sol.lam_x, act)
 
     def _polish(self, nlp: _Nlp, prob: dict, x: np.ndarray) -> np.ndarray:
         """Minimum-norm Newton corrections onto the equality constraints and the active inequality

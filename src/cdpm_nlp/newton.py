@@ -57,7 +57,7 @@ def kkt_function(name: str, X: ca.SX, p: ca.SX, f: ca.SX, G: ca.SX):
 
 
 def solve(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet,
-          max_iter: int = 15, tol: float = 1e-12) -> NewtonResult:
+          max_iter: int = 25, tol: float = 1e-12, max_step: float = 0.1) -> NewtonResult:
     """Newton on the KKT system with the active set ``act``; see the module docstring."""
     x = np.array(x0, dtype=float)
     lam = np.array(lam_g0, dtype=float)
@@ -91,10 +91,13 @@ def solve(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet,
         except np.linalg.LinAlgError:
             return NewtonResult(x, lam, np.zeros_like(x), False, it, "singular KKT matrix")
         dx = sol[:nf]
-        if not np.all(np.isfinite(sol)) or np.max(np.abs(dx)) > 0.5 * max(1.0, np.max(np.abs(x))):
-            return NewtonResult(x, lam, np.zeros_like(x), False, it, "step outside the Newton region")
-        x[free] += dx
-        lam[eq] = sol[nf:]
+        if not np.all(np.isfinite(sol)):
+            return NewtonResult(x, lam, np.zeros_like(x), False, it, "non-finite Newton step")
+        # damp long steps (a trust region on the variables); acceptance rests on the final checks
+        big = np.max(np.abs(dx), initial=0.0) / (max_step * max(1.0, float(np.max(np.abs(x)))))
+        alpha = 1.0 / big if big > 1.0 else 1.0
+        x[free] += alpha * dx
+        lam[eq] += alpha * (sol[nf:] - lam[eq])
     else:
         return NewtonResult(x, lam, np.zeros_like(x), False, it, "no quadratic convergence")
     # first-order conditions of the full problem

@@ -1,6 +1,8 @@
 """The solver-failure policy: IPOPT's return status mapped to a small enum, and IK outcomes."""
 from __future__ import annotations
 
+import signal
+import threading
 from enum import Enum
 
 
@@ -37,3 +39,25 @@ class IKStatus(str, Enum):
     REACHED = "reached"
     UNREACHABLE = "unreachable"
     FAILED = "failed"
+
+
+# Ctrl-C inside IPOPT is caught by CasADi and comes back as "NonIpopt_Exception_Thrown"; a handler
+# that records the signal lets the solvers turn it back into KeyboardInterrupt.
+INTERRUPTED = threading.Event()
+
+
+def _on_sigint(signum, frame):  # pragma: no cover - exercised through the CLI in a subprocess
+    INTERRUPTED.set()
+    raise KeyboardInterrupt
+
+
+def install_interrupt_handler() -> None:
+    """Route SIGINT through INTERRUPTED (call from the main thread, e.g. the CLI)."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, _on_sigint)
+
+
+def check_interrupted() -> None:
+    """Raise KeyboardInterrupt if SIGINT arrived while a solver held the thread."""
+    if INTERRUPTED.is_set():
+        raise KeyboardInterrupt

@@ -1,0 +1,69 @@
+"""Outputs are never half-written: atomic writes, interrupted runs, reruns give the same files."""
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from cdpm_nlp.cli import main
+from cdpm_nlp.errors import OutputError
+from cdpm_nlp.io import atomic_write, write_text
+
+from .conftest import SCENARIOS
+
+CSA = str(SCENARIOS / "csa.yaml")
+
+
+def test_atomic_write_leaves_nothing_on_failure(tmp_path):
+    target = tmp_path / "a.txt"
+    write_text(target, "old\n")
+
+    def boom(p):
+        p.write_text("half")
+        raise RuntimeError("writer failed")
+
+    with pytest.raises(RuntimeError):
+        atomic_write(target, boom)
+    assert target.read_text() == "old\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["a.txt"]
+
+
+def test_unwritable_output_is_a_one_line_error(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    code = main(["workspace", CSA, "--grid", "0.2", "1.8", "2", "-1.5", "-1.0", "2", "--jobs", "1",
+                 "--quiet", "--out", str(blocker / "sub")])
+    err = capsys.readouterr().err
+    assert code != 0 and err.count("\n") == 1 and "Traceback" not in err
+    with pytest.raises(OutputError):
+        write_text(blocker / "sub" / "x.txt", "y")
+
+
+def test_rerun_gives_identical_files(tmp_path):
+    args = ["workspace", CSA, "--grid", "0", "2", "5", "-2", "-0.4", "3", "--jobs", "1", "--quiet"]
+    assert main(args + ["--out", str(tmp_path / "a")]) == 0
+    assert main(args + ["--out", str(tmp_path / "b")]) == 0
+    for name in ("workspace.csv", "workspace_boundary.csv"):
+        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
+
+
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_ctrl_c_leaves_previous_results_intact(tmp_path, jobs):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "workspace.csv").write_text("previous\n")
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    p = subprocess.Popen([sys.executable, "-m", "cdpm_nlp.cli", "workspace", CSA, "--grid", "0", "2", "61",
+                          "-2.2", "-0.2", "61", "--jobs", jobs, "--quiet", "--out", str(out)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                         start_new_session=True)
+    time.sleep(4.0)
+    assert p.poll() is None, "the sweep finished before it could be interrupted"
+    os.killpg(p.pid, signal.SIGINT)  # like Ctrl-C in a terminal: the whole process group
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 130
+    assert "interrupted" in err and "Traceback" not in err
+    assert (out / "workspace.csv").read_text() == "previous\n"
+    assert sorted(x.name for x in out.iterdir()) == ["workspace.csv"]
