@@ -11,11 +11,20 @@ from .errors import ScenarioError
 OBJECTIVES = ("sum", "max")
 
 
-def _finite(value: float, name: str, *, positive: bool = False, nonneg: bool = False) -> float:
+def _typename(v) -> str:
+    return {dict: "a mapping", list: "a list", str: "a string", type(None): "nothing"}.get(type(v), type(v).__name__)
+
+
+def check_number(value, name: str, *, positive: bool = False, nonneg: bool = False,
+                 allow_inf: bool = False) -> float:
+    """A real number for field ``name``, or ScenarioError naming the field and the reason."""
     if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise ScenarioError(name, f"must be a number, got {type(value).__name__}")
-    v = float(value)
-    if not math.isfinite(v):
+        raise ScenarioError(name, f"must be a number, got {_typename(value)}")
+    try:
+        v = float(value)
+    except OverflowError:
+        raise ScenarioError(name, "number too large") from None
+    if math.isnan(v) or (math.isinf(v) and not allow_inf):
         raise ScenarioError(name, f"must be finite, got {v}")
     if positive and v <= 0:
         raise ScenarioError(name, f"must be > 0, got {v:g}")
@@ -45,10 +54,10 @@ class Cable:
     def validated(self, where: str) -> "Cable":
         if len(self.anchor) != 2:
             raise ScenarioError(f"{where}.anchor", "must be a pair [x, y]")
-        anchor = (_finite(self.anchor[0], f"{where}.anchor[0]"), _finite(self.anchor[1], f"{where}.anchor[1]"))
-        ea = _finite(self.EA, f"{where}.EA", positive=True)
-        m = _finite(self.mass_per_length, f"{where}.mass_per_length", nonneg=True)
-        tmin = None if self.min_tension is None else _finite(self.min_tension, f"{where}.min_tension", nonneg=True)
+        anchor = (check_number(self.anchor[0], f"{where}.anchor[0]"), check_number(self.anchor[1], f"{where}.anchor[1]"))
+        ea = check_number(self.EA, f"{where}.EA", positive=True)
+        m = check_number(self.mass_per_length, f"{where}.mass_per_length", nonneg=True)
+        tmin = None if self.min_tension is None else check_number(self.min_tension, f"{where}.min_tension", nonneg=True)
         tmax = self.max_tension
         if tmax is not None:
             if isinstance(tmax, bool) or not isinstance(tmax, (int, float)) or math.isnan(tmax):
@@ -76,8 +85,8 @@ class Robot:
             raise ScenarioError("cables", "a planar CDPM needs at least 2 cables")
         cables = tuple(c.validated(f"cables[{i}]") for i, c in enumerate(self.cables))
         object.__setattr__(self, "cables", cables)
-        object.__setattr__(self, "end_effector_mass", _finite(self.end_effector_mass, "end_effector.mass", positive=True))
-        object.__setattr__(self, "gravity", _finite(self.gravity, "gravity", positive=True))
+        object.__setattr__(self, "end_effector_mass", check_number(self.end_effector_mass, "end_effector.mass", positive=True))
+        object.__setattr__(self, "gravity", check_number(self.gravity, "gravity", positive=True))
         a = self.anchors
         span = float(np.max(np.ptp(a, axis=0)))
         for i in range(len(cables)):
@@ -157,17 +166,17 @@ class InverseSettings:
         lm = self.lambda_max
         if isinstance(lm, bool) or not isinstance(lm, (int, float)) or math.isnan(lm) or lm <= 0:
             raise ScenarioError("inverse.lambda_max", f"must be a number > 0 (or .inf), got {lm!r}")
-        _finite(self.lambda0, "inverse.lambda0", positive=True)
+        check_number(self.lambda0, "inverse.lambda0", positive=True)
         if self.objective not in OBJECTIVES:
             raise ScenarioError("inverse.objective", f"must be one of {', '.join(OBJECTIVES)}, got {self.objective!r}")
-        _finite(self.max_strain, "inverse.max_strain", positive=True)
-        _finite(self.min_tension_ratio, "inverse.min_tension_ratio", nonneg=True)
+        check_number(self.max_strain, "inverse.max_strain", positive=True)
+        check_number(self.min_tension_ratio, "inverse.min_tension_ratio", nonneg=True)
         seen = set()
         for i, lam in self.fixed:
             if i in seen:
                 raise ScenarioError("inverse.fixed", f"cable {i + 1} is fixed twice")
             seen.add(i)
-            _finite(lam, f"inverse.fixed[{i + 1}]", positive=True)
+            check_number(lam, f"inverse.fixed[{i + 1}]", positive=True)
 
 
 @dataclass(frozen=True)
@@ -183,7 +192,7 @@ class WorkspaceGrid:
 
     def __post_init__(self) -> None:
         for name in ("x0", "x1", "y0", "y1"):
-            _finite(getattr(self, name), f"workspace.{name[0]}")
+            check_number(getattr(self, name), f"workspace.{name[0]}")
         for name in ("nx", "ny"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= 10_000:

@@ -10,7 +10,7 @@ from typing import Any
 import yaml
 
 from .errors import ScenarioError
-from .robot import Cable, InverseSettings, Robot, Scenario, WorkspaceGrid
+from .robot import Cable, InverseSettings, Robot, Scenario, WorkspaceGrid, _typename, check_number
 
 MAX_BYTES = 1 << 20
 TOP_KEYS = {"name", "description", "gravity", "end_effector", "cable_defaults", "cables", "inverse",
@@ -57,26 +57,6 @@ def _key(k: Any) -> str:
     return text if text.isprintable() and len(text) <= 80 else repr(text[:80])
 
 
-def _num(value: Any, field: str, *, positive=False, nonneg=False, allow_inf=False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScenarioError(field, f"must be a number, got {_typename(value)}")
-    try:
-        v = float(value)
-    except OverflowError:
-        raise ScenarioError(field, "number too large") from None
-    if math.isnan(v) or (math.isinf(v) and not allow_inf):
-        raise ScenarioError(field, f"must be finite, got {v}")
-    if positive and v <= 0:
-        raise ScenarioError(field, f"must be > 0, got {v:g}")
-    if nonneg and v < 0:
-        raise ScenarioError(field, f"must be >= 0, got {v:g}")
-    return v
-
-
-def _typename(v: Any) -> str:
-    return {dict: "a mapping", list: "a list", str: "a string", type(None): "nothing"}.get(type(v), type(v).__name__)
-
-
 def _mapping(value: Any, field: str, allowed: set[str]) -> dict:
     if not isinstance(value, dict):
         raise ScenarioError(field, f"must be a mapping, got {_typename(value)}")
@@ -91,7 +71,7 @@ def _mapping(value: Any, field: str, allowed: set[str]) -> dict:
 def _point(value: Any, field: str) -> tuple[float, float]:
     if not isinstance(value, list) or len(value) != 2:
         raise ScenarioError(field, f"must be a pair [x, y], got {_typename(value)}")
-    return (_num(value[0], f"{field}[0]"), _num(value[1], f"{field}[1]"))
+    return (check_number(value[0], f"{field}[0]"), check_number(value[1], f"{field}[1]"))
 
 
 def scenario_from_dict(doc: Any, default_name: str = "scenario") -> Scenario:
@@ -102,13 +82,13 @@ def scenario_from_dict(doc: Any, default_name: str = "scenario") -> Scenario:
         raise ScenarioError("name", "must be a non-empty string")
     if "description" in doc and not isinstance(doc["description"], str):
         raise ScenarioError("description", "must be a string")
-    gravity = _num(doc.get("gravity", 9.81), "gravity", positive=True)
+    gravity = check_number(doc.get("gravity", 9.81), "gravity", positive=True)
     if "end_effector" not in doc:
         raise ScenarioError("end_effector", "missing (needs {mass: kg})")
     ee = _mapping(doc["end_effector"], "end_effector", {"mass"})
     if "mass" not in ee:
         raise ScenarioError("end_effector.mass", "missing")
-    mass = _num(ee["mass"], "end_effector.mass", positive=True)
+    mass = check_number(ee["mass"], "end_effector.mass", positive=True)
     defaults = _mapping(doc.get("cable_defaults", {}), "cable_defaults", DEFAULT_KEYS)
     if "cables" not in doc:
         raise ScenarioError("cables", "missing")
@@ -133,11 +113,11 @@ def scenario_from_dict(doc: Any, default_name: str = "scenario") -> Scenario:
         tmax = merged.get("max_tension")
         cables.append(Cable(
             anchor=_point(c["anchor"], f"{f}.anchor"),
-            EA=_num(merged["EA"], where("EA"), positive=True),
-            mass_per_length=_num(merged["mass_per_length"], where("mass_per_length"), nonneg=True),
-            max_tension=None if tmax is None else _num(tmax, where("max_tension"), positive=True, allow_inf=True),
+            EA=check_number(merged["EA"], where("EA"), positive=True),
+            mass_per_length=check_number(merged["mass_per_length"], where("mass_per_length"), nonneg=True),
+            max_tension=None if tmax is None else check_number(tmax, where("max_tension"), positive=True, allow_inf=True),
             min_tension=None if merged.get("min_tension") is None
-            else _num(merged["min_tension"], where("min_tension"), nonneg=True),
+            else check_number(merged["min_tension"], where("min_tension"), nonneg=True),
         ))
     robot = Robot(tuple(cables), mass, gravity, name)
     inverse = _inverse(doc.get("inverse", {}), robot.n)
@@ -158,13 +138,13 @@ def _inverse(value: Any, n: int) -> InverseSettings:
     v = _mapping(value, "inverse", INVERSE_KEYS)
     kw: dict[str, Any] = {}
     if "lambda_max" in v:
-        kw["lambda_max"] = _num(v["lambda_max"], "inverse.lambda_max", positive=True, allow_inf=True)
+        kw["lambda_max"] = check_number(v["lambda_max"], "inverse.lambda_max", positive=True, allow_inf=True)
     if "lambda0" in v:
-        kw["lambda0"] = _num(v["lambda0"], "inverse.lambda0", positive=True)
+        kw["lambda0"] = check_number(v["lambda0"], "inverse.lambda0", positive=True)
     if "max_strain" in v:
-        kw["max_strain"] = _num(v["max_strain"], "inverse.max_strain", positive=True)
+        kw["max_strain"] = check_number(v["max_strain"], "inverse.max_strain", positive=True)
     if "min_tension_ratio" in v:
-        kw["min_tension_ratio"] = _num(v["min_tension_ratio"], "inverse.min_tension_ratio", nonneg=True)
+        kw["min_tension_ratio"] = check_number(v["min_tension_ratio"], "inverse.min_tension_ratio", nonneg=True)
     if "objective" in v:
         if v["objective"] not in ("sum", "max"):
             raise ScenarioError("inverse.objective", f"must be 'sum' or 'max', got {v['objective']!r}")
@@ -177,7 +157,7 @@ def _inverse(value: Any, n: int) -> InverseSettings:
         for k, lam in fx.items():
             if isinstance(k, bool) or not isinstance(k, int) or not 1 <= k <= n:
                 raise ScenarioError("inverse.fixed", f"cable number must be an integer in 1..{n}, got {k!r}")
-            pairs.append((k - 1, _num(lam, f"inverse.fixed.{k}", positive=True)))
+            pairs.append((k - 1, check_number(lam, f"inverse.fixed.{k}", positive=True)))
         kw["fixed"] = tuple(pairs)
     return InverseSettings(**kw)
 
@@ -191,8 +171,8 @@ def _workspace(value: Any) -> WorkspaceGrid:
         s = v[axis]
         if not isinstance(s, list) or len(s) != 3:
             raise ScenarioError(f"workspace.{axis}", "must be [start, stop, count]")
-        a = _num(s[0], f"workspace.{axis}[0]")
-        b = _num(s[1], f"workspace.{axis}[1]")
+        a = check_number(s[0], f"workspace.{axis}[0]")
+        b = check_number(s[1], f"workspace.{axis}[1]")
         c = s[2]
         if isinstance(c, bool) or not isinstance(c, int) or not 1 <= c <= 10_000:
             raise ScenarioError(f"workspace.{axis}[2]", f"count must be an integer in 1..10000, got {c!r}")
