@@ -134,6 +134,23 @@ class WarmStart:
     lam_g: np.ndarray
     lam_x: np.ndarray
     active: newton.ActiveSet
+    target: tuple[float, float] = (math.nan, math.nan)
+    previous: tuple | None = None  # (target, raw, lam_g) of the solution before it in a chain
+
+    def predicted(self, target) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
+        """(H, V, L0) and multipliers extrapolated along a straight chain of targets (a secant
+        predictor), or this solution itself when the chain is not straight."""
+        if self.previous is None:
+            return self.raw, self.lam_g
+        t0, raw0, lam0 = self.previous
+        d1 = np.subtract(self.target, t0)
+        d2 = np.subtract(target, self.target)
+        n1, n2 = float(np.hypot(*d1)), float(np.hypot(*d2))
+        if n1 == 0 or n2 == 0 or n2 > 2 * n1 or float(d1 @ d2) < 0.999 * n1 * n2:
+            return self.raw, self.lam_g
+        s = n2 / n1
+        raw = tuple(a + s * (a - b) for a, b in zip(self.raw, raw0))
+        return raw, self.lam_g + s * (self.lam_g - lam0)
 
 
 @dataclass
@@ -332,8 +349,9 @@ class InverseSolver:
         n = self.robot.n
         if (isinstance(start, WarmStart) and start.objective == objective and start.fixed == fixed
                 and start.lambda_max == lambda_max):
-            r = newton.solve(self._kkt[objective], prob["p"], x0, start.lam_g, prob["lbx"], prob["ubx"], prob["lbg"],
-                             prob["ubg"], start.active)
+            raw_p, lam_p = start.predicted(target)
+            r = newton.solve(self._kkt[objective], prob["p"], self._x0(prob, objective, *raw_p), lam_p,
+                             prob["lbx"], prob["ubx"], prob["lbg"], prob["ubg"], start.active)
             if r.ok:
                 return self._finish(SolverStatus.CONVERGED, prob, r.x, r.lam_g, r.lam_x, r.iterations, "newton")
         args = dict(p=prob["p"], lbx=prob["lbx"], ubx=prob["ubx"], lbg=prob["lbg"], ubg=prob["ubg"])
@@ -368,11 +386,15 @@ class InverseSolver:
         raw = (x[:n] * prob["Fr"], x[n:2 * n] * prob["Fr"], x[2 * n:3 * n] * prob["Lr"])
         return _Sol(status, raw, prob, iters, x, lam_g, lam_x, method)
 
-    def _warm_of(self, sol: _Sol, objective, fixed, lambda_max) -> WarmStart:
+    def _warm_of(self, sol: _Sol, objective, fixed, lambda_max, target, start=None) -> WarmStart:
         g = self._gjac[objective](sol.x, sol.prob["p"])[0]
         pr = sol.prob
         act = newton.identify(sol.x, g, pr["lbx"], pr["ubx"], pr["lbg"], pr["ubg"])
-        return WarmStart(sol.raw, objective, fixed, lambda_max, sol.lam_g, sol.lam_x, act)
+        prev = None
+        if (isinstance(start, WarmStart) and start.objective == objective and start.fixed == fixed
+                and start.lambda_max == lambda_max and start.lam_g.size == sol.lam_g.size):
+            prev = (start.target, start.raw, start.lam_g)
+        return WarmStart(sol.raw, objective, fixed, lambda_max, sol.lam_g, sol.lam_x, act, tuple(target), prev)
 
     def _polish(self, nlp: _Nlp, prob: dict, x: np.ndarray) -> np.ndarray:
         """Minimum-norm Newton corrections onto the equality constraints and the active inequality
@@ -487,11 +509,11 @@ class InverseSolver:
             iters += sol.iterations
             ver, ok, active = self._check(target, sol.raw, sol.prob)
             if sol.status is SolverStatus.CONVERGED and ok:
-                best = (sol, ver, active)
+                best = (sol, ver, active, start)
                 break
             last_status = sol.status
         if best is not None:
-            sol, ver, active = best
+            sol, ver, active, used = best
             req = None
             if obj == "max" and not fx:
                 req = float(np.max(sol.raw[2] / sol.prob["l"]))
@@ -499,7 +521,7 @@ class InverseSolver:
                 rq = self._required(target, fx, sol.raw)
                 iters += rq[1]
                 req = rq[0]
-            return self._reached(sol, ver, active, iters, req, t0, base)
+            return self._reached(sol, ver, active, iters, req, t0, base, used)
 
         # Not reached within the bound: find the smallest Lambda_max that reaches it.
         req, it, rq_status, rq_raw = self._required(target, fx, None, want_raw=True)
@@ -541,7 +563,7 @@ class InverseSolver:
         agg = SolverStatus.INFEASIBLE if all(s is SolverStatus.INFEASIBLE for s in statuses) else statuses[-1]
         return (None, iters, agg, None) if want_raw else (None, iters)
 
-    def _reached(self, sol: _Sol, ver, active, iters, req, t0, base) -> InverseResult:
+    def _reached(self, sol: _Sol, ver, active, iters, req, t0, base, start=None) -> InverseResult:
         H, V, L0 = sol.raw
         d = self.direct.evaluate(H, V, L0)
         l = sol.prob["l"]
@@ -549,7 +571,7 @@ class InverseSolver:
             CableState(c.H, c.V, c.L0, c.length, c.tension_end, c.tension_anchor, float(c.L0 / l[i]))
             for i, c in enumerate(d.cables)
         )
-        warm = self._warm_of(sol, base["objective"], base["fixed"], base["lambda_max"])
+        warm = self._warm_of(sol, base["objective"], base["fixed"], base["lambda_max"], base["target"], start)
         return InverseResult(IKStatus.REACHED, cables=cables, position=np.asarray(base["target"], dtype=float),
                              required_lambda=req, verification=ver, stable=bool(np.all(d.stiffness_eigenvalues > 0)),
                              stiffness_eigenvalues=d.stiffness_eigenvalues, active=active, solver_status=sol.status,

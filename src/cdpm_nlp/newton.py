@@ -80,8 +80,18 @@ def solve(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet,
         rd = gf[free] + JE.T @ lam[eq]
         if not (np.all(np.isfinite(rp)) and np.all(np.isfinite(rd)) and np.all(np.isfinite(HL))):
             return NewtonResult(x, lam, np.zeros_like(x), False, it, "non-finite KKT residual")
+        merit = float(np.max(np.abs(rp), initial=0) + np.max(np.abs(rd), initial=0))
         if it > 1 and np.max(np.abs(rp), initial=0) <= 1e-14 and np.max(np.abs(rd), initial=0) <= tol:
             break
+        if it == 1:
+            merit0 = best = merit
+            stalls = 0
+        elif merit < 0.9 * best:
+            best, stalls = merit, 0
+        else:
+            stalls += 1
+            if stalls >= 4 or merit > 1e3 * merit0:  # not converging: leave it to IPOPT early
+                return NewtonResult(x, lam, np.zeros_like(x), False, it, "no quadratic convergence")
         K[:nf, :nf] = HL[np.ix_(free, free)]
         K[:nf, nf:] = JE.T
         K[nf:, :nf] = JE
