@@ -11,9 +11,11 @@ SCENARIOS = ROOT / "scenarios"
 try:  # property-test profiles: CI default, `make test-long` ten times more examples
     from hypothesis import HealthCheck, settings
 
-    settings.register_profile("ci", max_examples=40, deadline=None,
+    # derandomized: the same examples on every run, so CI is reproducible (pinned known failures
+    # stay failures); the long profile explores ten times more
+    settings.register_profile("ci", max_examples=40, deadline=None, derandomize=True, database=None,
                               suppress_health_check=[HealthCheck.too_slow])
-    settings.register_profile("long", max_examples=400, deadline=None,
+    settings.register_profile("long", max_examples=400, deadline=None, derandomize=True, database=None,
                               suppress_health_check=[HealthCheck.too_slow])
     settings.load_profile(os.environ.get("CDPM_HYPOTHESIS_PROFILE", "ci"))
 except ImportError:  # pragma: no cover

@@ -51,15 +51,35 @@ def _parts(H, V, L0, w):
     Q = H**2 + ca.if_else(ab < 0, H**2 * (H**2 + a**2 + b**2) / ca.fmax(Na * Nb - ab, 1e-300), ab + Na * Nb)
     # Q = 0 only for H = 0 with a zero of tension inside the span (a folded vertical cable); there
     # every term that divides by Q carries a factor H (or H^2) and is 0.
-    Q = ca.if_else(Q > 0, Q, 1.0)
+    Q = ca.if_else(Q > 0, ca.fmax(Q, 1e-300), 1.0)
     return a, b, Na, Nb, Q
+
+
+_Z_LOG = 1e6  # above this z, asinh(z) = log(2 z) + 1/(4 z^2) to machine precision
+
+
+def _catenary_factor(H, L0, w, Na, Nb, Q):
+    """L0 (Na + Nb)/Q * asinhc(z), z = w L0 (Na + Nb)/Q, without overflow.
+
+    For large z (an almost unloaded, almost vertical cable with its lowest point inside the span)
+    z itself can overflow; there L0 (Na + Nb)/Q * asinh(z)/z = (log 2 + log z + 1/(4 z^2)) / w.
+    Each branch is evaluated on safe arguments, so that neither it nor its derivatives overflow
+    where the other branch is selected (CasADi differentiates both).
+    """
+    s = Na + Nb
+    num = w * L0 * s
+    big = num > _Z_LOG * Q
+    Qn = ca.if_else(big, 1.0, Q)
+    normal = L0 * s / Qn * asinhc(ca.if_else(big, 0.0, num / Qn))
+    Qb, numb, wb = ca.if_else(big, Q, 1.0), ca.if_else(big, num, 1.0), ca.if_else(big, w, 1.0)
+    large = (ca.log(2.0) + ca.log(numb) - ca.log(Qb) + Qb**2 / (4.0 * numb**2)) / wb
+    return ca.if_else(big, large, normal)
 
 
 def end_point(H, V, L0, w, EA):
     """Offset (x, y) [m] of the point at unstretched arclength L0 from the anchor (Eq. 3, general form)."""
     a, b, Na, Nb, Q = _parts(H, V, L0, w)
-    z = w * L0 * (Na + Nb) / Q
-    x = H * L0 / EA + H * L0 * (Na + Nb) / Q * asinhc(z)
+    x = H * L0 / EA + H * _catenary_factor(H, L0, w, Na, Nb, Q)
     y = L0 * (w * L0 / 2 - V) / EA + L0 * (a + b) / (Na + Nb)
     return x, y
 
@@ -73,9 +93,8 @@ def tensions(H, V, L0, w):
 def tension_integral(H, V, L0, w):
     """Integral of N(S) over [0, L0] [N m], in a form finite at w = 0."""
     a, b, Na, Nb, Q = _parts(H, V, L0, w)
-    z = w * L0 * (Na + Nb) / Q
     s = Na + Nb
-    return 0.5 * L0 * (0.5 * s + (a + b) ** 2 / (2 * s) + H**2 * s / Q * asinhc(z))
+    return 0.5 * L0 * (0.5 * s + (a + b) ** 2 / (2 * s)) + 0.5 * H**2 * _catenary_factor(H, L0, w, Na, Nb, Q)
 
 
 def stretched_length(H, V, L0, w, EA):

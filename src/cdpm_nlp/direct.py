@@ -204,13 +204,21 @@ class DirectSolver:
         else:
             H0, V0 = self.initial_guess(L0, trial)
         args = (L0 / Lr, r.weight_per_length * Lr / Fr, r.EA / Fr, r.anchors / Lr)
+        # The 2n equations are the whole problem (Eqs. 4-5): a point that passes the independent
+        # check is the (unique) solution, however the iteration ended. A stalled Newton iteration
+        # (a folded light cable makes the energy only C1 at H = 0) is checked before falling back.
         u, iters, ok = self._newton(np.concatenate([H0, V0]) / Fr, args)
-        method = "newton"
-        if not ok:
-            u, iters, ok = self._ipopt(u if np.all(np.isfinite(u)) else np.concatenate([H0, V0]) / Fr, args)
-            method = "ipopt"
-        H, V = u[: r.n] * Fr, u[r.n:] * Fr
-        return self.evaluate(H, V, L0, iterations=iters, method=method, converged=ok)
+        res = self.evaluate(u[: r.n] * Fr, u[r.n:] * Fr, L0, iterations=iters, method="newton")
+        if ok and res.solved:
+            return res
+        u2, it2, ok2 = self._ipopt(u if np.all(np.isfinite(u)) else np.concatenate([H0, V0]) / Fr, args)
+        res2 = self.evaluate(u2[: r.n] * Fr, u2[r.n:] * Fr, L0, iterations=iters + it2, method="ipopt")
+        if res2.solved and (ok2 or not res.solved):
+            return res2
+        if res.solved:
+            return res
+        e1, e2 = res.verification.max_position_error, res2.verification.max_position_error
+        return res2 if not (e1 <= e2) else res
 
     def _newton(self, u: np.ndarray, args) -> tuple[np.ndarray, int, bool]:
         n = self.robot.n
@@ -264,8 +272,7 @@ class DirectSolver:
         ok = solver.stats()["return_status"] == "Solve_Succeeded"
         return np.asarray(sol["x"]).ravel(), int(solver.stats().get("iter_count", 0)), ok
 
-    def evaluate(self, H, V, L0, *, iterations: int = 0, method: str = "given",
-                 converged: bool = True) -> DirectResult:
+    def evaluate(self, H, V, L0, *, iterations: int = 0, method: str = "given") -> DirectResult:
         """Verify and describe a candidate solution (H, V, L0) independently of how it was found."""
         r = self.robot
         H, V, L0 = (np.asarray(v, dtype=float).reshape(-1) for v in (H, V, L0))
@@ -279,8 +286,8 @@ class DirectSolver:
             for i in range(r.n)
         )
         Lr, _ = self._scales(L0)
-        ok = converged and ver.ok(max(POSITION_TOL, 1e-11 * Lr), FORCE_TOL)
-        msg = "" if ok else ("solver did not converge" if not converged else "verification failed")
+        ok = ver.ok(max(POSITION_TOL, 1e-11 * Lr), FORCE_TOL)
+        msg = "" if ok else "no solution passed the independent verification"
         return DirectResult("solved" if ok else "failed", p, states,
                             bool(ok and np.all(eig > 0)), eig, ver, iterations, method, msg, r)
 

@@ -88,7 +88,10 @@ def _build_nlp(n: int, objective: str, _thread: int) -> _Nlp:
     om, ka, inv_l = ca.SX.sym("w", n), ca.SX.sym("EA", n), ca.SX.sym("inv_chord", n)
     W = ca.SX.sym("W")
     vdir = ca.SX.sym("vertical", n)  # -1: hanging straight down to the target, +1: standing, 0: neither
-    p = ca.vertcat(ca.vec(anc), tgt, om, ka, inv_l, W, vdir)
+    # tension rows are T^2 / bound^2 (bounds then 1), so that IPOPT's absolute tolerances are
+    # relative to each bound however small it is
+    s_ta, s_te = ca.SX.sym("inv_tmax2", n), ca.SX.sym("inv_tmin2", n)
+    p = ca.vertcat(ca.vec(anc), tgt, om, ka, inv_l, W, vdir, s_ta, s_te)
     ends, ta2, te2 = [], [], []
     for i in range(n):
         x, y = cable.end_point(h[i], v[i], ell[i], om[i], ka[i])
@@ -99,8 +102,8 @@ def _build_nlp(n: int, objective: str, _thread: int) -> _Nlp:
         is_vert = vdir[i] * vdir[i] > 0.5
         ends += [ca.if_else(is_vert, h[i], anc[i, 0] + x - tgt[0]),
                  ca.if_else(is_vert, anc[i, 1] + y_vert - tgt[1], anc[i, 1] + y - tgt[1])]
-        ta2.append(h[i] ** 2 + v[i] ** 2)
-        te2.append(h[i] ** 2 + (om[i] * ell[i] - v[i]) ** 2)
+        ta2.append((h[i] ** 2 + v[i] ** 2) * s_ta[i])
+        te2.append((h[i] ** 2 + (om[i] * ell[i] - v[i]) ** 2) * s_te[i])
     eq = ca.vertcat(*ends, ca.sum1(h), ca.sum1(v) - ca.dot(om, ell) - W)
     lam = ell * inv_l
     xs = [h, v, ell]
@@ -305,14 +308,17 @@ class InverseSolver:
         h_hi = np.where(vertical | (dx > 0), np.inf, 0.0)
         vf_lo = np.where(vertical & above, 0.0, -np.inf)  # hanging: V - w L0 >= 0
         v_hi = np.where(vertical & ~above, 0.0, np.inf)  # standing: V <= 0
-        ell_lo = np.maximum(lbar / (1 + tmax / r.EA), 1e-3 * lbar)
+        ell_lo = np.maximum(lbar / (1 + tmax / r.EA), 1e-9 * lbar)
         ell_hi = np.full(n, np.inf) if math.isinf(lambda_max) else lambda_max * lbar
         for i, lam in fixed:
             ell_lo[i] = ell_hi[i] = lam * lbar[i]
         lbx = np.concatenate([h_lo, np.full(n, -np.inf), ell_lo])
         ubx = np.concatenate([h_hi, v_hi, ell_hi])
-        ta2_hi = np.where(np.isfinite(tmax), (tmax / Fr) ** 2, np.inf)
-        te2_lo = np.where(tmin > 0, (tmin / Fr) ** 2, -np.inf)
+        capped, floored = np.isfinite(tmax), tmin > 0
+        p = np.concatenate([p, np.where(capped, (Fr / np.where(capped, tmax, 1.0)) ** 2, 1.0),
+                            np.where(floored, (Fr / np.where(floored, tmin, 1.0)) ** 2, 1.0)])
+        ta2_hi = np.where(capped, 1.0, np.inf)
+        te2_lo = np.where(floored, 1.0, -np.inf)
         lbg = np.concatenate([np.zeros(2 * n + 2), np.full(n, -np.inf), te2_lo, vf_lo])
         ubg = np.concatenate([np.zeros(2 * n + 2), ta2_hi, np.full(n, np.inf), np.full(n, np.inf)])
         if objective == "max":
@@ -346,7 +352,9 @@ class InverseSolver:
         prob = self._problem(target, lambda_max, objective, fixed)
         raw0 = start.raw if isinstance(start, WarmStart) else start
         x0 = self._x0(prob, objective, *raw0)
-        n = self.robot.n
+        if np.any(prob["lbx"] > prob["ubx"]):  # e.g. lambda_max below the shortest length a cap allows
+            return self._finish(SolverStatus.INFEASIBLE, prob, x0, np.zeros(prob["lbg"].size),
+                                np.zeros(x0.size), 0, "bounds")
         if (isinstance(start, WarmStart) and start.objective == objective and start.fixed == fixed
                 and start.lambda_max == lambda_max):
             raw_p, lam_p = start.predicted(target)
@@ -356,14 +364,23 @@ class InverseSolver:
                 return self._finish(SolverStatus.CONVERGED, prob, r.x, r.lam_g, r.lam_x, r.iterations, "newton")
         args = dict(p=prob["p"], lbx=prob["lbx"], ubx=prob["ubx"], lbg=prob["lbg"], ubg=prob["ubg"])
         if isinstance(start, WarmStart) and start.objective == objective and start.lam_x.size == x0.size:
-            sol = nlp.solver_warm(x0=x0, lam_g0=start.lam_g, lam_x0=start.lam_x, **args)
+            try:
+                sol = nlp.solver_warm(x0=x0, lam_g0=start.lam_g, lam_x0=start.lam_x, **args)
+                ok = from_ipopt(nlp.solver_warm.stats().get("return_status", "")) is SolverStatus.CONVERGED
+            except RuntimeError:
+                ok = False
             check_interrupted()
-            if from_ipopt(nlp.solver_warm.stats().get("return_status", "")) is SolverStatus.CONVERGED:
+            if ok:
                 x = self._polish(nlp, prob, np.asarray(sol["x"]).ravel())
                 return self._finish(SolverStatus.CONVERGED, prob, x, np.asarray(sol["lam_g"]).ravel(),
                                     np.asarray(sol["lam_x"]).ravel(),
                                     int(nlp.solver_warm.stats().get("iter_count", 0)), "ipopt")
-        sol = nlp.solver(x0=x0, **args)
+        try:
+            sol = nlp.solver(x0=x0, **args)
+        except RuntimeError:  # CasADi refuses the problem (e.g. evaluation errors at the start)
+            check_interrupted()
+            return self._finish(SolverStatus.ERROR, prob, x0, np.zeros(prob["lbg"].size), np.zeros(x0.size), 0,
+                                "ipopt")
         check_interrupted()
         stats = nlp.solver.stats()
         status = from_ipopt(stats.get("return_status", ""))
@@ -371,15 +388,29 @@ class InverseSolver:
         x = np.asarray(sol["x"]).ravel()
         if status is SolverStatus.ACCEPTABLE and np.all(np.isfinite(x)):
             # "acceptable" is not success: restart once from there with the multipliers
-            sol = nlp.solver(x0=x, lam_g0=sol["lam_g"], lam_x0=sol["lam_x"], **args)
+            try:
+                sol = nlp.solver(x0=x, lam_g0=sol["lam_g"], lam_x0=sol["lam_x"], **args)
+            except RuntimeError:
+                pass
             stats = nlp.solver.stats()
             iters += int(stats.get("iter_count", 0))
             status = from_ipopt(stats.get("return_status", ""))
             x = np.asarray(sol["x"]).ravel()
+        lam_g = np.asarray(sol["lam_g"]).ravel()
         if status is SolverStatus.CONVERGED:
             x = self._polish(nlp, prob, x)
-        return self._finish(status, prob, x, np.asarray(sol["lam_g"]).ravel(), np.asarray(sol["lam_x"]).ravel(),
-                            iters, "ipopt")
+        elif status is not SolverStatus.INFEASIBLE and np.all(np.isfinite(x)) and np.all(np.isfinite(lam_g)):
+            # IPOPT stopped short (acceptable level, tiny search direction, iteration limit): certify
+            # the point ourselves with the active-set Newton method (first and second order) or not
+            g = self._gjac[objective](x, prob["p"])[0]
+            act = newton.identify(x, g, prob["lbx"], prob["ubx"], prob["lbg"], prob["ubg"], tol=1e-6,
+                                  lam_x=np.asarray(sol["lam_x"]).ravel(), lam_g=lam_g)
+            r = newton.solve(self._kkt[objective], prob["p"], x, lam_g, prob["lbx"], prob["ubx"], prob["lbg"],
+                             prob["ubg"], act)
+            if r.ok:
+                return self._finish(SolverStatus.CONVERGED, prob, r.x, r.lam_g, r.lam_x, iters + r.iterations,
+                                    "ipopt+newton")
+        return self._finish(status, prob, x, lam_g, np.asarray(sol["lam_x"]).ravel(), iters, "ipopt")
 
     def _finish(self, status, prob, x, lam_g, lam_x, iters, method) -> _Sol:
         n = self.robot.n
@@ -389,7 +420,7 @@ class InverseSolver:
     def _warm_of(self, sol: _Sol, objective, fixed, lambda_max, target, start=None) -> WarmStart:
         g = self._gjac[objective](sol.x, sol.prob["p"])[0]
         pr = sol.prob
-        act = newton.identify(sol.x, g, pr["lbx"], pr["ubx"], pr["lbg"], pr["ubg"])
+        act = newton.identify(sol.x, g, pr["lbx"], pr["ubx"], pr["lbg"], pr["ubg"], lam_x=sol.lam_x, lam_g=sol.lam_g)
         prev = None
         if (isinstance(start, WarmStart) and start.objective == objective and start.fixed == fixed
                 and start.lambda_max == lambda_max and start.lam_g.size == sol.lam_g.size):
@@ -523,6 +554,23 @@ class InverseSolver:
                 req = rq[0]
             return self._reached(sol, ver, active, iters, req, t0, base, used)
 
+        # Not reached from the given starts. The NLP is not convex: before calling the target
+        # unreachable, try the other objective's landscape at the same bound, then restart from it.
+        other = "sum" if obj == "max" else "max"
+        alt = self._solve_nlp(target, other, lm, fx, self.warm_start(target))
+        iters += alt.iterations
+        if alt.status is SolverStatus.CONVERGED and self._check(target, alt.raw, alt.prob)[1]:
+            sol = self._solve_nlp(target, obj, lm, fx, alt.raw)
+            iters += sol.iterations
+            ver, ok, active = self._check(target, sol.raw, sol.prob)
+            if sol.status is SolverStatus.CONVERGED and ok:
+                req = None
+                if required or obj == "max":
+                    rq = self._required(target, fx, sol.raw)
+                    iters += rq[1]
+                    req = rq[0]
+                return self._reached(sol, ver, active, iters, req, t0, base)
+
         # Not reached within the bound: find the smallest Lambda_max that reaches it.
         req, it, rq_status, rq_raw = self._required(target, fx, None, want_raw=True)
         iters += it
@@ -548,18 +596,40 @@ class InverseSolver:
                              reason="no verified solution from any start", **base)
 
     def _required(self, target, fx, start, want_raw: bool = False):
-        """Smallest Lambda_max reaching the target: the 'max' NLP without the sag bound."""
-        starts = [start] if start is not None else []
-        starts += [self.warm_start(target, lam0) for lam0 in (self.settings.lambda0,) + RESTART_LAMBDA0]
-        iters, statuses = 0, []
-        for st in starts:
+        """Smallest Lambda_max reaching the target: the 'max' NLP without the sag bound.
+
+        The NLP is not convex, so this is the best of local optima: from ``start`` if given (a
+        solution, whose largest Lambda it can only improve on), else from the DK start and from the
+        'sum' optimum without sag bound (a different landscape), then further DK starts until one
+        converges. It is an upper bound on the global minimum, exact where the optimum is unique.
+        """
+        iters, statuses, best = 0, [], None
+
+        def attempt(st):
+            nonlocal iters, best
             sol = self._solve_nlp(target, "max", math.inf, fx, st)
             iters += sol.iterations
             statuses.append(sol.status)
-            ver, ok, _ = self._check(target, sol.raw, sol.prob)
-            if sol.status is SolverStatus.CONVERGED and ok:
+            if sol.status is SolverStatus.CONVERGED and self._check(target, sol.raw, sol.prob)[1]:
                 req = float(np.max(sol.raw[2] / sol.prob["l"]))
-                return (req, iters, sol.status, sol.raw) if want_raw else (req, iters)
+                if best is None or req < best[0]:
+                    best = (req, sol)
+
+        if start is not None:
+            attempt(start)
+        else:
+            attempt(self.warm_start(target))
+            alt = self._solve_nlp(target, "sum", math.inf, fx, self.warm_start(target))
+            iters += alt.iterations
+            if alt.status is SolverStatus.CONVERGED and self._check(target, alt.raw, alt.prob)[1]:
+                attempt(alt.raw)
+        for lam0 in RESTART_LAMBDA0:
+            if best is not None:
+                break
+            attempt(self.warm_start(target, lam0))
+        if best is not None:
+            req, sol = best
+            return (req, iters, sol.status, sol.raw) if want_raw else (req, iters)
         agg = SolverStatus.INFEASIBLE if all(s is SolverStatus.INFEASIBLE for s in statuses) else statuses[-1]
         return (None, iters, agg, None) if want_raw else (None, iters)
 

@@ -30,12 +30,23 @@ class ActiveSet:
     g_hi: np.ndarray
 
 
-def identify(x, g, lbx, ubx, lbg, ubg, tol: float = 1e-7) -> ActiveSet:
-    """Active set of a solution: bounds met within ``tol`` (relative, floor 1)."""
-    def at(v, b):
-        return np.isfinite(b) & (np.abs(v - b) <= tol * np.maximum(1.0, np.abs(b)))
+def identify(x, g, lbx, ubx, lbg, ubg, tol: float = 1e-7, lam_x=None, lam_g=None) -> ActiveSet:
+    """Active set of a solution: bounds met within ``tol`` (relative, floor 1) and, when the
+    multipliers are given, holding with a multiplier of the bound's sign (a tiny value that merely
+    sits near a bound, like the H of an almost weightless slack cable, is not active)."""
+    def at(v, b, lam, sign):
+        near = np.isfinite(b) & (np.abs(v - b) <= tol * np.maximum(1.0, np.abs(b)))
+        if lam is None:
+            return near
+        lam = np.asarray(lam, dtype=float)
+        floor = 1e-10 * max(1.0, float(np.max(np.abs(lam), initial=0.0)))
+        # an identification function: at an (interior-point) solution an active bound has a
+        # multiplier much larger than its slack, an inactive one the reverse
+        return near & (sign * lam > np.maximum(floor, 1e3 * np.abs(v - b)))
 
-    return ActiveSet(at(x, lbx), at(x, ubx), at(g, lbg), at(g, ubg))
+    eqx, eqg = lbx == ubx, lbg == ubg
+    return ActiveSet(at(x, lbx, lam_x, -1) | (eqx & np.isfinite(lbx)), at(x, ubx, lam_x, 1) | (eqx & np.isfinite(ubx)),
+                     at(g, lbg, lam_g, -1) | (eqg & np.isfinite(lbg)), at(g, ubg, lam_g, 1) | (eqg & np.isfinite(ubg)))
 
 
 @dataclass

@@ -88,6 +88,8 @@ class Robot:
         object.__setattr__(self, "end_effector_mass", check_number(self.end_effector_mass, "end_effector.mass", positive=True))
         object.__setattr__(self, "gravity", check_number(self.gravity, "gravity", positive=True))
         a = self.anchors
+        if np.max(np.abs(a)) > 1e150:
+            raise ScenarioError("cables", "anchor coordinates beyond 1e150 m are not supported")
         span = float(np.max(np.ptp(a, axis=0)))
         for i in range(len(cables)):
             for j in range(i):

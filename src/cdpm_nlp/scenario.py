@@ -216,6 +216,9 @@ def parse_scenario(text: str, default_name: str = "scenario") -> Scenario:
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         problem = getattr(exc, "problem", None) or "invalid YAML"
         raise ScenarioError("", f"invalid YAML{where}: {problem}") from None
+    except (ValueError, KeyError, TypeError, AttributeError, IndexError, OverflowError) as exc:
+        # PyYAML's constructors raise these for malformed tagged values (!!int abc, 0x_, dates)
+        raise ScenarioError("", f"invalid YAML value: {type(exc).__name__}: {exc}") from None
     if doc is None:
         raise ScenarioError("", "empty scenario file")
     try:

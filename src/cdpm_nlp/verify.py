@@ -32,10 +32,15 @@ def cable_ends(robot: Robot, H, V, L0) -> np.ndarray:
     ab = a * b
     with np.errstate(divide="ignore", invalid="ignore"):
         Q = H * H + np.where(ab < 0, H * H * (H * H + a * a + b * b) / np.maximum(Na * Nb - ab, 1e-300), ab + Na * Nb)
-    Q = np.where(Q > 0, Q, 1.0)  # Q = 0 only with H = 0, where the terms over Q vanish
-    with np.errstate(divide="ignore", invalid="ignore"):
-        z = w * L0 * (Na + Nb) / Q
-        x = H * L0 / EA + H * L0 * (Na + Nb) / Q * _asinhc(z)
+    Q = np.where(Q > 0, np.maximum(Q, 1e-300), 1.0)  # Q = 0 only with H = 0, where the terms over Q vanish
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        s = Na + Nb
+        z = w * L0 * s / Q
+        big = z > 1e6  # asinh(z)/z * L0 s/Q = (log 2 + log z)/w without forming an overflowing z
+        k = np.where(big, (np.log(2.0) + np.log(np.where(big, w * L0 * s, 1.0)) - np.log(np.where(big, Q, 1.0))
+                           + 0.25 / np.where(big, z, 1.0) ** 2) / np.where(big, w, 1.0),
+                     L0 * s / Q * _asinhc(np.where(big, 0.0, z)))
+        x = H * L0 / EA + H * k
         y = L0 * (w * L0 / 2 - V) / EA + L0 * (a + b) / (Na + Nb)
     return robot.anchors + np.column_stack([x, y])
 
