@@ -10,9 +10,7 @@ The contract: ``parse_scenario`` / ``load_scenario`` return a Scenario or raise 
 anything else, and quickly; ``cdpm_nlp.cli.main`` returns 0/1/2/3, and on 2 prints exactly one
 stderr line starting 'cdpm-nlp: error:' (never a traceback).
 
-Known bugs in src/ (reported to the lead) are recognised by ``known_bug`` and counted apart; each has
-a strict-xfail regression test below, so fixing it turns that test into an XPASS failure, the signal
-to remove both the marker and its ``known_bug`` clause.
+Bugs it found in src/ are fixed; each keeps a regression test below.
 """
 from __future__ import annotations
 
@@ -49,21 +47,11 @@ def _frames(exc: BaseException) -> list[str]:
 
 
 def known_bug(exc: BaseException) -> str | None:
-    """The reported bug an exception is an instance of, or None."""
-    files = _frames(exc)
-    # LOADER-1: PyYAML's constructors raise ValueError/KeyError/AttributeError/IndexError on scalars
-    # the resolver accepted (0x_, 2001-13-45, a 4301-digit integer, !!float abc, !!bool maybe,
-    # !!timestamp xyz, !!int with an empty value) and parse_scenario catches only yaml.YAMLError
-    if isinstance(exc, (ValueError, KeyError, AttributeError, TypeError, OverflowError, IndexError)) and any(
-            f.endswith("yaml/constructor.py") for f in files):
-        return "LOADER-1"
-    # CLI-WARN (not an exception; counted in check_cli): anchors at +-1e308 overflow numpy in Robot's
-    # span and coincidence checks, so the console script prints a RuntimeWarning (2 lines) above the
-    # one-line error, and the error wrongly says two distinct anchors coincide
-    # IK-CRASH: lambda_max below the NLP's lower bound on L0 (1e-3 chord; 1/(1 + max_strain) inside
-    # the anchors' hull): CasADi's 'Ill-posed problem detected' RuntimeError escapes
-    if isinstance(exc, RuntimeError) and "Ill-posed problem detected" in str(exc):
-        return "IK-CRASH"
+    """The reported, still open bug an exception is an instance of, or None. The bugs found by this
+    fuzz test (LOADER-1: PyYAML constructor errors; IK-CRASH: an empty box of bounds; CLI-WARN:
+    overflowing coordinates; CLI-NEG-EXP: -1e0 read as a flag) are fixed, and their regression tests
+    below must pass, so no exception is excused any more."""
+    del exc
     return None
 
 
@@ -305,7 +293,6 @@ def test_fuzz_parse_mutated_text():
     out.check(800)
 
 
-@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")  # CLI-WARN ('huge span')
 def test_fuzz_parse_special_documents():
     out = Outcomes("special-document")
     for name, text in special_documents():
@@ -422,10 +409,7 @@ def check_cli(argv, capsys, out: Outcomes, case: str) -> int | None:
         if len(lines) != 1 or not lines[0].startswith("cdpm-nlp: error:"):
             out.unexpected(case, None, f"exit 2 stderr not one 'cdpm-nlp: error:' line {where}: {stderr[:400]!r}")
         if caught:  # the console script would print them above the error line
-            if all(issubclass(w.category, RuntimeWarning) and "overflow" in str(w.message) for w in caught):
-                out.known["CLI-WARN"] = out.known.get("CLI-WARN", 0) + 1
-            else:
-                out.unexpected(case, None, f"exit 2 with warnings {[str(w.message) for w in caught]} {where}")
+            out.unexpected(case, None, f"exit 2 with warnings {[str(w.message) for w in caught]} {where}")
     if dt > 20.0:
         out.unexpected(case, None, f"took {dt:.1f} s {where}")
     return code
