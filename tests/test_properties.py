@@ -472,13 +472,27 @@ def test_mirror_symmetry_ik_consistent(case, obj):
 @example(case=MIRROR_CASE, obj="max")
 @settings(max_examples=_examples(1.0), phases=NO_SHRINK)
 def test_mirror_symmetry_ik_same_optimum(case, obj):
-    """When both sides are reached they are mirror images: the same aspect ratios within 1e-6."""
+    """When both sides are reached from the default starts they are mirror images (the same aspect
+    ratios within 1e-6), unless the two are different local optima of the non-convex NLP (heavy,
+    soft cables); then the mirrored problem started from the mirror image of one answer must
+    return that answer's mirror image: the formulation and the solver are symmetric."""
     pair = _mirror_pair(case, obj)
     if pair is None:
         return
     t, a, b = pair
-    if a.reached and b.reached:
-        np.testing.assert_allclose(a.aspect_ratios, b.aspect_ratios, rtol=0, atol=1e-6, err_msg=obj)
+    if not (a.reached and b.reached):
+        return
+    if np.allclose(a.aspect_ratios, b.aspect_ratios, rtol=0, atol=1e-6):
+        return
+    event(f"{obj}: different local optima on the two sides")
+    H, V, L0 = a.raw
+    c = solve_ik(InverseSolver(case.robot.mirrored()), (-t[0], t[1]), lambda_max=math.inf, objective=obj,
+                 required=False, warm=(-H, V, L0))
+    assert c.reached, (obj, c.reason)
+    if obj == "sum":
+        np.testing.assert_allclose(c.aspect_ratios, a.aspect_ratios, rtol=0, atol=1e-6, err_msg=obj)
+    else:  # 'max' pins only the largest aspect ratio
+        assert abs(c.required_lambda - a.required_lambda) <= 1e-6 * max(1.0, a.required_lambda)
 
 
 @pytest.mark.xfail(strict=True, reason="IK-NONUNIQUE: the 'sum' problem has several local minima (a heavy "
