@@ -14,6 +14,7 @@ problem), with IPOPT on the same problem as fallback.
 """
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass, field
 from functools import lru_cache
 
@@ -127,6 +128,19 @@ def _oracle(n: int):
 
 
 @lru_cache(maxsize=None)
+def _dk_ipopt(n: int, _thread: int) -> ca.Function:
+    """IPOPT on the same convex problem, the fallback of the Newton method (built once per thread)."""
+    f, _ = _oracle(n)
+    fn, _shapes = f
+    u = ca.SX.sym("u", 2 * n)
+    p = ca.SX.sym("p", fn.nnz_in(0) - 2 * n)
+    g = ca.vertcat(ca.sum1(u[:n]), ca.sum1(u[n:]))
+    return ca.nlpsol(f"dk_ipopt_{n}", "ipopt", {"x": u, "p": p, "f": fn(ca.vertcat(u, p)), "g": g},
+                     {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+                      "ipopt.tol": 1e-14, "ipopt.max_iter": 500})
+
+
+@lru_cache(maxsize=None)
 def _state(n: int):
     """Per-cable tensions (anchor, end), stretched lengths and flexibility blocks for n cables."""
     H, V, L0, w, EA = (ca.SX.sym(k, n) for k in ("H", "V", "L0", "w", "EA"))
@@ -145,7 +159,7 @@ def _state(n: int):
 class DirectSolver:
     """Direct kinematics of one robot; functions are built once and reused across solves."""
 
-    def __init__(self, robot: Robot, *, max_iter: int = 200) -> None:
+    def __init__(self, robot: Robot, *, max_iter: int = 60) -> None:
         self.robot = robot
         self.max_iter = max_iter
         f, fgh = _oracle(robot.n)
@@ -243,8 +257,10 @@ class DirectSolver:
             dec = float(-g @ du)  # Newton decrement squared
             if np.max(np.abs(du)) <= 1e-14 * max(1.0, np.max(np.abs(u))):
                 return u + du, it, True
-            if dec < 1e-20:
-                u = u + du  # inside the quadratic region: take the full step
+            if dec < 1e-12 * max(1.0, abs(f)):
+                # the predicted decrease is at the rounding level of f: a line search on f can no
+                # longer tell, and the iterate is deep in the quadratic region: take the full step
+                u = u + du
                 continue
             t = 1.0
             while t > 1e-12:
@@ -259,15 +275,9 @@ class DirectSolver:
         return u, self.max_iter, False
 
     def _ipopt(self, u0: np.ndarray, args) -> tuple[np.ndarray, int, bool]:
-        n = self.robot.n
-        u = ca.MX.sym("u", 2 * n)
-        z = ca.vertcat(u, *(ca.DM(np.asarray(a, dtype=float).ravel(order="F")) for a in args))
-        f = self._f.function(z)
-        g = ca.vertcat(ca.sum1(u[:n]), ca.sum1(u[n:]))
-        solver = ca.nlpsol("dk_ipopt", "ipopt", {"x": u, "f": f, "g": g},
-                           {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
-                            "ipopt.tol": 1e-14, "ipopt.max_iter": 500})
-        sol = solver(x0=u0, lbg=[0.0, 1.0], ubg=[0.0, 1.0])
+        solver = _dk_ipopt(self.robot.n, threading.get_ident())
+        p = np.concatenate([np.asarray(a, dtype=float).ravel(order="F") for a in args])
+        sol = solver(x0=u0, p=p, lbg=[0.0, 1.0], ubg=[0.0, 1.0])
         check_interrupted()
         ok = solver.stats()["return_status"] == "Solve_Succeeded"
         return np.asarray(sol["x"]).ravel(), int(solver.stats().get("iter_count", 0)), ok
