@@ -362,6 +362,12 @@ class InverseSolver:
                              prob["lbx"], prob["ubx"], prob["lbg"], prob["ubg"], start.active)
             if r.ok:
                 return self._finish(SolverStatus.CONVERGED, prob, r.x, r.lam_g, r.lam_x, r.iterations, "newton")
+        elif objective == "sum":
+            # cold start: try Newton with no inequality active (the usual 'sum' optimum) and
+            # least-squares multipliers; accepted only with the same certification
+            r = self._cold_newton(objective, prob, x0)
+            if r is not None and r.ok:
+                return self._finish(SolverStatus.CONVERGED, prob, r.x, r.lam_g, r.lam_x, r.iterations, "newton")
         args = dict(p=prob["p"], lbx=prob["lbx"], ubx=prob["ubx"], lbg=prob["lbg"], ubg=prob["ubg"])
         if isinstance(start, WarmStart) and start.objective == objective and start.lam_x.size == x0.size:
             try:
@@ -411,6 +417,18 @@ class InverseSolver:
                 return self._finish(SolverStatus.CONVERGED, prob, r.x, r.lam_g, r.lam_x, iters + r.iterations,
                                     "ipopt+newton")
         return self._finish(status, prob, x, lam_g, np.asarray(sol["lam_x"]).ravel(), iters, "ipopt")
+
+    def _cold_newton(self, objective, prob, x0):
+        lbx, ubx, lbg, ubg = prob["lbx"], prob["ubx"], prob["lbg"], prob["ubg"]
+        if np.any(x0 <= lbx) or np.any(x0 >= ubx):
+            return None
+        none = np.zeros(x0.size, bool)
+        act = newton.ActiveSet(none, none.copy(), np.zeros(lbg.size, bool), np.zeros(lbg.size, bool))
+        gf, _, J, _ = self._kkt[objective](x0, prob["p"], np.zeros(lbg.size))
+        eq = lbg == ubg
+        lam = np.zeros(lbg.size)
+        lam[eq] = -np.linalg.lstsq(J[eq].T, gf, rcond=None)[0]
+        return newton.solve(self._kkt[objective], prob["p"], x0, lam, lbx, ubx, lbg, ubg, act)
 
     def _finish(self, status, prob, x, lam_g, lam_x, iters, method) -> _Sol:
         n = self.robot.n
