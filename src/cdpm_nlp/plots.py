@@ -10,7 +10,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .io import atomic_write  # noqa: E402
-from .profile import cable_profiles  # noqa: E402
+from .shapes import cable_profiles  # noqa: E402
 from .robot import Robot  # noqa: E402
 
 
