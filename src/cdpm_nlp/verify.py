@@ -25,6 +25,11 @@ def _asinhc(z: np.ndarray) -> np.ndarray:
 
 def cable_ends(robot: Robot, H, V, L0) -> np.ndarray:
     """(n, 2) positions [m] of the cables' free ends, anchor + catenary offset."""
+    with np.errstate(all="ignore"):  # non-finite results fail the verification; no warnings
+        return _cable_ends(robot, H, V, L0)
+
+
+def _cable_ends(robot: Robot, H, V, L0) -> np.ndarray:
     H, V, L0 = (np.asarray(v, dtype=float) for v in (H, V, L0))
     w, EA = robot.weight_per_length, robot.EA
     a, b = -V, w * L0 - V
@@ -87,9 +92,10 @@ def verify(robot: Robot, H, V, L0, position=None) -> tuple[Verification, np.ndar
     Returns the verification and the position it refers to.
     """
     ends = cable_ends(robot, H, V, L0)
-    p = ends.mean(axis=0) if position is None else np.asarray(position, dtype=float)
-    err = float(np.max(np.hypot(*(ends - p).T)))
-    eq = float(np.hypot(*net_force(robot, H, V, L0)) / force_scale(robot, L0))
+    with np.errstate(all="ignore"):
+        p = ends.mean(axis=0) if position is None else np.asarray(position, dtype=float)
+        err = float(np.max(np.hypot(*(ends - p).T)))
+        eq = float(np.hypot(*net_force(robot, H, V, L0)) / force_scale(robot, L0))
     if not np.isfinite(err):
         err = float("inf")
     if not np.isfinite(eq):
