@@ -243,8 +243,9 @@ class DirectSolver:
         K[2 * n:, : 2 * n] = A
         K[: 2 * n, 2 * n:] = A.T
         rhs = np.zeros(2 * n + 2)
+        fgh, fval = self._fgh.bind(*args), self._f.bind(*args)  # the lengths and data stay fixed
         for it in range(1, self.max_iter + 1):
-            f, g, Hs = self._fgh(u, *args)
+            f, g, Hs = fgh(u)
             f = float(f[0])
             if not (np.isfinite(f) and np.all(np.isfinite(g)) and np.all(np.isfinite(Hs))):
                 return u, it, False
@@ -265,7 +266,7 @@ class DirectSolver:
             t = 1.0
             while t > 1e-12:
                 un = u + t * du
-                fn = float(self._f(un, *args)[0][0])
+                fn = float(fval(un)[0][0])
                 if np.isfinite(fn) and fn <= f - 1e-4 * t * dec:
                     break
                 t *= 0.5

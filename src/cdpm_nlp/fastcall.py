@@ -55,3 +55,23 @@ class Packed:
         self._trigger()
         return [self._out[a:b].reshape(shape, order="F").copy() if len(shape) == 2 and shape[1] > 1
                 else self._out[a:b].copy() for a, b, shape in self._slices]
+
+    def bind(self, *tail):
+        """A function of the first input alone, with the remaining inputs fixed to ``tail`` (copied
+        into the buffer once): for loops that vary one input, like Newton iterations."""
+        flat = [np.asarray(a, dtype=float).ravel(order="F") for a in tail]
+        k0 = self._in.size - sum(a.size for a in flat)
+        k = k0
+        for a in flat:
+            self._in[k:k + a.size] = a
+            k += a.size
+        slices, inp, out, trigger = self._slices, self._in, self._out, self._trigger
+
+        def call(u):
+            inp[:k0] = u
+            trigger()
+            return [out[a:b].reshape(shape, order="F").copy() if len(shape) == 2 and shape[1] > 1
+                    else out[a:b].copy() for a, b, shape in slices]
+
+        return call
+
