@@ -220,10 +220,9 @@ def cmd_ik(args) -> int:
             for a in res.active:
                 print(f"  active bound: {a}")
         elif res.status is IKStatus.UNREACHABLE:
-            req = ("no Lambda_max reaches it" if res.required_lambda is None
+            req = (f"no Lambda_max reaches it ({res.reason})" if res.required_lambda is None
                    else f"the smallest Lambda_max that reaches it is {res.required_lambda:.6g}")
-            print(f"{sc.name}: target ({tx:g}, {ty:g}) m UNREACHABLE with Lambda <= {res.lambda_max:g}: "
-                  f"{req} ({res.reason})")
+            print(f"{sc.name}: target ({tx:g}, {ty:g}) m UNREACHABLE with Lambda <= {res.lambda_max:g}: {req}")
         else:
             print(f"{sc.name}: target ({tx:g}, {ty:g}) m FAILED: {res.reason} (solver: "
                   f"{res.solver_status.value if res.solver_status else '-'})")

@@ -595,7 +595,7 @@ class InverseSolver:
         if req is not None and req > lm * (1 + BOUND_TOL):
             return InverseResult(IKStatus.UNREACHABLE, required_lambda=req, solver_status=rq_status,
                                  iterations=iters, solve_time=time.perf_counter() - t0,
-                                 reason=f"needs Lambda_max >= {req:.6g}", **base)
+                                 reason=f"the smallest sag that reaches it, {req:.6g}, exceeds lambda_max", **base)
         if req is not None:
             # Feasible after all: restart the requested problem from the min-max solution.
             sol = self._solve_nlp(target, obj, lm, fx, rq_raw)
