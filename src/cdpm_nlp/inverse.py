@@ -140,6 +140,11 @@ class WarmStart:
     target: tuple[float, float] = (math.nan, math.nan)
     previous: tuple | None = None  # (target, raw, lam_g) of the solution before it in a chain
 
+    def fits(self, objective: str, fixed, lambda_max: float) -> bool:
+        """Its multipliers and active set belong to this problem (same objective, prescribed
+        cables and sag bound)."""
+        return self.objective == objective and self.fixed == fixed and self.lambda_max == lambda_max
+
     def predicted(self, target) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
         """(H, V, L0) and multipliers extrapolated along a straight chain of targets (a secant
         predictor), or this solution itself when the chain is not straight."""
@@ -278,6 +283,7 @@ class InverseSolver:
         self._nlp = {obj: build_nlp(robot.n, obj) for obj in OBJECTIVES}
         self._kkt = {obj: Packed(*nlp.kkt) for obj, nlp in self._nlp.items()}
         self._gjac = {obj: Packed(*nlp.g_jac) for obj, nlp in self._nlp.items()}
+        self._last_start = None
 
     # ------------------------------------------------------------------ problem data per target
     def _problem(self, target: np.ndarray, lambda_max: float, objective: str,
@@ -335,8 +341,16 @@ class InverseSolver:
         return x
 
     def warm_start(self, target, lambda0: float | None = None):
-        """DK solution (H, V, L0) at lambda0 times the chords to the target: the paper's start."""
+        """DK solution (H, V, L0) at lambda0 times the chords to the target: the paper's start.
+        The last one is kept: a hard target asks for the same start several times."""
         lam0 = self.settings.lambda0 if lambda0 is None else lambda0
+        key = (float(target[0]), float(target[1]), float(lam0))
+        if self._last_start is not None and self._last_start[0] == key:
+            return self._last_start[1]
+        self._last_start = (key, self._dk_start(target, lam0))
+        return self._last_start[1]
+
+    def _dk_start(self, target, lam0: float):
         L0 = lam0 * chords(self.robot, target)
         res = self.direct.solve(L0, trial=target)
         H, V, L0 = res.arrays()
@@ -355,8 +369,7 @@ class InverseSolver:
         if np.any(prob["lbx"] > prob["ubx"]):  # e.g. lambda_max below the shortest length a cap allows
             return self._finish(SolverStatus.INFEASIBLE, prob, x0, np.zeros(prob["lbg"].size),
                                 np.zeros(x0.size), 0, "bounds")
-        if (isinstance(start, WarmStart) and start.objective == objective and start.fixed == fixed
-                and start.lambda_max == lambda_max):
+        if isinstance(start, WarmStart) and start.fits(objective, fixed, lambda_max):
             raw_p, lam_p = start.predicted(target)
             r = newton.solve(self._kkt[objective], prob["p"], self._x0(prob, objective, *raw_p), lam_p,
                              prob["lbx"], prob["ubx"], prob["lbg"], prob["ubg"], start.active)
@@ -418,6 +431,12 @@ class InverseSolver:
                                     "ipopt+newton")
         return self._finish(status, prob, x, lam_g, np.asarray(sol["lam_x"]).ravel(), iters, "ipopt")
 
+    def _verified(self, target, objective, lambda_max, fixed, start):
+        """One solve from ``start`` and its independent check: (sol, verification, active bounds, ok)."""
+        sol = self._solve_nlp(target, objective, lambda_max, fixed, start)
+        ver, ok, active = self._check(target, sol.raw, sol.prob)
+        return sol, ver, active, sol.status is SolverStatus.CONVERGED and ok
+
     def _cold_newton(self, objective, prob, x0):
         lbx, ubx, lbg, ubg = prob["lbx"], prob["ubx"], prob["lbg"], prob["ubg"]
         if np.any(x0 <= lbx) or np.any(x0 >= ubx):
@@ -440,8 +459,7 @@ class InverseSolver:
         pr = sol.prob
         act = newton.identify(sol.x, g, pr["lbx"], pr["ubx"], pr["lbg"], pr["ubg"], lam_x=sol.lam_x, lam_g=sol.lam_g)
         prev = None
-        if (isinstance(start, WarmStart) and start.objective == objective and start.fixed == fixed
-                and start.lambda_max == lambda_max and start.lam_g.size == sol.lam_g.size):
+        if isinstance(start, WarmStart) and start.fits(objective, fixed, lambda_max):
             prev = (start.target, start.raw, start.lam_g)
         return WarmStart(sol.raw, objective, fixed, lambda_max, sol.lam_g, sol.lam_x, act, tuple(target), prev)
 
@@ -461,10 +479,9 @@ class InverseSolver:
         at_lo = np.isfinite(lbg) & (np.abs(g0 - lbg) <= tol)
         at_hi = np.isfinite(ubg) & (np.abs(g0 - ubg) <= tol)
         rows = at_lo | at_hi
-        target = np.where(at_lo, lbg, ubg)[rows]
-        if self._nlp["max"] is nlp:  # active epigraph rows Lambda_i - t = 0 pin t to the largest Lambda_i
+        if nlp.objective == "max":  # epigraph rows Lambda_i - t <= 0: t is set from the lengths below
             rows[-n:] = False
-            target = np.where(at_lo, lbg, ubg)[rows]
+        target = np.where(at_lo, lbg, ubg)[rows]
         for _ in range(4):
             G, J = gj(x, prob["p"])
             c = G[rows] - target
@@ -479,7 +496,7 @@ class InverseSolver:
                 break
             x = xn
         if nlp.objective == "max":
-            x[3 * n] = float(np.max(x[2 * n:3 * n] * prob["p"][2 * n + 2 + 2 * n:2 * n + 2 + 3 * n]))
+            x[3 * n] = float(np.max(x[2 * n:3 * n] / prob["lbar"]))
         return x
 
     def _check(self, target, raw, prob) -> tuple[Verification, bool, tuple[str, ...]]:
@@ -554,10 +571,9 @@ class InverseSolver:
         for start in starts:
             if start is None:
                 start = self.warm_start(target)
-            sol = self._solve_nlp(target, obj, lm, fx, start)
+            sol, ver, active, ok = self._verified(target, obj, lm, fx, start)
             iters += sol.iterations
-            ver, ok, active = self._check(target, sol.raw, sol.prob)
-            if sol.status is SolverStatus.CONVERGED and ok:
+            if ok:
                 best = (sol, ver, active, start)
                 break
             last_status = sol.status
@@ -575,13 +591,12 @@ class InverseSolver:
         # Not reached from the given starts. The NLP is not convex: before calling the target
         # unreachable, try the other objective's landscape at the same bound, then restart from it.
         other = "sum" if obj == "max" else "max"
-        alt = self._solve_nlp(target, other, lm, fx, self.warm_start(target))
+        alt, _, _, alt_ok = self._verified(target, other, lm, fx, self.warm_start(target))
         iters += alt.iterations
-        if alt.status is SolverStatus.CONVERGED and self._check(target, alt.raw, alt.prob)[1]:
-            sol = self._solve_nlp(target, obj, lm, fx, alt.raw)
+        if alt_ok:
+            sol, ver, active, ok = self._verified(target, obj, lm, fx, alt.raw)
             iters += sol.iterations
-            ver, ok, active = self._check(target, sol.raw, sol.prob)
-            if sol.status is SolverStatus.CONVERGED and ok:
+            if ok:
                 req = None
                 if required or obj == "max":
                     rq = self._required(target, fx, sol.raw)
@@ -598,10 +613,9 @@ class InverseSolver:
                                  reason=f"the smallest sag that reaches it, {req:.6g}, exceeds lambda_max", **base)
         if req is not None:
             # Feasible after all: restart the requested problem from the min-max solution.
-            sol = self._solve_nlp(target, obj, lm, fx, rq_raw)
+            sol, ver, active, ok = self._verified(target, obj, lm, fx, rq_raw)
             iters += sol.iterations
-            ver, ok, active = self._check(target, sol.raw, sol.prob)
-            if sol.status is SolverStatus.CONVERGED and ok:
+            if ok:
                 return self._reached(sol, ver, active, iters, req, t0, base)
             last_status = sol.status
         elif rq_status is SolverStatus.INFEASIBLE:
@@ -625,10 +639,10 @@ class InverseSolver:
 
         def attempt(st):
             nonlocal iters, best
-            sol = self._solve_nlp(target, "max", math.inf, fx, st)
+            sol, _, _, ok = self._verified(target, "max", math.inf, fx, st)
             iters += sol.iterations
             statuses.append(sol.status)
-            if sol.status is SolverStatus.CONVERGED and self._check(target, sol.raw, sol.prob)[1]:
+            if ok:
                 req = float(np.max(sol.raw[2] / sol.prob["l"]))
                 if best is None or req < best[0]:
                     best = (req, sol)
@@ -637,9 +651,9 @@ class InverseSolver:
             attempt(start)
         else:
             attempt(self.warm_start(target))
-            alt = self._solve_nlp(target, "sum", math.inf, fx, self.warm_start(target))
+            alt, _, _, alt_ok = self._verified(target, "sum", math.inf, fx, self.warm_start(target))
             iters += alt.iterations
-            if alt.status is SolverStatus.CONVERGED and self._check(target, alt.raw, alt.prob)[1]:
+            if alt_ok:
                 attempt(alt.raw)
         for lam0 in RESTART_LAMBDA0:
             if best is not None:
