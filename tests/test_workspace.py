@@ -92,3 +92,15 @@ def test_dask_local_cluster(csa):
         res = sweep(csa, grid, executor="dask", scheduler=cluster.scheduler_address)
     assert workspace_csv(res) == ref
     assert res.executor == "dask"
+
+
+def test_dask_threaded_worker(csb):
+    """Several threads in one worker: each thread has its own solver (CasADi objects and buffers
+    are not thread-safe), and the results stay identical."""
+    distributed = pytest.importorskip("distributed")
+    grid = WorkspaceGrid(0.0, 2.0, 6, -2.0, -0.5, 3)
+    ref = workspace_csv(sweep(csb, grid, jobs=1))
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=3, processes=False,
+                                  dashboard_address=None) as cluster:
+        res = sweep(csb, grid, executor="dask", scheduler=cluster.scheduler_address)
+    assert workspace_csv(res) == ref

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import os
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 
@@ -139,16 +140,17 @@ def _solve_column(args) -> list[PointData]:
     return out
 
 
-_SOLVERS: dict[tuple, InverseSolver] = {}
+_SOLVERS = threading.local()
 
 
 def _solver_for(scenario: Scenario) -> InverseSolver:
-    """One solver per robot and settings in each process (workers receive pickled copies)."""
+    """One solver per robot and settings in each thread of each process (workers receive pickled
+    copies; a solver's CasADi objects and buffers must not be shared between threads)."""
     key = (scenario.robot, scenario.inverse)
-    if key not in _SOLVERS:
-        _SOLVERS.clear()
-        _SOLVERS[key] = InverseSolver(scenario.robot, scenario.inverse)
-    return _SOLVERS[key]
+    cached = getattr(_SOLVERS, "entry", None)
+    if cached is None or cached[0] != key:
+        _SOLVERS.entry = (key, InverseSolver(scenario.robot, scenario.inverse))
+    return _SOLVERS.entry[1]
 
 
 # ---------------------------------------------------------------------------------------------- executors
