@@ -67,3 +67,15 @@ def test_ctrl_c_leaves_previous_results_intact(tmp_path, jobs):
     assert "interrupted" in err and "Traceback" not in err
     assert (out / "workspace.csv").read_text() == "previous\n"
     assert sorted(x.name for x in out.iterdir()) == ["workspace.csv"]
+
+
+def test_json_of_non_finite_numbers_is_strict():
+    """A failed solve can carry inf errors and NaN eigenvalues: the JSON stays valid (null)."""
+    import json
+
+    import numpy as np
+
+    from cdpm_nlp.io import to_json
+
+    text = to_json({"err": float("inf"), "eig": np.array([np.nan, 1.0]), "n": np.int64(3), "ok": np.bool_(True)})
+    assert json.loads(text) == {"err": None, "eig": [None, 1.0], "n": 3, "ok": True}

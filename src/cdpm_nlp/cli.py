@@ -6,7 +6,6 @@ Exit codes: 0 success (solved / reached), 1 failed solve, 2 bad input, 3 unreach
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import re
 import sys
@@ -16,6 +15,7 @@ from typing import Sequence
 import numpy as np
 
 from .errors import CdpmError, UsageError
+from .io import to_json
 
 EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_UNREACHABLE, EXIT_INTERRUPT = 0, 1, 2, 3, 130
 
@@ -165,7 +165,7 @@ def cmd_dk(args) -> int:
         L0 = lengths_from_trial(robot, trial, lam0)
     res = DirectSolver(robot).solve(L0, trial=trial)
     if args.json:
-        print(json.dumps(res.to_dict(), allow_nan=False, default=_json_default))
+        print(to_json(res.to_dict()))
     else:
         if res.solved:
             print(f"{sc.name}: solved, end-effector at x = {res.position[0]:.9g} m, y = {res.position[1]:.9g} m "
@@ -177,14 +177,6 @@ def cmd_dk(args) -> int:
         print(f"  verification: max position error {res.verification.max_position_error:.2e} m, "
               f"equilibrium error {res.verification.equilibrium_error:.2e} (of the weight)")
     return EXIT_OK if res.solved else EXIT_FAILED
-
-
-def _json_default(o):
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(type(o).__name__)
 
 
 def cmd_ik(args) -> int:
@@ -207,7 +199,7 @@ def cmd_ik(args) -> int:
     res = InverseSolver(sc.robot, sc.inverse).solve(tuple(args.target), lambda_max=args.lambda_max,
                                                      objective=args.objective, fixed=fixed)
     if args.json:
-        print(json.dumps(res.to_dict(), allow_nan=False, default=_json_default))
+        print(to_json(res.to_dict()))
     else:
         tx, ty = res.target
         if res.reached:

@@ -53,6 +53,9 @@ class Packed:
             self._in[k:k + a.size] = a
             k += a.size
         self._trigger()
+        return self._outputs()
+
+    def _outputs(self) -> list[np.ndarray]:
         return [self._out[a:b].reshape(shape, order="F").copy() if len(shape) == 2 and shape[1] > 1
                 else self._out[a:b].copy() for a, b, shape in self._slices]
 
@@ -65,13 +68,12 @@ class Packed:
         for a in flat:
             self._in[k:k + a.size] = a
             k += a.size
-        slices, inp, out, trigger = self._slices, self._in, self._out, self._trigger
+        inp, trigger = self._in, self._trigger
 
         def call(u):
             inp[:k0] = u
             trigger()
-            return [out[a:b].reshape(shape, order="F").copy() if len(shape) == 2 and shape[1] > 1
-                    else out[a:b].copy() for a, b, shape in slices]
+            return self._outputs()
 
         return call
 

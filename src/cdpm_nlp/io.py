@@ -2,10 +2,13 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
 from pathlib import Path
 from typing import Callable
+
+import numpy as np
 
 from .errors import OutputError
 
@@ -36,5 +39,29 @@ def write_text(path: str | os.PathLike, text: str) -> Path:
     return atomic_write(path, lambda p: p.write_text(text, encoding="utf-8"))
 
 
+def jsonable(obj):
+    """``obj`` with NumPy scalars and arrays as Python values and non-finite numbers as None
+    (strict JSON has no NaN or infinity: a failed solve's inf error must still print)."""
+    if isinstance(obj, dict):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return jsonable(obj.tolist())
+    if isinstance(obj, (np.bool_, bool)):
+        return bool(obj)
+    if isinstance(obj, (np.integer, int)):
+        return int(obj)
+    if isinstance(obj, (np.floating, float)):
+        return float(obj) if math.isfinite(obj) else None
+    if obj is None or isinstance(obj, str):
+        return obj
+    return str(obj)
+
+
+def to_json(obj, indent: int | None = None) -> str:
+    return json.dumps(jsonable(obj), indent=indent, allow_nan=False)
+
+
 def write_json(path: str | os.PathLike, obj) -> Path:
-    return write_text(path, json.dumps(obj, indent=2, allow_nan=False) + "\n")
+    return write_text(path, to_json(obj, indent=2) + "\n")

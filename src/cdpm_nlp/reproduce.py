@@ -1,7 +1,6 @@
 """``cdpm-nlp run``: reproduce the paper's tables and figures for a scenario, then its workspace."""
 from __future__ import annotations
 
-import json
 import math
 import time
 from dataclasses import dataclass, field, replace
@@ -13,7 +12,7 @@ from .direct import DirectSolver, lengths_from_trial
 from .errors import ScenarioError
 from .inverse import InverseSolver
 from .io import write_json, write_text
-from .robot import Cable, Robot, Scenario
+from .robot import Robot, Scenario
 
 REF_KEYS = ("x_D", "y_D", "x_I", "y_I", "N", "L", "Lambda")
 
@@ -108,7 +107,7 @@ def run_scenario(sc: Scenario, out: Path, *, jobs: int | None = None, workspace:
     lam0, lmax = sc.inverse.lambda0, sc.inverse.lambda_max
     labels = ref.get("cases", [str(k + 1) for k in range(len(sc.targets))]) if ref else \
         [str(k + 1) for k in range(len(sc.targets))]
-    rows, cable_rows, cases, records = [], [], [], []
+    rows, cases, records = [], [], []
     for k, t in enumerate(sc.targets):
         d = dk.solve(lengths_from_trial(robot, t, lam0), trial=t)
         r_sum = ik.solve(t, objective="sum")
@@ -208,7 +207,7 @@ def run_scenario(sc: Scenario, out: Path, *, jobs: int | None = None, workspace:
         if result.counts.get("failed", 0):
             summary.ok = False
     meta = {"scenario": sc.name, "targets": records, "wall_time_s": time.perf_counter() - t_start}
-    pending.append(lambda: write_text(out / "run.json", json.dumps(meta, indent=1, allow_nan=False, default=_jd) + "\n"))
+    pending.append(lambda: write_json(out / "run.json", meta))
     pending.append(lambda: write_text(out / "report.md", "\n".join(md) + "\n"))
     # Everything is computed before anything is written: an interrupted run leaves the previous
     # results as they were; each file is itself written atomically.
@@ -216,11 +215,3 @@ def run_scenario(sc: Scenario, out: Path, *, jobs: int | None = None, workspace:
         written = write()
         files.extend(written if isinstance(written, list) else [written])
     return summary
-
-
-def _jd(o):
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    return str(o)

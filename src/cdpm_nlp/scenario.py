@@ -1,7 +1,6 @@
 """YAML scenario files: load, validate (one-line errors naming the field), and describe."""
 from __future__ import annotations
 
-import math
 import os
 import re
 from pathlib import Path
