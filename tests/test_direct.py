@@ -286,3 +286,23 @@ def test_heavier_end_effector_sits_lower():
         assert res.solved
         y.append(res.position[1])
     assert y[0] > y[1] > y[2]
+
+
+@pytest.mark.parametrize("name,trial,lam", CASES, ids=CASE_IDS)
+def test_primal_form_agrees_with_the_dual(name, trial, lam):
+    """The primal (position) Newton method, the fallback for near-conic cable energies, finds the
+    same equilibrium as the dual (force) method; its answer passes the independent check."""
+    r = ROBOTS[name]
+    ds = solver(r)
+    L0 = lengths_from_trial(r, trial, lam)
+    ref = ds.solve(L0, trial=trial)
+    Lr, Fr = ds._scales(L0)
+    args = (L0 / Lr, r.weight_per_length * Lr / Fr, r.EA / Fr, r.anchors / Lr)
+    H0, V0 = ds.initial_guess(L0, trial)
+    u, _, ok = ds._primal_newton(np.concatenate([H0, V0]) / Fr, np.asarray(trial) / Lr, args)
+    res = ds.evaluate(u[: r.n] * Fr, u[r.n:] * Fr, L0)
+    assert ok and res.solved and ref.solved
+    assert np.hypot(*(res.position - ref.position)) <= 1e-9
+    H, V, _ = res.arrays()
+    Hr, Vr, _ = ref.arrays()
+    np.testing.assert_allclose(np.concatenate([H, V]), np.concatenate([Hr, Vr]), rtol=0, atol=1e-7 * Fr)

@@ -1,6 +1,7 @@
 """cdpm_nlp: exact positioning of planar cable-driven parallel manipulators with heavy, elastic,
 sagging cables (Irvine's elastic catenary), direct kinematics and sag-bounded inverse kinematics
 as a CasADi/IPOPT NLP."""
+from . import jit  # noqa: F401  (cdpm_nlp.jit.status() is public)
 from .direct import CableState, DirectResult, DirectSolver, lengths_from_trial, solve_direct
 from .errors import CdpmError, OutputError, ScenarioError, UsageError
 from .inverse import InverseResult, InverseSolver, reachability_precheck, solve_inverse

@@ -14,6 +14,7 @@ problem), with IPOPT on the same problem as fallback.
 """
 from __future__ import annotations
 
+import math
 import threading
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -113,18 +114,84 @@ def lengths_from_trial(robot: Robot, trial, lambda0: float = 1.01) -> np.ndarray
 
 @lru_cache(maxsize=None)
 def _oracle(n: int):
-    """Scaled complementary-energy objective (f) and its value, gradient and Hessian (fgh) for n
-    cables, as packed functions (``fastcall.pack``), built once per n."""
+    """Scaled complementary-energy objective for n cables (f), and one fused Newton step (step):
+    f, the Newton direction on {sum H = 0, sum V = 1}, its decrement and f after the full step,
+    as packed functions (``fastcall.pack``), built once per n.
+
+    The Hessian is block diagonal (cable i's energy depends on (H_i, V_i) only), so the KKT system
+    B_i du_i + lam = -g_i, sum du_i = -r (r the constraint residual) is solved in closed form with
+    the 2x2 compliances C_i = B_i^-1: lam = (sum C_i)^-1 (r - sum C_i g_i), where g_i is the
+    cable end's position in (x, -y) and -lam the new position estimate.
+    """
     u = ca.SX.sym("u", 2 * n)
     ell, om, ka = ca.SX.sym("L0", n), ca.SX.sym("w", n), ca.SX.sym("EA", n)
     anc = ca.SX.sym("anchor", n, 2)
-    f = 0
+    f, g, comp, hess = 0, [], [], []
     for i in range(n):
-        h, v = u[i], u[n + i]
-        f += cable.complementary_energy(h, v, ell[i], om[i], ka[i]) + anc[i, 0] * h - anc[i, 1] * v
-    hess, grad = ca.hessian(f, u)
+        hv = ca.vertcat(u[i], u[n + i])
+        e = cable.complementary_energy(u[i], u[n + i], ell[i], om[i], ka[i]) + anc[i, 0] * u[i] - anc[i, 1] * u[n + i]
+        B, gi = ca.hessian(e, hv)
+        f += e
+        g.append(gi)
+        hess.append(B)
+        comp.append(_inv2(B))
     ins = [u, ell, om, ka, anc]
-    return pack("dk_objective", ins, [f]), pack("dk_newton", ins, [f, grad, hess])
+    fobj = ca.Function(f"dk_f_{n}", ins, [f])
+    S = sum(comp[1:], comp[0])
+    r = ca.vertcat(ca.sum1(u[:n]), ca.sum1(u[n:]) - 1.0)
+    # g_i + lam are the cable ends' misses of the common position: formed as differences from the
+    # mean end (lam0) first, so that the large common part cancels exactly, not in the 2x2 solve
+    lam0 = -sum(g[1:], g[0]) / n
+    miss = [gi + lam0 for gi in g]
+    dlam = ca.mtimes(_inv2(S), r - sum((ca.mtimes(c, m) for c, m in zip(comp, miss)), ca.DM.zeros(2)))
+    steps = [-ca.mtimes(c, m + dlam) for c, m in zip(comp, miss)]
+    du = ca.vertcat(*[s[0] for s in steps], *[s[1] for s in steps])
+    # Newton decrement du' B du (= -grad f . du on the constraints; this form is >= 0 in rounding)
+    dec = sum(ca.dot(s, ca.mtimes(B, s)) for s, B in zip(steps, hess))
+    f_full = fobj(u + du, ell, om, ka, anc)
+    return pack(f"dk_objective_{n}", ins, [f]), pack(f"dk_step_{n}", ins, [f, du, dec, f_full])
+
+
+def _inv2(B):
+    """Inverse of a symbolic 2x2 matrix (closed form)."""
+    det = B[0, 0] * B[1, 1] - B[0, 1] * B[1, 0]
+    return ca.vertcat(ca.horzcat(B[1, 1], -B[0, 1]), ca.horzcat(-B[1, 0], B[0, 0])) / det
+
+
+@lru_cache(maxsize=None)
+def _primal(n: int):
+    """Per-cable pieces of the primal (position) form of the DK, for n cables (scaled):
+
+    phi_i(F; p) = H (p_x - a_x) - V (p_y - a_y) - Pi*_i(H, V), maximised over F = (H, V) for a given
+    end-effector position p, is the conjugate of Pi*_i: the cable's energy as a function of where its
+    end is. U(p) = sum_i max phi_i + p_y is the potential energy of the end-effector (minimised at
+    the equilibrium; its gradient is (sum H, 1 - sum V), its Hessian sum_i D C_i D).
+    Returns packed (F, p) -> phi, and (F, p) -> (phi, Newton step dF, decrement, rounding scale,
+    compliance entries c00, c01, c11), built once per n.
+    """
+    z = ca.SX.sym("z", 2 * n + 2)
+    h, v, p = z[:n], z[n:2 * n], z[2 * n:]
+    ell, om, ka = ca.SX.sym("L0", n), ca.SX.sym("w", n), ca.SX.sym("EA", n)
+    anc = ca.SX.sym("anchor", n, 2)
+    phis, dfs, decs, mags, cs = [], [], [], [], []
+    for i in range(n):
+        hv = ca.vertcat(h[i], v[i])
+        d = ca.vertcat(p[0] - anc[i, 0], anc[i, 1] - p[1])
+        pi = cable.complementary_energy(h[i], v[i], ell[i], om[i], ka[i])
+        B, gp = ca.hessian(pi, hv)
+        C = _inv2(B)
+        gr = d - gp  # gradient of phi_i: the cable end's miss of p, in (x, -y)
+        step = ca.mtimes(C, gr)
+        phis.append(ca.dot(hv, d) - pi)
+        dfs.append(step)
+        decs.append(ca.dot(gr, step))
+        mags.append(ca.fabs(ca.dot(hv, d)) + ca.fabs(pi))
+        cs.append(ca.vertcat(C[0, 0], C[0, 1], C[1, 1]))
+    ins = [z, ell, om, ka, anc]
+    dF = ca.vertcat(*[s[0] for s in dfs], *[s[1] for s in dfs])
+    cc = ca.horzcat(*cs).T  # n x 3
+    return (pack(f"dk_phi_{n}", ins, [ca.vertcat(*phis)]),
+            pack(f"dk_cable_step_{n}", ins, [ca.vertcat(*phis), dF, ca.vertcat(*decs), ca.vertcat(*mags), cc]))
 
 
 @lru_cache(maxsize=None)
@@ -152,7 +219,7 @@ def _state(n: int):
         te.append(e)
         length.append(cable.stretched_length(H[i], V[i], L0[i], w[i], EA[i]))
         flex.append(ca.vec(ca.jacobian(ca.vertcat(x, y), ca.vertcat(H[i], V[i]))))
-    return pack("cable_states", [H, V, L0, w, EA],
+    return pack(f"cable_states_{n}", [H, V, L0, w, EA],
                 [ca.vertcat(*ta), ca.vertcat(*te), ca.vertcat(*length), ca.vertcat(*flex)])
 
 
@@ -162,8 +229,10 @@ class DirectSolver:
     def __init__(self, robot: Robot, *, max_iter: int = 60) -> None:
         self.robot = robot
         self.max_iter = max_iter
-        f, fgh = _oracle(robot.n)
-        self._f, self._fgh = Packed(*f), Packed(*fgh)
+        f, step = _oracle(robot.n)
+        self._f, self._step = Packed(*f), Packed(*step)
+        phi, cstep = _primal(robot.n)
+        self._phi, self._cstep = Packed(*phi), Packed(*cstep)
         self._states = Packed(*_state(robot.n))
 
     # -- scaling: lengths by Lr, forces by the total weight carried, so that sum V = 1
@@ -178,7 +247,7 @@ class DirectSolver:
         r = self.robot
         a = r.anchors
         if trial is None:
-            trial = (a[:, 0].mean(), a[:, 1].min() - 0.5 * float(np.median(L0)))
+            trial = self._default_trial(L0)
         p = np.asarray(trial, dtype=float)
         d = a - p
         dist = np.hypot(*d.T)
@@ -194,6 +263,10 @@ class DirectSolver:
         H[tiny] = 1e-3 * Wt * np.sign(p[0] - a[tiny, 0] + 1e-300)
         H = H - H.mean()
         return H, V
+
+    def _default_trial(self, L0: np.ndarray) -> tuple[float, float]:
+        a = self.robot.anchors
+        return float(a[:, 0].mean()), float(a[:, 1].min() - 0.5 * float(np.median(L0)))
 
     def solve(self, L0, *, trial=None, guess: tuple[np.ndarray, np.ndarray] | None = None) -> DirectResult:
         """Equilibrium for unstretched lengths L0 [m]; ``trial`` or ``guess`` (H, V) only seed it."""
@@ -225,6 +298,13 @@ class DirectSolver:
         res = self.evaluate(u[: r.n] * Fr, u[r.n:] * Fr, L0, iterations=iters, method="newton")
         if ok and res.solved:
             return res
+        p0 = res.position if np.all(np.isfinite(res.position)) else np.asarray(
+            trial if trial is not None else self._default_trial(L0), dtype=float)
+        u0 = u if np.all(np.isfinite(u)) else np.concatenate([H0, V0]) / Fr
+        up, itp, okp = self._primal_newton(u0, p0 / Lr, args)
+        resp = self.evaluate(up[: r.n] * Fr, up[r.n:] * Fr, L0, iterations=iters + itp, method="primal newton")
+        if resp.solved:
+            return resp
         u2, it2, ok2 = self._ipopt(u if np.all(np.isfinite(u)) else np.concatenate([H0, V0]) / Fr, args)
         res2 = self.evaluate(u2[: r.n] * Fr, u2[r.n:] * Fr, L0, iterations=iters + it2, method="ipopt")
         if res2.solved and (ok2 or not res.solved):
@@ -235,45 +315,109 @@ class DirectSolver:
         return res2 if not (e1 <= e2) else res
 
     def _newton(self, u: np.ndarray, args) -> tuple[np.ndarray, int, bool]:
-        n = self.robot.n
-        A = np.zeros((2, 2 * n))
-        A[0, :n] = 1.0
-        A[1, n:] = 1.0
-        K = np.zeros((2 * n + 2, 2 * n + 2))
-        K[2 * n:, : 2 * n] = A
-        K[: 2 * n, 2 * n:] = A.T
-        rhs = np.zeros(2 * n + 2)
-        fgh, fval = self._fgh.bind(*args), self._f.bind(*args)  # the lengths and data stay fixed
+        """Newton's method on the dual (force) form, feasible start, Armijo backtracking.
+
+        Stops early (not converged) when the steps stay short: a cable far lighter than the load it
+        shares makes the energy nearly a cone in its (H, V) and the common step length collapses;
+        the primal form (``_primal_newton``) handles that case."""
+        step, fval = self._step.bind(*args), self._f.bind(*args)  # the lengths and data stay fixed
+        short = 0
         for it in range(1, self.max_iter + 1):
-            f, g, Hs = fgh(u)
-            f = float(f[0])
-            if not (np.isfinite(f) and np.all(np.isfinite(g)) and np.all(np.isfinite(Hs))):
+            f, du, dec, f_full = step(u)
+            f, dec, f_full = float(f[0]), float(dec[0]), float(f_full[0])
+            if not (math.isfinite(f) and math.isfinite(dec) and np.all(np.isfinite(du))) or dec < 0:
                 return u, it, False
-            K[: 2 * n, : 2 * n] = Hs
-            rhs[: 2 * n] = -g
-            try:
-                du = np.linalg.solve(K, rhs)[: 2 * n]
-            except np.linalg.LinAlgError:
-                return u, it, False
-            dec = float(-g @ du)  # Newton decrement squared
             if np.max(np.abs(du)) <= 1e-14 * max(1.0, np.max(np.abs(u))):
                 return u + du, it, True
-            if dec < 1e-12 * max(1.0, abs(f)):
-                # the predicted decrease is at the rounding level of f: a line search on f can no
-                # longer tell, and the iterate is deep in the quadratic region: take the full step
+            if dec < 1e-12 * max(1.0, abs(f)) or f_full <= f - 1e-4 * dec:
+                # (a decrease at the rounding level of f cannot be tested: the iterate is deep in the
+                # quadratic region, take the full step)
                 u = u + du
+                short = 0
                 continue
-            t = 1.0
+            t = 0.5
             while t > 1e-12:
                 un = u + t * du
                 fn = float(fval(un)[0][0])
-                if np.isfinite(fn) and fn <= f - 1e-4 * t * dec:
+                if math.isfinite(fn) and fn <= f - 1e-4 * t * dec:
                     break
                 t *= 0.5
             else:
                 return u, it, False
             u = un
+            short = short + 1 if t < 1e-2 else 0
+            if short >= 6:
+                return u, it, False
         return u, self.max_iter, False
+
+    def _inner(self, F: np.ndarray, p: np.ndarray, cstep, phi_of, max_iter: int = 200):
+        """Each cable's force for its end at p (maximise phi_i, Newton with per-cable backtracking).
+        Returns (F, phi, compliances, iterations, ok)."""
+        n = self.robot.n
+        small_prev = np.zeros(n, bool)
+        for it in range(1, max_iter + 1):
+            phi, dF, dec, mag, C = cstep(np.concatenate([F, p]))
+            if not (np.all(np.isfinite(phi)) and np.all(np.isfinite(dF)) and np.all(np.isfinite(C))) \
+                    or np.any(dec < -1e-13 * mag):
+                return F, phi, C, it, False
+            d2 = dF.reshape(2, n)
+            size = np.max(np.abs(F.reshape(2, n)), axis=0)
+            small = dec <= 1e-13 * mag  # predicted gain at the rounding level of phi_i
+            done = (np.max(np.abs(d2), axis=0) <= 1e-14 * size) | (small & small_prev)
+            if np.all(done):
+                return F + dF, phi, C, it, True
+            t = np.ones(n)
+            acc = small.copy()
+            while True:
+                ph = phi_of(np.concatenate([F + np.tile(t, 2) * dF, p]))[0]
+                acc |= np.isfinite(ph) & (ph >= phi + 1e-4 * t * dec)
+                if np.all(acc):
+                    break
+                t = np.where(acc, t, 0.5 * t)
+                if np.min(t) < 1e-15:
+                    return F, phi, C, it, False
+            F = F + np.tile(t, 2) * dF
+            small_prev = small
+        return F, phi, C, max_iter, False
+
+    def _primal_newton(self, u: np.ndarray, p: np.ndarray, args, max_iter: int = 60):
+        """Newton's method on the primal (position) form: minimise U(p) = sum_i max_F phi_i + p_y.
+
+        U is convex (a sum of conjugates of convex functions, plus a linear term) and its pieces
+        are solved cable by cable, so a cable's near-conic energy (a light slack cable) slows only
+        its own inner iteration. The fallback of the dual Newton method."""
+        n = self.robot.n
+        cstep, phi_of = self._cstep.bind(*args), self._phi.bind(*args)
+        F, phi, C, total, ok = self._inner(u.copy(), p, cstep, phi_of)
+        if not ok:
+            return F, total, False
+        Uv = float(np.sum(phi) + p[1])
+        for it in range(1, max_iter + 1):
+            grad = np.array([np.sum(F[:n]), 1.0 - np.sum(F[n:])])
+            c = C.sum(axis=0)  # K = sum_i D C_i D
+            K = np.array([[c[0], -c[1]], [-c[1], c[2]]])
+            try:
+                dp = -np.linalg.solve(K, grad)
+            except np.linalg.LinAlgError:
+                return F, total, False
+            dec = float(-grad @ dp)
+            if not (np.all(np.isfinite(dp)) and dec >= 0):
+                return F, total, False
+            if np.max(np.abs(dp)) <= 1e-15 * max(1.0, np.max(np.abs(p))) or dec <= 1e-30:
+                return F, total, True
+            t = 1.0
+            while t > 1e-12:
+                pn = p + t * dp
+                Fn, phin, Cn, k, okn = self._inner(F.copy(), pn, cstep, phi_of)
+                total += k
+                Un = float(np.sum(phin) + pn[1])
+                if okn and (dec < 1e-13 * max(1.0, abs(Uv)) or Un <= Uv - 1e-4 * t * dec):
+                    break
+                t *= 0.5
+            else:
+                return F, total, False
+            p, F, C, Uv = pn, Fn, Cn, Un
+        return F, total, False
 
     def _ipopt(self, u0: np.ndarray, args) -> tuple[np.ndarray, int, bool]:
         solver = _dk_ipopt(self.robot.n, threading.get_ident())

@@ -4,12 +4,14 @@ A CasADi call converts every NumPy input to a DM and every output back (tens of 
 the few-microsecond functions of this package). ``Packed`` concatenates the inputs into one dense
 vector and the outputs into another, and evaluates through preallocated buffers
 (``Function.buffer``): one copy in, one copy out. Instances are not thread-safe; each solver owns its
-own.
+own. Functions are compiled to C on first use (``jit.compiled``) unless that is switched off.
 """
 from __future__ import annotations
 
 import casadi as ca
 import numpy as np
+
+from . import jit
 
 
 def pack(name: str, inputs: list, outputs: list) -> tuple[ca.Function, list[tuple[int, ...]]]:
@@ -28,8 +30,10 @@ class Packed:
     """Evaluate a ``pack``-ed function through its own buffers; ``__call__(*inputs)`` returns the
     outputs as arrays (vectors 1-D, matrices 2-D)."""
 
-    def __init__(self, function: ca.Function, shapes: list[tuple[int, ...]]) -> None:
-        self.function, self.shapes = function, shapes
+    def __init__(self, function: ca.Function, shapes: list[tuple[int, ...]], *, compile: bool = True) -> None:
+        self.function = jit.compiled(function) if compile else function
+        self.shapes = shapes
+        function = self.function
         self._in = np.zeros(function.nnz_in(0))
         self._out = np.zeros(function.nnz_out(0))
         self._buf, self._trigger = function.buffer()

@@ -618,11 +618,17 @@ class InverseSolver:
             if ok:
                 return self._reached(sol, ver, active, iters, req, t0, base)
             last_status = sol.status
-        elif rq_status is SolverStatus.INFEASIBLE:
+        elif rq_status is SolverStatus.INFEASIBLE and rq_raw == "bounds":
             return InverseResult(IKStatus.UNREACHABLE, required_lambda=None, solver_status=rq_status,
                                  iterations=iters, solve_time=time.perf_counter() - t0,
-                                 reason="IPOPT found the constraints locally infeasible from every start "
-                                        "(tension bounds or geometry)", **base)
+                                 reason="the length bounds contradict each other (prescribed lengths "
+                                        "against the tension caps)", **base)
+        elif rq_status is SolverStatus.INFEASIBLE:
+            # IPOPT's local infeasibility is no proof (the NLP is not convex): not 'unreachable'
+            return InverseResult(IKStatus.FAILED, solver_status=rq_status, iterations=iters,
+                                 solve_time=time.perf_counter() - t0,
+                                 reason="IPOPT reports the constraints locally infeasible from every start; "
+                                        "that is no proof that the target is unreachable", **base)
         return InverseResult(IKStatus.FAILED, solver_status=last_status, iterations=iters,
                              solve_time=time.perf_counter() - t0,
                              reason="no verified solution from any start", **base)
@@ -635,13 +641,14 @@ class InverseSolver:
         'sum' optimum without sag bound (a different landscape), then further DK starts until one
         converges. It is an upper bound on the global minimum, exact where the optimum is unique.
         """
-        iters, statuses, best = 0, [], None
+        iters, statuses, methods, best = 0, [], [], None
 
         def attempt(st):
             nonlocal iters, best
             sol, _, _, ok = self._verified(target, "max", math.inf, fx, st)
             iters += sol.iterations
             statuses.append(sol.status)
+            methods.append(sol.method)
             if ok:
                 req = float(np.max(sol.raw[2] / sol.prob["l"]))
                 if best is None or req < best[0]:
@@ -663,7 +670,9 @@ class InverseSolver:
             req, sol = best
             return (req, iters, sol.status, sol.raw) if want_raw else (req, iters)
         agg = SolverStatus.INFEASIBLE if all(s is SolverStatus.INFEASIBLE for s in statuses) else statuses[-1]
-        return (None, iters, agg, None) if want_raw else (None, iters)
+        # with want_raw, the last item says whether the infeasibility is proven ("bounds": an empty box)
+        proof = "bounds" if agg is SolverStatus.INFEASIBLE and all(m == "bounds" for m in methods) else None
+        return (None, iters, agg, proof) if want_raw else (None, iters)
 
     def _reached(self, sol: _Sol, ver, active, iters, req, t0, base, start=None) -> InverseResult:
         H, V, L0 = sol.raw

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -31,6 +32,11 @@ def check_number(value, name: str, *, positive: bool = False, nonneg: bool = Fal
     if nonneg and v < 0:
         raise ScenarioError(name, f"must be >= 0, got {v:g}")
     return v
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
 
 
 @dataclass(frozen=True)
@@ -100,26 +106,27 @@ class Robot:
     def n(self) -> int:
         return len(self.cables)
 
-    @property
+    # Derived arrays are computed once per robot (the description is frozen) and read-only.
+    @cached_property
     def anchors(self) -> np.ndarray:
         """(n, 2) anchor coordinates [m]."""
-        return np.array([c.anchor for c in self.cables], dtype=float)
+        return _frozen(np.array([c.anchor for c in self.cables], dtype=float))
 
-    @property
+    @cached_property
     def EA(self) -> np.ndarray:
-        return np.array([c.EA for c in self.cables])
+        return _frozen(np.array([c.EA for c in self.cables], dtype=float))
 
-    @property
+    @cached_property
     def weight_per_length(self) -> np.ndarray:
         """w_i = m_i g [N/m]."""
-        return np.array([c.mass_per_length for c in self.cables]) * self.gravity
+        return _frozen(np.array([c.mass_per_length for c in self.cables]) * self.gravity)
 
     @property
     def weight(self) -> float:
         """End-effector weight M g [N]."""
         return self.end_effector_mass * self.gravity
 
-    @property
+    @cached_property
     def span(self) -> float:
         """Largest distance between two anchors [m]: the robot's length scale."""
         a = self.anchors

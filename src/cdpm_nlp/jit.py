@@ -1,0 +1,102 @@
+"""Compiled CasADi functions: C generated once, compiled by the system C compiler, cached on disk.
+
+CasADi evaluates an SX function on its virtual machine; the same function generated as C and
+compiled runs 3-5x faster (the Newton loops of the direct and inverse solvers call a few such
+functions per iteration). ``compiled(fn)`` returns the compiled function, or ``fn`` itself when
+compilation is switched off (``CDPM_NLP_JIT=0``) or impossible (no compiler, a failed build).
+
+- Compiler: ``CDPM_NLP_CC``, else ``CC``, else ``cc``; flags ``-O1`` (a second or two per function
+  on first use; -O2 buys ~5 % more for ~40 % longer builds).
+- Cache: ``CDPM_NLP_CACHE``, else ``$XDG_CACHE_HOME/cdpm_nlp``, else ``~/.cache/cdpm_nlp``; one
+  shared library per function, named by a hash of its C source, the compiler and the flags, so a
+  changed expression never loads a stale build. Builds are written to a temporary file and renamed,
+  so concurrent processes (``--jobs``) may compile the same function safely.
+- The generated code performs the virtual machine's operations in the same order, so answers agree
+  with the uncompiled functions (tests compare both).
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+import threading
+from pathlib import Path
+
+import casadi as ca
+
+FLAGS = ("-O1", "-shared", "-fPIC")
+_lock = threading.Lock()
+_memo: dict[int, tuple[ca.Function, ca.Function]] = {}
+_stats = {"compiled": 0, "loaded": 0, "failed": 0, "last_error": ""}
+
+
+def enabled() -> bool:
+    """Is compilation switched on (``CDPM_NLP_JIT`` not 0/false/no/off) and a compiler found?"""
+    if os.environ.get("CDPM_NLP_JIT", "1").strip().lower() in ("0", "false", "no", "off"):
+        return False
+    return _compiler() is not None
+
+
+def _compiler() -> str | None:
+    cc = os.environ.get("CDPM_NLP_CC") or os.environ.get("CC") or "cc"
+    return shutil.which(cc)
+
+
+def cache_dir() -> Path:
+    """Where compiled functions are kept."""
+    if os.environ.get("CDPM_NLP_CACHE"):
+        return Path(os.environ["CDPM_NLP_CACHE"])
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "cdpm_nlp"
+
+
+def status() -> dict:
+    """Whether compilation is on, the compiler and cache, and counts of this process's builds."""
+    return {"enabled": enabled(), "compiler": _compiler(), "flags": " ".join(FLAGS),
+            "cache": str(cache_dir()), **_stats}
+
+
+def compiled(fn: ca.Function) -> ca.Function:
+    """``fn`` compiled to C (memoised per process, cached on disk), or ``fn`` when that fails."""
+    if not enabled():
+        return fn
+    with _lock:
+        hit = _memo.get(id(fn))
+        if hit is not None and hit[0] is fn:
+            return hit[1]
+        out = _build(fn)
+        _memo[id(fn)] = (fn, out)  # keeps fn alive, so its id is not reused
+        return out
+
+
+def _build(fn: ca.Function) -> ca.Function:
+    name = fn.name()
+    cg = ca.CodeGenerator(f"{name}.c", {"with_header": False})
+    cg.add(fn)
+    source = cg.dump()
+    cc = _compiler()
+    digest = hashlib.sha256("\0".join([source, cc or "", *FLAGS, ca.__version__]).encode()).hexdigest()[:24]
+    folder = cache_dir()
+    lib = folder / f"{name}_{digest}.so"
+    try:
+        if not lib.exists():
+            folder.mkdir(parents=True, exist_ok=True)
+            with tempfile.TemporaryDirectory(dir=folder, prefix=".build-") as tmp:
+                c_file = Path(tmp) / f"{name}.c"
+                c_file.write_text(source)
+                out = Path(tmp) / "lib.so"
+                run = subprocess.run([cc, *FLAGS, str(c_file), "-o", str(out), "-lm"],
+                                     capture_output=True, text=True, timeout=600)
+                if run.returncode != 0:
+                    raise OSError(f"{cc} failed: {run.stderr.strip().splitlines()[-1:]}")
+                os.replace(out, lib)
+            _stats["compiled"] += 1
+        ext = ca.external(name, str(lib))
+        _stats["loaded"] += 1
+        return ext
+    except (OSError, RuntimeError, subprocess.SubprocessError) as exc:
+        _stats["failed"] += 1
+        _stats["last_error"] = f"{name}: {exc}"
+        return fn
