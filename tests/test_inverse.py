@@ -144,3 +144,34 @@ def test_mirror_symmetry_of_ik(csb):
     np.testing.assert_allclose(m.aspect_ratios, r.aspect_ratios, atol=1e-8)
     np.testing.assert_allclose([c.H for c in m.cables], [-c.H for c in r.cables], atol=1e-9)
     np.testing.assert_allclose([c.V for c in m.cables], [c.V for c in r.cables], atol=1e-9)
+
+
+def _ipopt_only(monkeypatch):
+    """Switch the active-set Newton fast paths off: every solve goes to IPOPT."""
+    from cdpm_nlp import newton
+
+    def refuse(kkt, p, x0, lam_g0, *a, **k):
+        x = np.asarray(x0, dtype=float)
+        return newton.NewtonResult(x, np.asarray(lam_g0, dtype=float), np.zeros_like(x), False, 0, "off")
+
+    monkeypatch.setattr(newton, "solve_active_set", refuse)
+
+
+@pytest.mark.parametrize("name", ["csa", "csb"])
+@pytest.mark.parametrize("objective", ["sum", "max"])
+def test_cold_newton_matches_ipopt(name, objective, request, monkeypatch):
+    """The certified cold Newton start (a guessed active set, corrected by its own checks) gives
+    IPOPT's optimum; and it is really used."""
+    sc = request.getfixturevalue(name)
+    targets = TARGETS[name] + [(0.6, -0.8), (1.2, -1.5), (0.9, -1.9)]
+    fast = [InverseSolver(sc.robot, sc.inverse).solve(t, objective=objective, required=False) for t in targets]
+    _ipopt_only(monkeypatch)
+    slow = [InverseSolver(sc.robot, sc.inverse).solve(t, objective=objective, required=False) for t in targets]
+    for t, a, b in zip(targets, fast, slow):
+        assert a.reached and b.reached, t
+        assert b.method != "newton"
+        if objective == "sum":
+            np.testing.assert_allclose(a.aspect_ratios, b.aspect_ratios, atol=1e-8)
+        else:
+            assert abs(a.required_lambda - b.required_lambda) < 1e-8
+    assert sum(a.method == "newton" for a in fast) >= len(targets) // 2

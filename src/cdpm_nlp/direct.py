@@ -432,19 +432,25 @@ class DirectSolver:
         r = self.robot
         H, V, L0 = (np.asarray(v, dtype=float).reshape(-1) for v in (H, V, L0))
         ver, p = verify(r, H, V, L0)
-        ta, te, length, flex = self._states(H, V, L0, r.weight_per_length, r.EA)
-        eig = self._stiffness_eigenvalues(flex)
-        l = chords(r, p)
-        states = tuple(
-            CableState(float(H[i]), float(V[i]), float(L0[i]), float(length[i]), float(te[i]),
-                       float(ta[i]), float(L0[i] / l[i]) if l[i] > 0 else float("inf"))
-            for i in range(r.n)
-        )
+        states, eig = self.describe(H, V, L0, p)
         Lr, _ = self._scales(L0)
         ok = ver.ok(max(POSITION_TOL, 1e-11 * Lr), FORCE_TOL)
         msg = "" if ok else "no solution passed the independent verification"
         return DirectResult("solved" if ok else "failed", p, states,
                             bool(ok and np.all(eig > 0)), eig, ver, iterations, method, msg, r)
+
+    def describe(self, H, V, L0, position) -> tuple[tuple[CableState, ...], np.ndarray]:
+        """Cable states at a (verified) solution with the end-effector at ``position`` [m], and the
+        stiffness eigenvalues [N/m]."""
+        r = self.robot
+        ta, te, length, flex = self._states(H, V, L0, r.weight_per_length, r.EA)
+        l = chords(r, position)
+        states = tuple(
+            CableState(float(H[i]), float(V[i]), float(L0[i]), float(length[i]), float(te[i]),
+                       float(ta[i]), float(L0[i] / l[i]) if l[i] > 0 else float("inf"))
+            for i in range(r.n)
+        )
+        return states, self._stiffness_eigenvalues(flex)
 
     def stiffness_eigenvalues(self, H, V, L0) -> np.ndarray:
         """Eigenvalues [N/m] of the tangent stiffness of the cable forces on the end-effector."""

@@ -371,14 +371,14 @@ class InverseSolver:
                                 np.zeros(x0.size), 0, "bounds")
         if isinstance(start, WarmStart) and start.fits(objective, fixed, lambda_max):
             raw_p, lam_p = start.predicted(target)
-            r = newton.solve(self._kkt[objective], prob["p"], self._x0(prob, objective, *raw_p), lam_p,
-                             prob["lbx"], prob["ubx"], prob["lbg"], prob["ubg"], start.active)
+            r = newton.solve_active_set(self._kkt[objective], prob["p"], self._x0(prob, objective, *raw_p), lam_p,
+                                        prob["lbx"], prob["ubx"], prob["lbg"], prob["ubg"], start.active)
             if r.ok:
                 return self._finish(SolverStatus.CONVERGED, prob, r.x, r.lam_g, r.lam_x, r.iterations, "newton")
-        elif objective == "sum":
-            # cold start: try Newton with no inequality active (the usual 'sum' optimum) and
-            # least-squares multipliers; accepted only with the same certification
-            r = self._cold_newton(objective, prob, x0)
+        else:
+            # cold start: Newton from a guessed active set, corrected by the certification's
+            # findings; accepted only when certified (first and second order), else IPOPT
+            r = self._cold_newton(objective, prob, x0, raw0)
             if r is not None and r.ok:
                 return self._finish(SolverStatus.CONVERGED, prob, r.x, r.lam_g, r.lam_x, r.iterations, "newton")
         args = dict(p=prob["p"], lbx=prob["lbx"], ubx=prob["ubx"], lbg=prob["lbg"], ubg=prob["ubg"])
@@ -437,17 +437,46 @@ class InverseSolver:
         ver, ok, active = self._check(target, sol.raw, sol.prob)
         return sol, ver, active, sol.status is SolverStatus.CONVERGED and ok
 
-    def _cold_newton(self, objective, prob, x0):
+    def _cold_newton(self, objective, prob, x0, raw0):
+        """Newton from the DK start with a guessed active set: for 'sum' no inequality (its usual
+        optimum); for 'max' the epigraph rows of all cables but the most tensioned one at the start
+        (the min-max optimum typically ties n - 1 aspect ratios)."""
         lbx, ubx, lbg, ubg = prob["lbx"], prob["ubx"], prob["lbg"], prob["ubg"]
         if np.any(x0 <= lbx) or np.any(x0 >= ubx):
             return None
+        n = self.robot.n
         none = np.zeros(x0.size, bool)
-        act = newton.ActiveSet(none, none.copy(), np.zeros(lbg.size, bool), np.zeros(lbg.size, bool))
+        g_hi = np.zeros(lbg.size, bool)
+        if objective == "max":
+            # from the 'sum' optimum (when its own cold Newton is certified), tying the n - 1
+            # largest aspect ratios there; else from the DK start, leaving out the most tensioned cable
+            ps = self._problem_like(prob, "sum")
+            rs = self._cold_newton("sum", ps, x0[:-1], raw0)
+            if rs is not None and rs.ok and np.all(rs.x > lbx[:-1]) and np.all(rs.x < ubx[:-1]):
+                lam_i = rs.x[2 * n:3 * n] / prob["lbar"]
+                x0 = np.append(rs.x, np.max(lam_i))
+                loose = int(np.argmin(lam_i))
+            else:
+                H, V, L0 = raw0
+                loose = int(np.argmax(np.hypot(H, self.robot.weight_per_length * L0 - V)))
+            tied = np.ones(n, bool)
+            tied[loose] = False
+            g_hi[-n:] = tied
+        act = newton.ActiveSet(none, none.copy(), np.zeros(lbg.size, bool), g_hi)
         gf, _, J, _ = self._kkt[objective](x0, prob["p"], np.zeros(lbg.size))
-        eq = lbg == ubg
+        rows = (lbg == ubg) | g_hi
         lam = np.zeros(lbg.size)
-        lam[eq] = -np.linalg.lstsq(J[eq].T, gf, rcond=None)[0]
-        return newton.solve(self._kkt[objective], prob["p"], x0, lam, lbx, ubx, lbg, ubg, act)
+        lam[rows] = -np.linalg.lstsq(J[rows].T, gf, rcond=None)[0]
+        return newton.solve_active_set(self._kkt[objective], prob["p"], x0, lam, lbx, ubx, lbg, ubg, act)
+
+    @staticmethod
+    def _problem_like(prob: dict, objective: str) -> dict:
+        """The same problem data for the other objective (the 'max' rows and variable dropped or added)."""
+        n = prob["lbar"].size
+        q = dict(prob)
+        if objective == "sum" and prob["lbx"].size == 3 * n + 1:
+            q.update(lbx=prob["lbx"][:-1], ubx=prob["ubx"][:-1], lbg=prob["lbg"][:-n], ubg=prob["ubg"][:-n])
+        return q
 
     def _finish(self, status, prob, x, lam_g, lam_x, iters, method) -> _Sol:
         n = self.robot.n
@@ -676,16 +705,11 @@ class InverseSolver:
 
     def _reached(self, sol: _Sol, ver, active, iters, req, t0, base, start=None) -> InverseResult:
         H, V, L0 = sol.raw
-        d = self.direct.evaluate(H, V, L0)
-        l = sol.prob["l"]
-        cables = tuple(
-            CableState(c.H, c.V, c.L0, c.length, c.tension_end, c.tension_anchor, float(c.L0 / l[i]))
-            for i, c in enumerate(d.cables)
-        )
+        cables, eig = self.direct.describe(H, V, L0, base["target"])  # verified in _check
         warm = self._warm_of(sol, base["objective"], base["fixed"], base["lambda_max"], base["target"], start)
         return InverseResult(IKStatus.REACHED, cables=cables, position=np.asarray(base["target"], dtype=float),
-                             required_lambda=req, verification=ver, stable=bool(np.all(d.stiffness_eigenvalues > 0)),
-                             stiffness_eigenvalues=d.stiffness_eigenvalues, active=active, solver_status=sol.status,
+                             required_lambda=req, verification=ver, stable=bool(np.all(eig > 0)),
+                             stiffness_eigenvalues=eig, active=active, solver_status=sol.status,
                              iterations=iters, solve_time=time.perf_counter() - t0, raw=(H, V, L0),
                              method=sol.method, warm=warm, **base)
 

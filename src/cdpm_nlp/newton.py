@@ -12,6 +12,7 @@ bound, lam < 0 at a lower bound, and grad f + J^T lam_g + lam_x = 0.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import casadi as ca
@@ -57,6 +58,7 @@ class NewtonResult:
     ok: bool
     iterations: int
     reason: str = ""
+    next_active: ActiveSet | None = None  # the active set the failed checks point to, if any
 
 
 def kkt_function(name: str, X: ca.SX, p: ca.SX, f: ca.SX, G: ca.SX):
@@ -83,16 +85,22 @@ def solve(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet,
     if ne > nf:
         return NewtonResult(x, lam, np.zeros_like(x), False, 0, "more active constraints than free variables")
     K = np.zeros((nf + ne, nf + ne))
+    rhs = np.zeros(nf + ne)
+    fi, ei = np.flatnonzero(free), np.flatnonzero(eq)
+    ff, ef = np.ix_(fi, fi), np.ix_(ei, fi)
     it = 0
     for it in range(1, max_iter + 1):
         gf, G, J, HL = kkt(x, p, lam)
-        JE = J[eq][:, free]
-        rp = G[eq] - b
-        rd = gf[free] + JE.T @ lam[eq]
-        if not (np.all(np.isfinite(rp)) and np.all(np.isfinite(rd)) and np.all(np.isfinite(HL))):
+        JE = J[ef]
+        rp = G[ei] - b
+        lam_e = lam[ei]
+        rd = gf[fi] + JE.T @ lam_e
+        rp_max = float(np.max(np.abs(rp), initial=0))
+        rd_max = float(np.max(np.abs(rd), initial=0))
+        if not (math.isfinite(rp_max) and math.isfinite(rd_max) and np.isfinite(HL).all()):
             return NewtonResult(x, lam, np.zeros_like(x), False, it, "non-finite KKT residual")
-        merit = float(np.max(np.abs(rp), initial=0) + np.max(np.abs(rd), initial=0))
-        if it > 1 and np.max(np.abs(rp), initial=0) <= 1e-14 and np.max(np.abs(rd), initial=0) <= tol:
+        merit = rp_max + rd_max
+        if it > 1 and rp_max <= 1e-14 and rd_max <= tol:
             break
         if it == 1:
             merit0 = best = merit
@@ -103,44 +111,47 @@ def solve(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet,
             stalls += 1
             if stalls >= 4 or merit > 1e3 * merit0:  # not converging: leave it to IPOPT early
                 return NewtonResult(x, lam, np.zeros_like(x), False, it, "no quadratic convergence")
-        K[:nf, :nf] = HL[np.ix_(free, free)]
+        K[:nf, :nf] = HL[ff]
         K[:nf, nf:] = JE.T
         K[nf:, :nf] = JE
-        K[nf:, nf:] = 0.0
+        rhs[:nf] = -gf[fi]
+        rhs[nf:] = -rp
         try:
-            sol = np.linalg.solve(K, -np.concatenate([gf[free], rp]))
+            sol = np.linalg.solve(K, rhs)
         except np.linalg.LinAlgError:
             return NewtonResult(x, lam, np.zeros_like(x), False, it, "singular KKT matrix")
         dx = sol[:nf]
-        if not np.all(np.isfinite(sol)):
+        if not np.isfinite(sol).all():
             return NewtonResult(x, lam, np.zeros_like(x), False, it, "non-finite Newton step")
         # damp long steps (a trust region on the variables); acceptance rests on the final checks
-        big = np.max(np.abs(dx), initial=0.0) / (max_step * max(1.0, float(np.max(np.abs(x)))))
+        big = float(np.max(np.abs(dx), initial=0.0)) / (max_step * max(1.0, float(np.max(np.abs(x)))))
         alpha = 1.0 / big if big > 1.0 else 1.0
-        x[free] += alpha * dx
-        lam[eq] += alpha * (sol[nf:] - lam[eq])
+        x[fi] += alpha * dx
+        lam[ei] = lam_e + alpha * (sol[nf:] - lam_e)
     else:
         return NewtonResult(x, lam, np.zeros_like(x), False, it, "no quadratic convergence")
-    # first-order conditions of the full problem
+    # first-order conditions of the full problem; on failure, the active set they suggest
     lam_x = -(gf + J.T @ lam)
     lam_x[free] = 0.0
     sl = 1e-10
     ineq = ~((lbg == ubg))
-    if np.any(G < lbg - sl * np.maximum(1, np.abs(lbg))) or np.any(G > ubg + sl * np.maximum(1, np.abs(ubg))):
-        return NewtonResult(x, lam, lam_x, False, it, "an inactive constraint is violated")
-    if np.any(x < lbx - sl * np.maximum(1, np.abs(lbx))) or np.any(x > ubx + sl * np.maximum(1, np.abs(ubx))):
-        return NewtonResult(x, lam, lam_x, False, it, "a bound is violated")
+    g_below = ~eq & (G < lbg - sl * np.maximum(1, np.abs(lbg)))
+    g_above = ~eq & (G > ubg + sl * np.maximum(1, np.abs(ubg)))
+    x_below = ~fixed & (x < lbx - sl * np.maximum(1, np.abs(lbx)))
+    x_above = ~fixed & (x > ubx + sl * np.maximum(1, np.abs(ubx)))
     mtol = 1e-10 * max(1.0, float(np.max(np.abs(lam), initial=0)))
-    lo_only = ineq & act.g_lo & ~act.g_hi
-    hi_only = ineq & act.g_hi & ~act.g_lo
-    if np.any(lam[lo_only] > mtol) or np.any(lam[hi_only] < -mtol):
-        return NewtonResult(x, lam, lam_x, False, it, "a constraint multiplier has the wrong sign")
     bx = lbx != ubx
-    if np.any(lam_x[act.x_lo & ~act.x_hi & bx] > mtol) or np.any(lam_x[act.x_hi & ~act.x_lo & bx] < -mtol):
-        return NewtonResult(x, lam, lam_x, False, it, "a bound multiplier has the wrong sign")
+    g_release = ineq & ((act.g_lo & ~act.g_hi & (lam > mtol)) | (act.g_hi & ~act.g_lo & (lam < -mtol)))
+    x_release = bx & ((act.x_lo & ~act.x_hi & (lam_x > mtol)) | (act.x_hi & ~act.x_lo & (lam_x < -mtol)))
+    if g_below.any() or g_above.any() or x_below.any() or x_above.any() or g_release.any() or x_release.any():
+        nxt = ActiveSet((act.x_lo & ~x_release) | x_below, (act.x_hi & ~x_release) | x_above,
+                        (act.g_lo & ~g_release) | g_below, (act.g_hi & ~g_release) | g_above)
+        reason = ("an inactive constraint or bound is violated" if (g_below | g_above).any() or (x_below | x_above).any()
+                  else "a multiplier has the wrong sign")
+        return NewtonResult(x, lam, lam_x, False, it, reason, nxt)
     # second-order condition: Hessian of the Lagrangian positive definite on the null space of J_E
     if nf > ne:
-        HF = HL[np.ix_(free, free)]
+        HF = HL[ff]
         if ne:
             _, s, vt = np.linalg.svd(JE)
             rank = int(np.sum(s > 1e-12 * max(1.0, s[0])))
@@ -152,3 +163,19 @@ def solve(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet,
             if ev[0] <= 1e-12 * max(1.0, abs(ev[-1])):
                 return NewtonResult(x, lam, lam_x, False, it, "reduced Hessian not positive definite")
     return NewtonResult(x, lam, lam_x, True, it)
+
+
+def solve_active_set(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet, changes: int = 3,
+                     **kw) -> NewtonResult:
+    """``solve`` with up to ``changes`` active-set corrections: constraints found violated are
+    added, those with a multiplier of the wrong sign released (a primal-dual active-set step), each
+    time from the same start. The answer carries the same certification as ``solve``."""
+    iters = 0
+    for _ in range(changes + 1):
+        r = solve(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act, **kw)
+        iters += r.iterations
+        if r.ok or r.next_active is None:
+            break
+        act = r.next_active
+    r.iterations = iters
+    return r
