@@ -45,7 +45,7 @@ def workspace_csv(res: WorkspaceResult) -> str:
 def workspace_metadata(sc: Scenario, res: WorkspaceResult) -> dict:
     import casadi
 
-    from . import __version__
+    from . import __version__, jit
 
     g = res.grid
     pt = res.point_time
@@ -54,7 +54,9 @@ def workspace_metadata(sc: Scenario, res: WorkspaceResult) -> dict:
         "grid": {"x": [g.x0, g.x1, g.nx], "y": [g.y0, g.y1, g.ny]},
         "solver": {"lambda_max": None if math.isinf(res.settings.lambda_max) else res.settings.lambda_max,
                    "objective": res.settings.objective, "nlp": "IPOPT via CasADi",
-                   "reached_means": "IPOPT Solve_Succeeded and independent re-evaluation within 1e-9 m, 1e-9 of weight",
+                   "reached_means": "IPOPT Solve_Succeeded or a Newton point certified by first- and second-order "
+                                    "conditions, then independent re-evaluation within 1e-9 m, 1e-9 of weight",
+                   "compiled_functions": jit.enabled(),
                    "boundary_tol_m": res.settings.boundary_tol},
         "versions": {"cdpm_nlp": __version__, "casadi": casadi.__version__, "numpy": np.__version__,
                      "python": platform.python_version()},
