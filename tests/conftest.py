@@ -30,3 +30,13 @@ def csa():
 @pytest.fixture(scope="session")
 def csb():
     return load_scenario(SCENARIOS / "csb.yaml")
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _compiled_functions():
+    """Compile (or load from the cache) the C functions for the shipped robots' cable counts once,
+    before tests start subprocesses that would otherwise all build them on first use."""
+    from cdpm_nlp import InverseSolver
+
+    for name in ("csa", "csb"):
+        InverseSolver(load_scenario(SCENARIOS / f"{name}.yaml").robot)

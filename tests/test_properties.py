@@ -451,8 +451,6 @@ BUG3_ROUND_TRIP = Case(_robot([0.0, 45.841628648135504, 99.69174737803148, 115.5
                        138.02562341939506, (123.0643176406053, -130.26574172533148), 1.1)
 
 
-@pytest.mark.xfail(strict=True, reason="BUG-3 (open): IK 'failed' (IPOPT iteration limit from every start) at "
-                   "a target the DK lengths prove reachable; strains ~1e3 of a 217 N-EA, 10 kg/m cable")
 def test_dk_to_ik_round_trip_reaches_bug3():
     dk = DirectSolver(BUG3_ROUND_TRIP.robot).solve(BUG3_ROUND_TRIP.L0)
     assert dk.solved and dk_point_feasible_for_ik(BUG3_ROUND_TRIP.robot, dk, InverseSettings())

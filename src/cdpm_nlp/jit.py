@@ -10,7 +10,8 @@ compilation is switched off (``CDPM_NLP_JIT=0``) or impossible (no compiler, a f
 - Cache: ``CDPM_NLP_CACHE``, else ``$XDG_CACHE_HOME/cdpm_nlp``, else ``~/.cache/cdpm_nlp``; one
   shared library per function, named by a hash of its C source, the compiler and the flags, so a
   changed expression never loads a stale build. Builds are written to a temporary file and renamed,
-  so concurrent processes (``--jobs``) may compile the same function safely.
+  under a per-function lock, so concurrent processes (``--jobs``) build each function once.
+- First use on a machine compiles about 10 functions per cable count (10-20 s); later runs load them.
 - The generated code performs the virtual machine's operations in the same order, so answers agree
   with the uncompiled functions (tests compare both).
 """
@@ -22,7 +23,13 @@ import shutil
 import subprocess
 import tempfile
 import threading
+from contextlib import contextmanager
 from pathlib import Path
+
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - not POSIX
+    fcntl = None
 
 import casadi as ca
 
@@ -83,16 +90,9 @@ def _build(fn: ca.Function) -> ca.Function:
     try:
         if not lib.exists():
             folder.mkdir(parents=True, exist_ok=True)
-            with tempfile.TemporaryDirectory(dir=folder, prefix=".build-") as tmp:
-                c_file = Path(tmp) / f"{name}.c"
-                c_file.write_text(source)
-                out = Path(tmp) / "lib.so"
-                run = subprocess.run([cc, *FLAGS, str(c_file), "-o", str(out), "-lm"],
-                                     capture_output=True, text=True, timeout=600)
-                if run.returncode != 0:
-                    raise OSError(f"{cc} failed: {run.stderr.strip().splitlines()[-1:]}")
-                os.replace(out, lib)
-            _stats["compiled"] += 1
+            with _exclusive(folder / f".{name}_{digest}.lock"):  # one build per function at a time
+                if not lib.exists():
+                    _compile(cc, source, name, folder, lib)
         ext = ca.external(name, str(lib))
         _stats["loaded"] += 1
         return ext
@@ -100,3 +100,29 @@ def _build(fn: ca.Function) -> ca.Function:
         _stats["failed"] += 1
         _stats["last_error"] = f"{name}: {exc}"
         return fn
+
+
+@contextmanager
+def _exclusive(path: Path):
+    """An exclusive lock between processes (POSIX flock; no lock where that is unavailable)."""
+    with open(path, "a") as fh:
+        if fcntl is not None:
+            fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            if fcntl is not None:
+                fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+def _compile(cc: str, source: str, name: str, folder: Path, lib: Path) -> None:
+    with tempfile.TemporaryDirectory(dir=folder, prefix=".build-") as tmp:
+        c_file = Path(tmp) / f"{name}.c"
+        c_file.write_text(source)
+        out = Path(tmp) / "lib.so"
+        run = subprocess.run([cc, *FLAGS, str(c_file), "-o", str(out), "-lm"],
+                             capture_output=True, text=True, timeout=600)
+        if run.returncode != 0:
+            raise OSError(f"{cc} failed: {run.stderr.strip().splitlines()[-1:]}")
+        os.replace(out, lib)
+    _stats["compiled"] += 1

@@ -70,8 +70,13 @@ def kkt_function(name: str, X: ca.SX, p: ca.SX, f: ca.SX, G: ca.SX):
 
 
 def solve(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet,
-          max_iter: int = 25, tol: float = 1e-12, max_step: float = 0.1) -> NewtonResult:
-    """Newton on the KKT system with the active set ``act``; see the module docstring."""
+          max_iter: int = 40, tol: float = 1e-12, max_step: float = 0.5) -> NewtonResult:
+    """Newton on the KKT system with the active set ``act``; see the module docstring.
+
+    Globalised by backtracking on the norm of the KKT residual F = (grad L on the free variables,
+    active constraints - bounds): the Newton direction solves J_F d = -F exactly, so it descends
+    on |F|^2 from anywhere J_F is regular. Steps are also capped at ``max_step`` (relative) so that
+    trial points stay where the cable functions are defined."""
     x = np.array(x0, dtype=float)
     lam = np.array(lam_g0, dtype=float)
     fixed = act.x_lo | act.x_hi | (lbx == ubx)
@@ -88,29 +93,22 @@ def solve(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet,
     rhs = np.zeros(nf + ne)
     fi, ei = np.flatnonzero(free), np.flatnonzero(eq)
     ff, ef = np.ix_(fi, fi), np.ix_(ei, fi)
-    it = 0
-    for it in range(1, max_iter + 1):
-        gf, G, J, HL = kkt(x, p, lam)
+
+    def residual(xv, lv):
+        gf, G, J, HL = kkt(xv, p, lv)
         JE = J[ef]
         rp = G[ei] - b
-        lam_e = lam[ei]
-        rd = gf[fi] + JE.T @ lam_e
-        rp_max = float(np.max(np.abs(rp), initial=0))
-        rd_max = float(np.max(np.abs(rd), initial=0))
-        if not (math.isfinite(rp_max) and math.isfinite(rd_max) and np.isfinite(HL).all()):
+        rd = gf[fi] + JE.T @ lv[ei]
+        nrm = float(np.sqrt(rp @ rp + rd @ rd))
+        return nrm, rp, rd, (gf, G, J, HL, JE)
+
+    nrm, rp, rd, (gf, G, J, HL, JE) = residual(x, lam)
+    it = 0
+    for it in range(1, max_iter + 1):
+        if not (math.isfinite(nrm) and np.isfinite(HL).all()):
             return NewtonResult(x, lam, np.zeros_like(x), False, it, "non-finite KKT residual")
-        merit = rp_max + rd_max
-        if it > 1 and rp_max <= 1e-14 and rd_max <= tol:
+        if it > 1 and float(np.max(np.abs(rp), initial=0)) <= 1e-14 and float(np.max(np.abs(rd), initial=0)) <= tol:
             break
-        if it == 1:
-            merit0 = best = merit
-            stalls = 0
-        elif merit < 0.9 * best:
-            best, stalls = merit, 0
-        else:
-            stalls += 1
-            if stalls >= 4 or merit > 1e3 * merit0:  # not converging: leave it to IPOPT early
-                return NewtonResult(x, lam, np.zeros_like(x), False, it, "no quadratic convergence")
         K[:nf, :nf] = HL[ff]
         K[:nf, nf:] = JE.T
         K[nf:, :nf] = JE
@@ -120,16 +118,27 @@ def solve(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet,
             sol = np.linalg.solve(K, rhs)
         except np.linalg.LinAlgError:
             return NewtonResult(x, lam, np.zeros_like(x), False, it, "singular KKT matrix")
-        dx = sol[:nf]
         if not np.isfinite(sol).all():
             return NewtonResult(x, lam, np.zeros_like(x), False, it, "non-finite Newton step")
-        # damp long steps (a trust region on the variables); acceptance rests on the final checks
+        dx, dlam = sol[:nf], sol[nf:] - lam[ei]
         big = float(np.max(np.abs(dx), initial=0.0)) / (max_step * max(1.0, float(np.max(np.abs(x)))))
         alpha = 1.0 / big if big > 1.0 else 1.0
-        x[fi] += alpha * dx
-        lam[ei] = lam_e + alpha * (sol[nf:] - lam_e)
+        for _ in range(12):
+            xt = x.copy()
+            xt[fi] += alpha * dx
+            lt = lam.copy()
+            lt[ei] += alpha * dlam
+            trial = residual(xt, lt)
+            # accept a decrease of |F|, or any finite point once |F| is at rounding level
+            if math.isfinite(trial[0]) and (trial[0] <= (1 - 1e-4 * alpha) * nrm or nrm <= 1e-13):
+                break
+            alpha *= 0.5
+        else:
+            return NewtonResult(x, lam, np.zeros_like(x), False, it, "no descent of the KKT residual")
+        x, lam = xt, lt
+        nrm, rp, rd, (gf, G, J, HL, JE) = trial
     else:
-        return NewtonResult(x, lam, np.zeros_like(x), False, it, "no quadratic convergence")
+        return NewtonResult(x, lam, np.zeros_like(x), False, it, "no convergence")
     # first-order conditions of the full problem; on failure, the active set they suggest
     lam_x = -(gf + J.T @ lam)
     lam_x[free] = 0.0
