@@ -112,21 +112,31 @@ BUG1_CASE_DEFAULT_START = Case(_robot([0.0, 0.3, 1.0], [0.0, 0.2, 0.2], [1e6, 10
                                scale=1.0, trial=(0.4, -1.0), lambda0=1.05)
 
 
-# BUG-2: IPOPT converges onto the default minimum end tension (1e-3 M g) of one cable but leaves it
-# violated by 1e-4 .. 2e-2 (relative): the bound is imposed on the squared scaled tension, ~1e-11,
+# BUG-2 (fixed: tension rows normalised, then polished onto the bound): IPOPT converged onto the
+# default minimum end tension (1e-3 M g) of one cable but 1e-4 .. 2e-2 (relative): the bound is imposed on the squared scaled tension, ~1e-11,
 # far below IPOPT's absolute tolerances; the verification (1e-9) then rejects every start: 'failed'.
 BUG2_CASES = [
     Case(_robot([0, 0.4, 1], [-0.1, -0.2, 0.3], [1e5, 1e4, 100], [10, 1e-4, 1e-3], 1.0), 1.0, (0.7, -1.6), 1.0),
     Case(_robot([0, 0.4, 1], [-0.1, -0.3, 0.0], [1e6, 1e7, 10], [1e-5, 1e-5, 10], 0.1), 1.0, (0.3, -1.8), 1.05),
 ]
-# BUG-3: IPOPT stops with Search_Direction_Becomes_Too_Small at a point that passes the IK's own
-# verification (a verified solution) and the IK discards it: 'failed'.
+# BUG-3 (fixed: Newton certification of stalled IPOPT points): IPOPT stopped with
+# Search_Direction_Becomes_Too_Small at a verified solution, which the IK discarded: 'failed'.
 BUG3_CASE = Case(_robot([0, 0.5, 0.6, 1], [0.1, 0.0, -0.3, 0.1], [1e4, 1e3, 100, 10], [1e-4, 1e-4, 10, 0.01], 0.01),
                  1.0, (0.5, -1.5), 1.2)
-# BUG-4: strains above 999 (EA 10 N carrying 1e5 N): the NLP's bound L0 >= 1e-3 * chord excludes the
+# BUG-4 (fixed: the bound on L0 follows the tension cap): strains above 999 (EA 10 N carrying 1e5 N): the NLP's bound L0 >= 1e-3 * chord excludes the
 # solution, IPOPT reports local infeasibility and the IK answers 'unreachable' for a target the DK
 # lengths reach.
 BUG4_CASE = Case(_robot([0, 0.6, 1], [0, 0.3, 0], [10, 10, 10], [1e-5, 1e-5, 1e-4], 1e4), 1.0, (0.4, -1.1), 1.1)
+
+# BUG-3 (fixed): heavy, very soft cables (strains of thousands of per cent) beside light ones; IPOPT
+# ran away (iteration limit) from every start. Now reached through the capped restart (_bounded).
+BUG3_ROUND_TRIP = Case(_robot([0.0, 45.841628648135504, 99.69174737803148, 115.59293211352988, 138.02562341939506],
+                              [0.0, -22.84174995345234, -19.358517955004253, 35.85951155161746, 0.0],
+                              [217.79248369081938, 304978.74469331995, 17.454439018857776, 430836.4102120514,
+                               100.0023026116027],
+                              [10.0, 0.3663933404858733, 0.0009772265744700888, 0.9324415096187677, 10.0 ** 0.5],
+                              0.005723331728312584),
+                       138.02562341939506, (123.0643176406053, -130.26574172533148), 1.1)
 
 # IK-NONUNIQUE: from the default start the 'sum' IK returns Lambda = (0.906, 0.735, 0.911), sum 2.55;
 # from the DK solution (a feasible point) it returns (12.41, 0.646, 0.911), sum 13.97. Both have cable
@@ -415,40 +425,43 @@ def test_dk_solution_is_a_feasible_ik_point_and_ik_answers_check(variant, case):
         check_reached(r, res, target, math.inf, s)
 
 
-@pytest.mark.parametrize("variant", list(SETTINGS_VARIANTS))
 @given(case=cases())
 @example(case=BUG2_CASES[0])
 @example(case=BUG3_CASE)
 @example(case=BUG4_CASE)
+@example(case=BUG3_ROUND_TRIP)
 @settings(max_examples=_examples(1.0), phases=NO_SHRINK)
-def test_dk_to_ik_round_trip(variant, case):
-    """DK -> IK: the DK position, when the DK point meets the IK's bounds (with the default minimum
-    end tension, or with none), is never called unreachable, and a reached answer checks. Whether it
-    is reached every time is BUG-3 (test_dk_to_ik_round_trip_reaches_bug3 below)."""
-    s = SETTINGS_VARIANTS[variant]
+def test_dk_to_ik_round_trip_reaches(case):
+    """DK -> IK with the default settings: the DK position is reached whenever the DK point meets the
+    IK's bounds (the default minimum end tension), and the answer checks."""
+    s = SETTINGS_VARIANTS["default"]
     r, L0 = case.robot, case.L0
     dk = DirectSolver(r).solve(L0)
     if not dk.solved or not dk_point_feasible_for_ik(r, dk, s):
         return
     res = solve_ik(InverseSolver(r, s), dk.position, lambda_max=math.inf, objective="sum", required=False)
-    event(f"{variant}: IK {res.status.value}")
+    assert res.status is IKStatus.REACHED, (res.status, res.reason, res.solver_status)
+    check_reached(r, res, dk.position, math.inf, s)
+
+
+@given(case=cases())
+@settings(max_examples=_examples(1.0), phases=NO_SHRINK)
+def test_dk_to_ik_round_trip_without_minimum_tension(case):
+    """With no minimum end tension the 'sum' optimum can put a cable at zero end tension, a
+    singularity of the catenary (infinite compliance), where no Newton-type method converges: there
+    'failed' is allowed (about 1 in 8 random robots), 'unreachable' is not, and a reached answer checks."""
+    s = SETTINGS_VARIANTS["no-min-tension"]
+    r, L0 = case.robot, case.L0
+    dk = DirectSolver(r).solve(L0)
+    if not dk.solved:
+        return
+    res = solve_ik(InverseSolver(r, s), dk.position, lambda_max=math.inf, objective="sum", required=False)
+    event(f"no minimum tension: IK {res.status.value}")
     assert res.status is not IKStatus.UNREACHABLE, f"DK-feasible target called unreachable: {res.reason}"
     if res.reached:
         check_reached(r, res, dk.position, math.inf, s)
     else:
         assert res.status is IKStatus.FAILED and res.reason
-
-
-# BUG-3 family (open): heavy, very soft cables (strains of thousands of per cent) beside light ones.
-# Measured on 150 generated robots: 2 of 106 DK-feasible targets 'failed' with the default settings,
-# 45 of 150 with no minimum end tension (zero end tension is a singularity of the catenary).
-BUG3_ROUND_TRIP = Case(_robot([0.0, 45.841628648135504, 99.69174737803148, 115.59293211352988, 138.02562341939506],
-                              [0.0, -22.84174995345234, -19.358517955004253, 35.85951155161746, 0.0],
-                              [217.79248369081938, 304978.74469331995, 17.454439018857776, 430836.4102120514,
-                               100.0023026116027],
-                              [10.0, 0.3663933404858733, 0.0009772265744700888, 0.9324415096187677, 10.0 ** 0.5],
-                              0.005723331728312584),
-                       138.02562341939506, (123.0643176406053, -130.26574172533148), 1.1)
 
 
 def test_dk_to_ik_round_trip_reaches_bug3():

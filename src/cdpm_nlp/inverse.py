@@ -287,7 +287,7 @@ class InverseSolver:
 
     # ------------------------------------------------------------------ problem data per target
     def _problem(self, target: np.ndarray, lambda_max: float, objective: str,
-                 fixed: tuple[tuple[int, float], ...]) -> dict:
+                 fixed: tuple[tuple[int, float], ...], trust_cap: float | None = None) -> dict:
         r, n = self.robot, self.robot.n
         l = chords(r, target)
         Lr = float(np.max(l))
@@ -305,6 +305,8 @@ class InverseSolver:
         auto = _in_hull_interior(r.anchors, target, 1e-12 * Lr)
         if auto:
             tmax = np.where([c.max_tension is None for c in r.cables], self.settings.max_strain * r.EA, tmax)
+        if trust_cap is not None:  # an artificial cap (a multiple of the weight carried), see _bounded
+            tmax = np.minimum(tmax, trust_cap * Fr)
         default_min = self.settings.min_tension_ratio * r.weight
         tmin = np.array([default_min if c.min_tension is None else c.min_tension for c in r.cables])
         # bounds on x = [h, v, L0, (t)]
@@ -359,11 +361,11 @@ class InverseSolver:
         return H, V, L0
 
     # ------------------------------------------------------------------ one NLP solve
-    def _solve_nlp(self, target, objective, lambda_max, fixed, start) -> _Sol:
+    def _solve_nlp(self, target, objective, lambda_max, fixed, start, trust_cap=None) -> _Sol:
         """One solve: the active-set Newton fast path when ``start`` is a compatible WarmStart,
         else (or when it is not accepted) IPOPT."""
         nlp = self._nlp[objective]
-        prob = self._problem(target, lambda_max, objective, fixed)
+        prob = self._problem(target, lambda_max, objective, fixed, trust_cap)
         raw0 = start.raw if isinstance(start, WarmStart) else start
         x0 = self._x0(prob, objective, *raw0)
         if np.any(prob["lbx"] > prob["ubx"]):  # e.g. lambda_max below the shortest length a cap allows
@@ -431,9 +433,9 @@ class InverseSolver:
                                     "ipopt+newton")
         return self._finish(status, prob, x, lam_g, np.asarray(sol["lam_x"]).ravel(), iters, "ipopt")
 
-    def _verified(self, target, objective, lambda_max, fixed, start):
+    def _verified(self, target, objective, lambda_max, fixed, start, trust_cap=None):
         """One solve from ``start`` and its independent check: (sol, verification, active bounds, ok)."""
-        sol = self._solve_nlp(target, objective, lambda_max, fixed, start)
+        sol = self._solve_nlp(target, objective, lambda_max, fixed, start, trust_cap)
         ver, ok, active = self._check(target, sol.raw, sol.prob)
         return sol, ver, active, sol.status is SolverStatus.CONVERGED and ok
 
@@ -633,6 +635,22 @@ class InverseSolver:
                     req = rq[0]
                 return self._reached(sol, ver, active, iters, req, t0, base)
 
+        # IPOPT can run away (iteration limit) on robots whose soft cables allow large internal
+        # forces: retry inside artificial tension caps; an optimum with every such cap inactive is
+        # an optimum of the original problem, which is then re-solved from it.
+        # (Local infeasibility is suspect only without a sag bound, which could cause it.)
+        if last_status is not SolverStatus.INFEASIBLE or math.isinf(lm):
+            found = self._bounded(target, obj, lm, fx)
+            iters += found[1]
+            if found[0] is not None:
+                sol, ver, active, ok = found[0]
+                req = None
+                if required or obj == "max":
+                    rq = self._required(target, fx, sol.raw)
+                    iters += rq[1]
+                    req = rq[0]
+                return self._reached(sol, ver, active, iters, req, t0, base)
+
         # Not reached within the bound: find the smallest Lambda_max that reaches it.
         req, it, rq_status, rq_raw = self._required(target, fx, None, want_raw=True)
         iters += it
@@ -661,6 +679,25 @@ class InverseSolver:
         return InverseResult(IKStatus.FAILED, solver_status=last_status, iterations=iters,
                              solve_time=time.perf_counter() - t0,
                              reason="no verified solution from any start", **base)
+
+    def _bounded(self, target, obj, lm, fx, factors=(10.0, 1e3)):
+        """Solve inside artificial tension caps (factor x the weight carried); when the capped
+        optimum has every artificial cap inactive, re-solve the original problem from it.
+        Returns ((sol, ver, active, ok) or None, iterations)."""
+        iters = 0
+        for c in factors:
+            sol, _, _, ok = self._verified(target, obj, lm, fx, self.warm_start(target), trust_cap=c)
+            iters += sol.iterations
+            if not ok:
+                continue
+            H, V, _ = sol.raw
+            if np.any(np.hypot(H, V) >= c * sol.prob["Fr"] * (1 - 1e-6)):
+                continue  # the cap holds the optimum: no optimum below it
+            out = self._verified(target, obj, lm, fx, sol.raw)
+            iters += out[0].iterations
+            if out[3]:
+                return out, iters
+        return None, iters
 
     def _required(self, target, fx, start, want_raw: bool = False):
         """Smallest Lambda_max reaching the target: the 'max' NLP without the sag bound.
@@ -695,6 +732,11 @@ class InverseSolver:
             if best is not None:
                 break
             attempt(self.warm_start(target, lam0))
+        if best is None:
+            found, it = self._bounded(target, "max", math.inf, fx)
+            iters += it
+            if found is not None:
+                best = (float(np.max(found[0].raw[2] / found[0].prob["l"])), found[0])
         if best is not None:
             req, sol = best
             return (req, iters, sol.status, sol.raw) if want_raw else (req, iters)
