@@ -113,8 +113,9 @@ BUG1_CASE_DEFAULT_START = Case(_robot([0.0, 0.3, 1.0], [0.0, 0.2, 0.2], [1e6, 10
 
 
 # BUG-2 (fixed: tension rows normalised, then polished onto the bound): IPOPT converged onto the
-# default minimum end tension (1e-3 M g) of one cable but 1e-4 .. 2e-2 (relative): the bound is imposed on the squared scaled tension, ~1e-11,
-# far below IPOPT's absolute tolerances; the verification (1e-9) then rejects every start: 'failed'.
+# default minimum end tension (1e-3 M g) of one cable but left it violated by 1e-4 .. 2e-2
+# (relative): the bound was imposed on the squared scaled tension, ~1e-11, far below IPOPT's
+# absolute tolerances; the verification (1e-9) then rejected every start: 'failed'.
 BUG2_CASES = [
     Case(_robot([0, 0.4, 1], [-0.1, -0.2, 0.3], [1e5, 1e4, 100], [10, 1e-4, 1e-3], 1.0), 1.0, (0.7, -1.6), 1.0),
     Case(_robot([0, 0.4, 1], [-0.1, -0.3, 0.0], [1e6, 1e7, 10], [1e-5, 1e-5, 10], 0.1), 1.0, (0.3, -1.8), 1.05),
@@ -506,8 +507,10 @@ def test_mirror_symmetry_ik_consistent(case, obj):
 def test_mirror_symmetry_ik_same_optimum(case, obj):
     """When both sides are reached from the default starts they are mirror images (the same aspect
     ratios within 1e-6), unless the two are different local optima of the non-convex NLP (heavy,
-    soft cables); then the mirrored problem started from the mirror image of one answer must
-    return that answer's mirror image: the formulation and the solver are symmetric."""
+    soft cables); then the mirrored problem started from the mirror image of either answer returns
+    a mirror-image point at least as good (the formulation is symmetric and a restart from a
+    solution can only keep or improve it: IPOPT certifies first order only, so its answer may sit
+    on a saddle the Newton path leaves)."""
     pair = _mirror_pair(case, obj)
     if pair is None:
         return
@@ -517,14 +520,16 @@ def test_mirror_symmetry_ik_same_optimum(case, obj):
     if np.allclose(a.aspect_ratios, b.aspect_ratios, rtol=0, atol=1e-6):
         return
     event(f"{obj}: different local optima on the two sides")
-    H, V, L0 = a.raw
-    c = solve_ik(InverseSolver(case.robot.mirrored()), (-t[0], t[1]), lambda_max=math.inf, objective=obj,
-                 required=False, warm=(-H, V, L0))
-    assert c.reached, (obj, c.reason)
-    if obj == "sum":
-        np.testing.assert_allclose(c.aspect_ratios, a.aspect_ratios, rtol=0, atol=1e-6, err_msg=obj)
-    else:  # 'max' pins only the largest aspect ratio
-        assert abs(c.required_lambda - a.required_lambda) <= 1e-6 * max(1.0, a.required_lambda)
+
+    def value(res):
+        return float(np.sum(res.aspect_ratios)) if obj == "sum" else res.required_lambda
+
+    for res, robot, target in ((a, case.robot.mirrored(), (-t[0], t[1])), (b, case.robot, tuple(t))):
+        H, V, L0 = res.raw
+        c = solve_ik(InverseSolver(robot), target, lambda_max=math.inf, objective=obj, required=False,
+                     warm=(-H, V, L0))
+        assert c.reached, (obj, c.reason)
+        assert value(c) <= value(res) + 1e-6 * max(1.0, value(res)), (obj, value(c), value(res))
 
 
 @given(case=cases(max_n=6))

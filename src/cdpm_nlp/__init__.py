@@ -1,7 +1,7 @@
 """cdpm_nlp: exact positioning of planar cable-driven parallel manipulators with heavy, elastic,
 sagging cables (Irvine's elastic catenary), direct kinematics and sag-bounded inverse kinematics
 as a CasADi/IPOPT NLP."""
-from . import jit  # noqa: F401  (cdpm_nlp.jit.status() is public)
+from . import jit
 from .direct import CableState, DirectResult, DirectSolver, lengths_from_trial, solve_direct
 from .errors import CdpmError, OutputError, ScenarioError, UsageError
 from .inverse import InverseResult, InverseSolver, reachability_precheck, solve_inverse
@@ -14,6 +14,6 @@ __version__ = "0.1.0"
 __all__ = [
     "Cable", "CableState", "CdpmError", "DirectResult", "DirectSolver", "IKStatus", "InverseResult",
     "InverseSettings", "InverseSolver", "OutputError", "Robot", "Scenario", "ScenarioError",
-    "SolverStatus", "UsageError", "WorkspaceGrid", "lengths_from_trial", "load_scenario",
+    "SolverStatus", "UsageError", "WorkspaceGrid", "jit", "lengths_from_trial", "load_scenario",
     "parse_scenario", "reachability_precheck", "solve_direct", "solve_inverse", "__version__",
 ]

@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
 import casadi as ca
@@ -440,30 +440,44 @@ class InverseSolver:
         return sol, ver, active, sol.status is SolverStatus.CONVERGED and ok
 
     def _cold_newton(self, objective, prob, x0, raw0):
-        """Newton from the DK start with a guessed active set: for 'sum' no inequality (its usual
-        optimum); for 'max' the epigraph rows of all cables but the most tensioned one at the start
-        (the min-max optimum typically ties n - 1 aspect ratios)."""
-        lbx, ubx, lbg, ubg = prob["lbx"], prob["ubx"], prob["lbg"], prob["ubg"]
+        """Newton from a cold start with a guessed active set: for 'sum' no inequality (its usual
+        optimum); for 'max' the epigraph rows of n - 1 cables (the min-max optimum typically ties
+        n - 1 aspect ratios): those of the start itself when its aspect ratios differ (a given
+        solution), then those of the certified 'sum' optimum, else all but the most tensioned cable."""
+        lbx, ubx, lbg = prob["lbx"], prob["ubx"], prob["lbg"]
         if np.any(x0 <= lbx) or np.any(x0 >= ubx):
             return None
+        if objective == "sum":
+            return self._newton_from(objective, prob, x0, np.zeros(lbg.size, bool))
         n = self.robot.n
+        lbar = prob["lbar"]
+        starts = []
+        lam0 = x0[2 * n:3 * n] / lbar
+        if np.ptp(lam0) > 1e-9 * np.max(lam0):
+            starts.append((x0, int(np.argmin(lam0))))
+        ps = self._problem_like(prob, "sum")
+        rs = self._cold_newton("sum", ps, x0[:-1], raw0)
+        if rs is not None and rs.ok and np.all(rs.x > lbx[:-1]) and np.all(rs.x < ubx[:-1]):
+            lam_i = rs.x[2 * n:3 * n] / lbar
+            starts.append((np.append(rs.x, np.max(lam_i)), int(np.argmin(lam_i))))
+        if not starts:
+            H, V, L0 = raw0
+            starts.append((x0, int(np.argmax(np.hypot(H, self.robot.weight_per_length * L0 - V)))))
+        r = None
+        for xs, loose in starts:
+            g_hi = np.zeros(lbg.size, bool)
+            g_hi[-n:] = True
+            g_hi[lbg.size - n + loose] = False
+            r = self._newton_from(objective, prob, xs, g_hi)
+            if r.ok:
+                break
+        return r
+
+    def _newton_from(self, objective, prob, x0, g_hi):
+        """Active-set Newton from x0 with the rows ``g_hi`` at their upper bounds and least-squares
+        multipliers."""
+        lbx, ubx, lbg, ubg = prob["lbx"], prob["ubx"], prob["lbg"], prob["ubg"]
         none = np.zeros(x0.size, bool)
-        g_hi = np.zeros(lbg.size, bool)
-        if objective == "max":
-            # from the 'sum' optimum (when its own cold Newton is certified), tying the n - 1
-            # largest aspect ratios there; else from the DK start, leaving out the most tensioned cable
-            ps = self._problem_like(prob, "sum")
-            rs = self._cold_newton("sum", ps, x0[:-1], raw0)
-            if rs is not None and rs.ok and np.all(rs.x > lbx[:-1]) and np.all(rs.x < ubx[:-1]):
-                lam_i = rs.x[2 * n:3 * n] / prob["lbar"]
-                x0 = np.append(rs.x, np.max(lam_i))
-                loose = int(np.argmin(lam_i))
-            else:
-                H, V, L0 = raw0
-                loose = int(np.argmax(np.hypot(H, self.robot.weight_per_length * L0 - V)))
-            tied = np.ones(n, bool)
-            tied[loose] = False
-            g_hi[-n:] = tied
         act = newton.ActiveSet(none, none.copy(), np.zeros(lbg.size, bool), g_hi)
         gf, _, J, _ = self._kkt[objective](x0, prob["p"], np.zeros(lbg.size))
         rows = (lbg == ubg) | g_hi
@@ -691,12 +705,22 @@ class InverseSolver:
             if not ok:
                 continue
             H, V, _ = sol.raw
-            if np.any(np.hypot(H, V) >= c * sol.prob["Fr"] * (1 - 1e-6)):
-                continue  # the cap holds the optimum: no optimum below it
+            n = self.robot.n
+            orig = self._problem(np.asarray(target, dtype=float), lm, obj, fx)
+            lo_c, lo = sol.prob["lbx"][2 * n:3 * n], orig["lbx"][2 * n:3 * n]
+            if np.any(np.hypot(H, V) >= c * sol.prob["Fr"] * (1 - 1e-6)) or \
+                    np.any((sol.x[2 * n:3 * n] <= lo_c * (1 + 1e-6)) & (lo_c > lo)):
+                continue  # a cap (or the length bound it implies) holds the optimum
             out = self._verified(target, obj, lm, fx, sol.raw)
             iters += out[0].iterations
             if out[3]:
                 return out, iters
+            # The capped optimum satisfies the original problem's optimality conditions as it is
+            # (the caps are its only extra constraints, inactive with zero multipliers): keep it,
+            # checked against the original bounds.
+            ver, ok2, active = self._check(target, sol.raw, orig)
+            if ok2:
+                return (replace(sol, prob=orig), ver, active, True), iters
         return None, iters
 
     def _required(self, target, fx, start, want_raw: bool = False):
