@@ -623,15 +623,7 @@ class InverseSolver:
                 break
             last_status = sol.status
         if best is not None:
-            sol, ver, active, used = best
-            req = None
-            if obj == "max" and not fx:
-                req = float(np.max(sol.raw[2] / sol.prob["l"]))
-            elif required:
-                rq = self._required(target, fx, sol.raw)
-                iters += rq[1]
-                req = rq[0]
-            return self._reached(sol, ver, active, iters, req, t0, base, used)
+            return self._reached(*best[:3], iters, t0, base, required, best[3])
 
         # Not reached from the given starts. The NLP is not convex: before calling the target
         # unreachable, try the other objective's landscape at the same bound, then restart from it.
@@ -642,12 +634,7 @@ class InverseSolver:
             sol, ver, active, ok = self._verified(target, obj, lm, fx, alt.raw)
             iters += sol.iterations
             if ok:
-                req = None
-                if required or obj == "max":
-                    rq = self._required(target, fx, sol.raw)
-                    iters += rq[1]
-                    req = rq[0]
-                return self._reached(sol, ver, active, iters, req, t0, base)
+                return self._reached(sol, ver, active, iters, t0, base, required)
 
         # IPOPT can run away (iteration limit) on robots whose soft cables allow large internal
         # forces: retry inside artificial tension caps; an optimum with every such cap inactive is
@@ -657,13 +644,7 @@ class InverseSolver:
             found = self._bounded(target, obj, lm, fx)
             iters += found[1]
             if found[0] is not None:
-                sol, ver, active, ok = found[0]
-                req = None
-                if required or obj == "max":
-                    rq = self._required(target, fx, sol.raw)
-                    iters += rq[1]
-                    req = rq[0]
-                return self._reached(sol, ver, active, iters, req, t0, base)
+                return self._reached(*found[0][:3], iters, t0, base, required)
 
         # Not reached within the bound: find the smallest Lambda_max that reaches it.
         req, it, rq_status, rq_raw = self._required(target, fx, None, want_raw=True)
@@ -677,7 +658,7 @@ class InverseSolver:
             sol, ver, active, ok = self._verified(target, obj, lm, fx, rq_raw)
             iters += sol.iterations
             if ok:
-                return self._reached(sol, ver, active, iters, req, t0, base)
+                return self._reached(sol, ver, active, iters, t0, base, required_lambda=req)
             last_status = sol.status
         elif rq_status is SolverStatus.INFEASIBLE and rq_raw == "bounds":
             return InverseResult(IKStatus.UNREACHABLE, required_lambda=None, solver_status=rq_status,
@@ -769,8 +750,17 @@ class InverseSolver:
         proof = "bounds" if agg is SolverStatus.INFEASIBLE and all(m == "bounds" for m in methods) else None
         return (None, iters, agg, proof) if want_raw else (None, iters)
 
-    def _reached(self, sol: _Sol, ver, active, iters, req, t0, base, start=None) -> InverseResult:
+    def _reached(self, sol: _Sol, ver, active, iters, t0, base, required: bool = False, start=None,
+                 required_lambda: float | None = None) -> InverseResult:
+        """The reached result of a verified solve, with ``required_lambda``: given, or the largest
+        Lambda of a 'max' optimum without prescribed cables, or (``required``) computed."""
         H, V, L0 = sol.raw
+        req = required_lambda
+        if req is None and base["objective"] == "max" and not base["fixed"]:
+            req = float(np.max(L0 / sol.prob["l"]))
+        elif req is None and required:
+            req, it = self._required(np.asarray(base["target"], dtype=float), base["fixed"], sol.raw)
+            iters += it
         cables, eig = self.direct.describe(H, V, L0, base["target"])  # verified in _check
         warm = self._warm_of(sol, base["objective"], base["fixed"], base["lambda_max"], base["target"], start)
         return InverseResult(IKStatus.REACHED, cables=cables, position=np.asarray(base["target"], dtype=float),

@@ -134,6 +134,10 @@ def solve(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet,
                 break
             alpha *= 0.5
         else:
+            # no step reduces |F|: at its rounding floor (an ill-conditioned KKT matrix) this is
+            # convergence, to be certified below like any other; elsewhere a failure
+            if float(np.max(np.abs(rp), initial=0)) <= 1e-12 and float(np.max(np.abs(rd), initial=0)) <= 1e-9:
+                break
             return NewtonResult(x, lam, np.zeros_like(x), False, it, "no descent of the KKT residual")
         x, lam = xt, lt
         nrm, rp, rd, (gf, G, J, HL, JE) = trial
