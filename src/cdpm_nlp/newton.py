@@ -88,7 +88,16 @@ def solve(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet,
     lam[~eq] = 0.0
     nf, ne = int(free.sum()), int(eq.sum())
     if ne > nf:
-        return NewtonResult(x, lam, np.zeros_like(x), False, 0, "more active constraints than free variables")
+        # overdetermined: suggest releasing the active inequality rows with the smallest multipliers
+        lam0 = np.asarray(lam_g0, dtype=float)
+        rows = np.flatnonzero(eq & (lbg != ubg) & (lam0 != 0))  # rows that were active before
+        nxt = None
+        if rows.size >= ne - nf:
+            drop = rows[np.argsort(np.abs(lam0[rows]))[:ne - nf]]
+            keep = np.ones(lbg.size, bool)
+            keep[drop] = False
+            nxt = ActiveSet(act.x_lo, act.x_hi, act.g_lo & keep, act.g_hi & keep)
+        return NewtonResult(x, lam, np.zeros_like(x), False, 0, "more active constraints than free variables", nxt)
     K = np.zeros((nf + ne, nf + ne))
     rhs = np.zeros(nf + ne)
     fi, ei = np.flatnonzero(free), np.flatnonzero(eq)
