@@ -79,3 +79,44 @@ def test_json_of_non_finite_numbers_is_strict():
 
     text = to_json({"err": float("inf"), "eig": np.array([np.nan, 1.0]), "n": np.int64(3), "ok": np.bool_(True)})
     assert json.loads(text) == {"err": None, "eig": [None, 1.0], "n": 3, "ok": True}
+
+
+def _children(pid: int) -> list[int]:
+    out = []
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                with open(f"/proc/{d}/stat") as fh:
+                    if int(fh.read().rsplit(")", 1)[1].split()[1]) == pid:
+                        out.append(int(d))
+            except (OSError, ValueError, IndexError):
+                pass
+    return out
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_workers_exit_when_the_parent_is_killed(tmp_path):
+    """SIGKILL leaves the pool no chance to stop its workers; they notice and exit by themselves."""
+    cmd = [sys.executable, "-m", "cdpm_nlp.cli", "workspace", CSA, "--grid", "0", "2", "61", "-2.2", "-0.2", "61",
+           "--jobs", "2", "--quiet", "--out", str(tmp_path / "out")]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    workers = []
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and len(workers) < 2 and proc.poll() is None:
+        time.sleep(0.1)
+        workers = _children(proc.pid)
+    assert len(workers) >= 2, "the workers did not start"
+    proc.kill()
+    proc.wait()
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and any(os.path.exists(f"/proc/{w}") and _alive(w) for w in workers):
+        time.sleep(0.1)
+    assert not any(os.path.exists(f"/proc/{w}") and _alive(w) for w in workers), "orphaned workers still run"
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False

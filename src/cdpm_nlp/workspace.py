@@ -211,7 +211,8 @@ def _map(fn, tasks, jobs: int, executor: str, scheduler: str | None, progress: _
     import multiprocessing as mp
 
     ctx = mp.get_context("fork") if sys.platform.startswith("linux") else mp.get_context("spawn")
-    with cf.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+    with cf.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_watch_parent,
+                                initargs=(os.getpid(),)) as pool:
         futs = {pool.submit(fn, t): i for i, t in enumerate(tasks)}
         out = [None] * len(tasks)
         try:
@@ -223,6 +224,17 @@ def _map(fn, tasks, jobs: int, executor: str, scheduler: str | None, progress: _
                 f.cancel()
             raise
         return out
+
+
+def _watch_parent(parent: int) -> None:
+    """In a worker process: exit when the parent is gone (killed without a chance to stop the pool,
+    e.g. by SIGKILL), instead of waiting on its queue forever."""
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True, name="cdpm-parent-watch").start()
 
 
 # ---------------------------------------------------------------------------------------------- boundary
