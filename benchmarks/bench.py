@@ -14,13 +14,11 @@ from __future__ import annotations
 
 import argparse
 import gc
-import json
 import math
 import os
 import platform
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -33,6 +31,7 @@ sys.path.insert(0, str(ROOT / "src"))  # use this checkout even when the package
 import cdpm_nlp  # noqa: E402
 from cdpm_nlp import DirectSolver, InverseSolver, WorkspaceGrid, lengths_from_trial, load_scenario  # noqa: E402
 from cdpm_nlp import cable as cable_mod  # noqa: E402
+from cdpm_nlp.io import write_json  # noqa: E402
 from cdpm_nlp.verify import cable_ends, net_force  # noqa: E402
 from cdpm_nlp.workspace import sweep  # noqa: E402
 
@@ -115,45 +114,6 @@ def _cpu_model() -> str:
     except OSError:
         pass
     return platform.processor()
-
-
-def clean(obj):
-    """JSON-safe copy: numpy scalars to Python, non-finite floats to None."""
-    if isinstance(obj, dict):
-        return {str(k): clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [clean(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return clean(obj.tolist())
-    if isinstance(obj, (np.bool_, bool)):
-        return bool(obj)
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        v = float(obj)
-        return v if math.isfinite(v) else None
-    return obj
-
-
-def write_json_atomic(path: Path, data: dict) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(clean(data), f, indent=2, allow_nan=False)
-            f.write("\n")
-            f.flush()
-            os.fsync(f.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; give the usual permissions of a new file
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
 
 
 def noise_probe(sc, reps: int = 40) -> float:
@@ -624,8 +584,8 @@ def report(res: dict, sweep_key: str) -> str:
     s += ["", f"Paper's approach (Eq. 6 residual, 2n+2 scaled rows) on {b0['targets']}",
           f"  random search = differential_evolution(popsize {de['popsize']}, maxiter {de['maxiter']}, "
           f"{de['strategy']}, tol 0, polish off, vectorized), bounds: {DE_BOUNDS}",
-          f"  least squares = least_squares(trf, ftol=xtol=gtol=1e-15, analytic Jacobian) from the DK start "
-          f"('lm' needs rows >= unknowns, but 2n+2 < 3n for n >= 3)"]
+          "  least squares = least_squares(trf, ftol=xtol=gtol=1e-15, analytic Jacobian) from the DK start "
+          "('lm' needs rows >= unknowns, but 2n+2 < 3n for n >= 3)"]
     rows = []
     for st in STUDIES:
         b = res["baseline"][st]
@@ -737,7 +697,7 @@ def main(argv=None) -> int:
     res["machine"]["cpu"] = meter.read()
     print(report(res, sweep_key))
     out = Path(args.out)
-    write_json_atomic(out, res)
+    write_json(out, res)
     print(f"\nwrote {out}")
     return 0
 

@@ -120,3 +120,13 @@ def _alive(pid: int) -> bool:
             return fh.read().rsplit(")", 1)[1].split()[0] != "Z"
     except OSError:
         return False
+
+
+def test_written_files_have_the_usual_mode(tmp_path):
+    """Atomic writes go through mkstemp (mode 0600); the result gets a new file's usual mode."""
+    mask = os.umask(0o022)
+    try:
+        path = write_text(tmp_path / "r.txt", "x\n")
+    finally:
+        os.umask(mask)
+    assert path.stat().st_mode & 0o777 == 0o644
