@@ -83,24 +83,19 @@ def test_report_files(csa, tmp_path):
     assert header[4:9] == ["lambda_1", "tension_end_1", "tension_anchor_1", "L0_1", "length_1"]
 
 
-def test_dask_local_cluster(csa):
+@pytest.mark.parametrize("name, nx, workers, threads, processes", [
+    ("csa", 4, 2, 1, True),
+    # several threads in one worker: each thread has its own solver (CasADi objects and buffers
+    # are not thread-safe), and the results stay identical
+    ("csb", 6, 1, 3, False),
+], ids=["processes", "threaded-worker"])
+def test_dask_matches_one_job(name, nx, workers, threads, processes, request):
     distributed = pytest.importorskip("distributed")
-    grid = WorkspaceGrid(0.0, 2.0, 4, -2.0, -0.5, 3)
-    ref = workspace_csv(sweep(csa, grid, jobs=1))
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+    sc = request.getfixturevalue(name)
+    grid = WorkspaceGrid(0.0, 2.0, nx, -2.0, -0.5, 3)
+    ref = workspace_csv(sweep(sc, grid, jobs=1))
+    with distributed.LocalCluster(n_workers=workers, threads_per_worker=threads, processes=processes,
                                   dashboard_address=None) as cluster:
-        res = sweep(csa, grid, executor="dask", scheduler=cluster.scheduler_address)
+        res = sweep(sc, grid, executor="dask", scheduler=cluster.scheduler_address)
     assert workspace_csv(res) == ref
     assert res.executor == "dask"
-
-
-def test_dask_threaded_worker(csb):
-    """Several threads in one worker: each thread has its own solver (CasADi objects and buffers
-    are not thread-safe), and the results stay identical."""
-    distributed = pytest.importorskip("distributed")
-    grid = WorkspaceGrid(0.0, 2.0, 6, -2.0, -0.5, 3)
-    ref = workspace_csv(sweep(csb, grid, jobs=1))
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=3, processes=False,
-                                  dashboard_address=None) as cluster:
-        res = sweep(csb, grid, executor="dask", scheduler=cluster.scheduler_address)
-    assert workspace_csv(res) == ref

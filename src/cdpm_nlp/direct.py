@@ -285,9 +285,8 @@ class DirectSolver:
             if not (np.all(np.isfinite(H0)) and np.all(np.isfinite(V0))):
                 raise UsageError("guess: H and V must be finite")
             # move the guess onto the equilibrium constraints (sum H = 0, sum V = weight carried)
-            Wt = r.weight + float(np.sum(r.weight_per_length * L0))
             H0 = H0 - H0.mean()
-            V0 = V0 + (Wt - V0.sum()) / r.n
+            V0 = V0 + (Fr - V0.sum()) / r.n  # Fr is the weight carried
         else:
             H0, V0 = self.initial_guess(L0, trial)
         args = (L0 / Lr, r.weight_per_length * Lr / Fr, r.EA / Fr, r.anchors / Lr)
@@ -305,7 +304,7 @@ class DirectSolver:
         resp = self.evaluate(up[: r.n] * Fr, up[r.n:] * Fr, L0, iterations=iters + itp, method="primal newton")
         if resp.solved:
             return resp
-        u2, it2, ok2 = self._ipopt(u if np.all(np.isfinite(u)) else np.concatenate([H0, V0]) / Fr, args)
+        u2, it2, ok2 = self._ipopt(u0, args)
         res2 = self.evaluate(u2[: r.n] * Fr, u2[r.n:] * Fr, L0, iterations=iters + it2, method="ipopt")
         if res2.solved and (ok2 or not res.solved):
             return res2

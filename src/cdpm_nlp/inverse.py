@@ -679,16 +679,16 @@ class InverseSolver:
         """Solve inside artificial tension caps (factor x the weight carried); when the capped
         optimum has every artificial cap inactive, re-solve the original problem from it.
         Returns ((sol, ver, active, ok) or None, iterations)."""
-        iters = 0
+        iters, n = 0, self.robot.n
+        orig = self._problem(np.asarray(target, dtype=float), lm, obj, fx)
+        lo = orig["lbx"][2 * n:3 * n]
         for c in factors:
             sol, _, _, ok = self._verified(target, obj, lm, fx, self.warm_start(target), trust_cap=c)
             iters += sol.iterations
             if not ok:
                 continue
             H, V, _ = sol.raw
-            n = self.robot.n
-            orig = self._problem(np.asarray(target, dtype=float), lm, obj, fx)
-            lo_c, lo = sol.prob["lbx"][2 * n:3 * n], orig["lbx"][2 * n:3 * n]
+            lo_c = sol.prob["lbx"][2 * n:3 * n]
             if np.any(np.hypot(H, V) >= c * sol.prob["Fr"] * (1 - 1e-6)) or \
                     np.any((sol.x[2 * n:3 * n] <= lo_c * (1 + 1e-6)) & (lo_c > lo)):
                 continue  # a cap (or the length bound it implies) holds the optimum
