@@ -55,8 +55,8 @@ def test_ctrl_c_leaves_previous_results_intact(tmp_path, jobs):
     out.mkdir()
     (out / "workspace.csv").write_text("previous\n")
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    p = subprocess.Popen([sys.executable, "-m", "cdpm_nlp.cli", "workspace", CSA, "--grid", "0", "2", "61",
-                          "-2.2", "-0.2", "61", "--jobs", jobs, "--quiet", "--out", str(out)],
+    p = subprocess.Popen([sys.executable, "-m", "cdpm_nlp.cli", "workspace", CSA, "--grid", "0", "2", "151",
+                          "-2.2", "-0.2", "151", "--jobs", jobs, "--quiet", "--out", str(out)],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
                          start_new_session=True)
     time.sleep(4.0)

@@ -63,9 +63,14 @@ class Packed:
         return [self._out[a:b].reshape(shape, order="F").copy() if len(shape) == 2 and shape[1] > 1
                 else self._out[a:b].copy() for a, b, shape in self._slices]
 
-    def bind(self, *tail):
+    def _views(self) -> list[np.ndarray]:
+        return [self._out[a:b].reshape(shape, order="F") if len(shape) == 2 and shape[1] > 1
+                else self._out[a:b] for a, b, shape in self._slices]
+
+    def bind(self, *tail, copy: bool = True):
         """A function of the first input alone, with the remaining inputs fixed to ``tail`` (copied
-        into the buffer once): for loops that vary one input, like Newton iterations."""
+        into the buffer once): for loops that vary one input, like Newton iterations. With
+        ``copy=False`` it returns views of the output buffer, overwritten by the next call."""
         flat = [np.asarray(a, dtype=float).ravel(order="F") for a in tail]
         k0 = self._in.size - sum(a.size for a in flat)
         k = k0
@@ -73,11 +78,12 @@ class Packed:
             self._in[k:k + a.size] = a
             k += a.size
         inp, trigger = self._in, self._trigger
+        views = self._views()
 
         def call(u):
             inp[:k0] = u
             trigger()
-            return self._outputs()
+            return self._outputs() if copy else views
 
         return call
 

@@ -171,6 +171,7 @@ class _Sol:
     lam_g: np.ndarray
     lam_x: np.ndarray
     method: str
+    active: newton.ActiveSet | None = None  # known when a Newton method certified it
 
 
 @dataclass(frozen=True)
@@ -281,9 +282,15 @@ class InverseSolver:
         self.settings = settings or InverseSettings()
         self.direct = DirectSolver(robot)
         self._nlp = {obj: build_nlp(robot.n, obj) for obj in OBJECTIVES}
-        self._kkt = {obj: Packed(*nlp.kkt) for obj, nlp in self._nlp.items()}
+        self._kkt = {obj: newton.KKT(*nlp.kkt) for obj, nlp in self._nlp.items()}
         self._gjac = {obj: Packed(*nlp.g_jac) for obj, nlp in self._nlp.items()}
         self._last_start = None
+        # per-robot constants of _problem
+        cab = robot.cables
+        self._tmax_given = np.array([np.inf if c.max_tension is None else c.max_tension for c in cab])
+        self._no_max = np.array([c.max_tension is None for c in cab])
+        self._tmin = np.array([self.settings.min_tension_ratio * robot.weight if c.min_tension is None
+                               else c.min_tension for c in cab])
 
     # ------------------------------------------------------------------ problem data per target
     def _problem(self, target: np.ndarray, lambda_max: float, objective: str,
@@ -301,14 +308,13 @@ class InverseSolver:
         vdir = np.where(vertical, np.where(above, -1.0, 1.0), 0.0)
         p = np.concatenate([(r.anchors / Lr).T.ravel(), target / Lr, w * Lr / Fr, r.EA / Fr, 1 / lbar,
                             [r.weight / Fr], vdir])
-        tmax = np.array([np.inf if c.max_tension is None else c.max_tension for c in r.cables])
+        tmax = self._tmax_given
         auto = _in_hull_interior(r.anchors, target, 1e-12 * Lr)
         if auto:
-            tmax = np.where([c.max_tension is None for c in r.cables], self.settings.max_strain * r.EA, tmax)
+            tmax = np.where(self._no_max, self.settings.max_strain * r.EA, tmax)
         if trust_cap is not None:  # an artificial cap (a multiple of the weight carried), see _bounded
             tmax = np.minimum(tmax, trust_cap * Fr)
-        default_min = self.settings.min_tension_ratio * r.weight
-        tmin = np.array([default_min if c.min_tension is None else c.min_tension for c in r.cables])
+        tmin = self._tmin
         # bounds on x = [h, v, L0, (t)]
         # A vertical cable's H is left free: its x equation pins H = 0, and the sign of its end
         # force (below) keeps it on the smooth branch (no tension zero inside the span).
@@ -376,13 +382,15 @@ class InverseSolver:
             r = newton.solve_active_set(self._kkt[objective], prob["p"], self._x0(prob, objective, *raw_p), lam_p,
                                         prob["lbx"], prob["ubx"], prob["lbg"], prob["ubg"], start.active)
             if r.ok:
-                return self._finish(SolverStatus.CONVERGED, prob, r.x, r.lam_g, r.lam_x, r.iterations, "newton")
+                return self._finish(SolverStatus.CONVERGED, prob, r.x, r.lam_g, r.lam_x, r.iterations, "newton",
+                                    r.active)
         else:
             # cold start: Newton from a guessed active set, corrected by the certification's
             # findings; accepted only when certified (first and second order), else IPOPT
             r = self._cold_newton(objective, prob, x0, raw0)
             if r is not None and r.ok:
-                return self._finish(SolverStatus.CONVERGED, prob, r.x, r.lam_g, r.lam_x, r.iterations, "newton")
+                return self._finish(SolverStatus.CONVERGED, prob, r.x, r.lam_g, r.lam_x, r.iterations, "newton",
+                                    r.active)
         args = dict(p=prob["p"], lbx=prob["lbx"], ubx=prob["ubx"], lbg=prob["lbg"], ubg=prob["ubg"])
         if isinstance(start, WarmStart) and start.objective == objective and start.lam_x.size == x0.size:
             try:
@@ -430,7 +438,7 @@ class InverseSolver:
                              prob["ubg"], act)
             if r.ok:
                 return self._finish(SolverStatus.CONVERGED, prob, r.x, r.lam_g, r.lam_x, iters + r.iterations,
-                                    "ipopt+newton")
+                                    "ipopt+newton", r.active)
         return self._finish(status, prob, x, lam_g, np.asarray(sol["lam_x"]).ravel(), iters, "ipopt")
 
     def _verified(self, target, objective, lambda_max, fixed, start, trust_cap=None):
@@ -494,15 +502,18 @@ class InverseSolver:
             q.update(lbx=prob["lbx"][:-1], ubx=prob["ubx"][:-1], lbg=prob["lbg"][:-n], ubg=prob["ubg"][:-n])
         return q
 
-    def _finish(self, status, prob, x, lam_g, lam_x, iters, method) -> _Sol:
+    def _finish(self, status, prob, x, lam_g, lam_x, iters, method, active=None) -> _Sol:
         n = self.robot.n
         raw = (x[:n] * prob["Fr"], x[n:2 * n] * prob["Fr"], x[2 * n:3 * n] * prob["Lr"])
-        return _Sol(status, raw, prob, iters, x, lam_g, lam_x, method)
+        return _Sol(status, raw, prob, iters, x, lam_g, lam_x, method, active)
 
     def _warm_of(self, sol: _Sol, objective, fixed, lambda_max, target, start=None) -> WarmStart:
-        g = self._gjac[objective](sol.x, sol.prob["p"])[0]
-        pr = sol.prob
-        act = newton.identify(sol.x, g, pr["lbx"], pr["ubx"], pr["lbg"], pr["ubg"], lam_x=sol.lam_x, lam_g=sol.lam_g)
+        act = sol.active
+        if act is None:
+            g = self._gjac[objective](sol.x, sol.prob["p"])[0]
+            pr = sol.prob
+            act = newton.identify(sol.x, g, pr["lbx"], pr["ubx"], pr["lbg"], pr["ubg"], lam_x=sol.lam_x,
+                                  lam_g=sol.lam_g)
         prev = None
         if isinstance(start, WarmStart) and start.fits(objective, fixed, lambda_max):
             prev = (start.target, start.raw, start.lam_g)

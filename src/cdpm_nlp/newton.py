@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from .fastcall import pack
+from .fastcall import Packed, pack
 
 
 @dataclass(frozen=True)
@@ -59,14 +59,38 @@ class NewtonResult:
     iterations: int
     reason: str = ""
     next_active: ActiveSet | None = None  # the active set the failed checks point to, if any
+    active: ActiveSet | None = None  # the active set of a certified solution
 
 
 def kkt_function(name: str, X: ca.SX, p: ca.SX, f: ca.SX, G: ca.SX):
-    """(x, p, lam_g) -> (grad f, g, jac g, Hessian of f + lam_g' g) as a packed function
-    (``fastcall.pack``), built once per NLP."""
-    lam = ca.SX.sym("lam_g", G.shape[0])
+    """The two packed functions (``fastcall.pack``) of the Newton method, built once per NLP:
+
+    - ``name``: (x, p, lam_g) -> (grad f, g, jac g, Hessian of f + lam_g' g);
+    - ``name_step``: (x, lam_g, p, free, eq, b) -> (the same four, |F|, max |r_p|, max |r_d|): one
+      Newton iteration's data with the norms of the KKT residual F = (r_d, r_p), r_d = grad f + J' lam
+      on the free variables (free = 1), r_p = g - b on the active rows (eq = 1), where lam = 0.
+    """
+    nx, ng = X.shape[0], G.shape[0]
+    lam = ca.SX.sym("lam_g", ng)
     hess, _ = ca.hessian(f + ca.dot(lam, G), X)
-    return pack(name, [X, p, lam], [ca.gradient(f, X), G, ca.jacobian(G, X), hess])
+    grad, jac = ca.gradient(f, X), ca.jacobian(G, X)
+    free, eq, b = ca.SX.sym("free", nx), ca.SX.sym("eq", ng), ca.SX.sym("b", ng)
+    rd = free * (grad + ca.mtimes(jac.T, lam))
+    rp = eq * (G - b)
+    nrm = ca.sqrt(ca.sumsqr(rd) + ca.sumsqr(rp))
+    return (pack(name, [X, p, lam], [grad, G, jac, hess]),
+            pack(f"{name}_step", [X, lam, p, free, eq, b],
+                 [grad, G, jac, hess, nrm, ca.mmax(ca.fabs(rp)), ca.mmax(ca.fabs(rd))]))
+
+
+class KKT:
+    """The compiled pair of ``kkt_function`` (one instance per solver: not thread-safe)."""
+
+    def __init__(self, full, step) -> None:
+        self.full, self.step = Packed(*full), Packed(*step)
+
+    def __call__(self, x, p, lam):
+        return self.full(x, p, lam)
 
 
 def solve(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet,
@@ -84,7 +108,6 @@ def solve(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet,
     x[act.x_hi & ~act.x_lo] = ubx[act.x_hi & ~act.x_lo]
     free = ~fixed
     eq = (lbg == ubg) | act.g_lo | act.g_hi
-    b = np.where(act.g_hi & ~act.g_lo, ubg, lbg)[eq]
     lam[~eq] = 0.0
     nf, ne = int(free.sum()), int(eq.sum())
     if ne > nf:
@@ -98,46 +121,48 @@ def solve(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet,
             keep[drop] = False
             nxt = ActiveSet(act.x_lo, act.x_hi, act.g_lo & keep, act.g_hi & keep)
         return NewtonResult(x, lam, np.zeros_like(x), False, 0, "more active constraints than free variables", nxt)
+    fi, ei = np.flatnonzero(free), np.flatnonzero(eq)
+    bfull = np.where(eq, np.where(act.g_hi & ~act.g_lo, ubg, lbg), 0.0)
+    step = kkt.step.bind(p, free.astype(float), eq.astype(float), bfull, copy=False)
+    ff, ef = np.ix_(fi, fi), np.ix_(ei, fi)
+    nx = x.size
     K = np.zeros((nf + ne, nf + ne))
     rhs = np.zeros(nf + ne)
-    fi, ei = np.flatnonzero(free), np.flatnonzero(eq)
-    ff, ef = np.ix_(fi, fi), np.ix_(ei, fi)
 
-    def residual(xv, lv):
-        gf, G, J, HL = kkt(xv, p, lv)
-        JE = J[ef]
-        rp = G[ei] - b
-        rd = gf[fi] + JE.T @ lv[ei]
-        nrm = float(np.sqrt(rp @ rp + rd @ rd))
-        return nrm, rp, rd, (gf, G, J, HL, JE)
+    def evaluate(xv, lv):
+        gf, G, J, HL, nrm, rp, rd = step(np.concatenate([xv, lv]))
+        return float(nrm[0]), float(rp[0]), float(rd[0]), (gf, G, J, HL)
 
-    nrm, rp, rd, (gf, G, J, HL, JE) = residual(x, lam)
+    nrm, rp, rd, (gf, G, J, HL) = evaluate(x, lam)
     it = 0
     for it in range(1, max_iter + 1):
-        if not (math.isfinite(nrm) and np.isfinite(HL).all()):
+        if not math.isfinite(nrm):
             return NewtonResult(x, lam, np.zeros_like(x), False, it, "non-finite KKT residual")
-        if it > 1 and float(np.max(np.abs(rp), initial=0)) <= 1e-14 and float(np.max(np.abs(rd), initial=0)) <= tol:
+        if it > 1 and rp <= 1e-14 and rd <= tol:
             break
+        # (gf, G, J, HL are views of the function's buffer: used up before the next evaluation)
+        JE = J[ef]
         K[:nf, :nf] = HL[ff]
         K[:nf, nf:] = JE.T
         K[nf:, :nf] = JE
         rhs[:nf] = -gf[fi]
-        rhs[nf:] = -rp
+        rhs[nf:] = bfull[ei] - G[ei]
         try:
             sol = np.linalg.solve(K, rhs)
         except np.linalg.LinAlgError:
             return NewtonResult(x, lam, np.zeros_like(x), False, it, "singular KKT matrix")
         if not np.isfinite(sol).all():
             return NewtonResult(x, lam, np.zeros_like(x), False, it, "non-finite Newton step")
-        dx, dlam = sol[:nf], sol[nf:] - lam[ei]
-        big = float(np.max(np.abs(dx), initial=0.0)) / (max_step * max(1.0, float(np.max(np.abs(x)))))
+        dx = np.zeros(nx)
+        dx[fi] = sol[:nf]
+        dlam = np.zeros(lam.size)
+        dlam[ei] = sol[nf:] - lam[ei]
+        big = float(np.abs(dx).max()) / (max_step * max(1.0, float(np.abs(x).max())))
         alpha = 1.0 / big if big > 1.0 else 1.0
         for _ in range(12):
-            xt = x.copy()
-            xt[fi] += alpha * dx
-            lt = lam.copy()
-            lt[ei] += alpha * dlam
-            trial = residual(xt, lt)
+            xt = x + alpha * dx
+            lt = lam + alpha * dlam
+            trial = evaluate(xt, lt)
             # accept a decrease of |F|, or any finite point once |F| is at rounding level
             if math.isfinite(trial[0]) and (trial[0] <= (1 - 1e-4 * alpha) * nrm or nrm <= 1e-13):
                 break
@@ -145,13 +170,16 @@ def solve(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet,
         else:
             # no step reduces |F|: at its rounding floor (an ill-conditioned KKT matrix) this is
             # convergence, to be certified below like any other; elsewhere a failure
-            if float(np.max(np.abs(rp), initial=0)) <= 1e-12 and float(np.max(np.abs(rd), initial=0)) <= 1e-9:
+            if rp <= 1e-12 and rd <= 1e-9:
                 break
             return NewtonResult(x, lam, np.zeros_like(x), False, it, "no descent of the KKT residual")
         x, lam = xt, lt
-        nrm, rp, rd, (gf, G, J, HL, JE) = trial
+        nrm, rp, rd, (gf, G, J, HL) = trial
     else:
         return NewtonResult(x, lam, np.zeros_like(x), False, it, "no convergence")
+    gf, G, J, HL = kkt.full(x, p, lam)
+    JE = J[np.ix_(ei, fi)]
+    ff = np.ix_(fi, fi)
     # first-order conditions of the full problem; on failure, the active set they suggest
     lam_x = -(gf + J.T @ lam)
     lam_x[free] = 0.0
@@ -184,7 +212,7 @@ def solve(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet,
             ev = np.linalg.eigvalsh(Z.T @ HF @ Z)
             if ev[0] <= 1e-12 * max(1.0, abs(ev[-1])):
                 return NewtonResult(x, lam, lam_x, False, it, "reduced Hessian not positive definite")
-    return NewtonResult(x, lam, lam_x, True, it)
+    return NewtonResult(x, lam, lam_x, True, it, active=act)
 
 
 def solve_active_set(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet, changes: int = 3,

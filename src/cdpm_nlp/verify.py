@@ -14,12 +14,15 @@ from .robot import Robot
 
 
 def _asinhc(z: np.ndarray) -> np.ndarray:
-    z = np.asarray(z, dtype=float)
+    """asinh(z)/z, with its series near 0."""
+    small = np.abs(z) < 1e-2
+    if not small.any():
+        return np.arcsinh(z) / z
     out = np.ones_like(z)
-    big = np.abs(z) >= 1e-2
+    big = ~small
     out[big] = np.arcsinh(z[big]) / z[big]
-    z2 = z[~big] ** 2
-    out[~big] = 1.0 - z2 / 6.0 + 3.0 * z2**2 / 40.0 - 5.0 * z2**3 / 112.0
+    z2 = z[small] ** 2
+    out[small] = 1.0 - z2 / 6.0 + 3.0 * z2**2 / 40.0 - 5.0 * z2**3 / 112.0
     return out
 
 
@@ -35,19 +38,22 @@ def _cable_ends(robot: Robot, H, V, L0) -> np.ndarray:
     a, b = -V, w * L0 - V
     Na, Nb = np.hypot(H, a), np.hypot(H, b)
     ab = a * b
-    with np.errstate(divide="ignore", invalid="ignore"):
-        Q = H * H + np.where(ab < 0, H * H * (H * H + a * a + b * b) / np.maximum(Na * Nb - ab, 1e-300), ab + Na * Nb)
+    H2 = H * H
+    Q = H2 + np.where(ab < 0, H2 * (H2 + a * a + b * b) / np.maximum(Na * Nb - ab, 1e-300), ab + Na * Nb)
     Q = np.where(Q > 0, np.maximum(Q, 1e-300), 1.0)  # Q = 0 only with H = 0, where the terms over Q vanish
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        s = Na + Nb
-        z = w * L0 * s / Q
-        big = z > 1e6  # asinh(z)/z * L0 s/Q = (log 2 + log z)/w without forming an overflowing z
+    s = Na + Nb
+    z = w * L0 * s / Q
+    big = z > 1e6
+    if big.any():  # asinh(z)/z * L0 s/Q = (log 2 + log z)/w without forming an overflowing z
         k = np.where(big, (np.log(2.0) + np.log(np.where(big, w * L0 * s, 1.0)) - np.log(np.where(big, Q, 1.0))
                            + 0.25 / np.where(big, z, 1.0) ** 2) / np.where(big, w, 1.0),
                      L0 * s / Q * _asinhc(np.where(big, 0.0, z)))
-        x = H * L0 / EA + H * k
-        y = L0 * (w * L0 / 2 - V) / EA + L0 * (a + b) / (Na + Nb)
-    return robot.anchors + np.column_stack([x, y])
+    else:
+        k = L0 * s / Q * _asinhc(z)
+    out = np.empty((H.size, 2))
+    out[:, 0] = H * L0 / EA + H * k
+    out[:, 1] = L0 * (w * L0 / 2 - V) / EA + L0 * (a + b) / s
+    return robot.anchors + out
 
 
 def force_scale(robot: Robot, L0) -> float:
