@@ -11,9 +11,8 @@ from cdpm_nlp.inverse import build_nlp
 pytestmark = pytest.mark.skipif(not jit.enabled(), reason="no C compiler (or CDPM_NLP_JIT=0)")
 
 
-@pytest.mark.parametrize("packed", [lambda: _oracle(3)[1], lambda: _state(4), lambda: build_nlp(4, "max").kkt[0],
-                                    lambda: build_nlp(4, "max").kkt[1]],
-                         ids=["dk_step", "cable_states", "ik_kkt", "ik_kkt_step"])
+@pytest.mark.parametrize("packed", [lambda: _oracle(3)[1], lambda: _state(4), lambda: build_nlp(4, "max").kkt],
+                         ids=["dk_step", "cable_states", "ik_kkt"])
 def test_compiled_equals_virtual_machine(packed):
     fn, shapes = packed()
     vm, cc = Packed(fn, shapes, compile=False), Packed(fn, shapes)

@@ -444,12 +444,10 @@ class DirectSolver:
         r = self.robot
         ta, te, length, flex = self._states(H, V, L0, r.weight_per_length, r.EA)
         l = chords(r, position)
-        states = tuple(
-            CableState(float(H[i]), float(V[i]), float(L0[i]), float(length[i]), float(te[i]),
-                       float(ta[i]), float(L0[i] / l[i]) if l[i] > 0 else float("inf"))
-            for i in range(r.n)
-        )
-        return states, self._stiffness_eigenvalues(flex)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lam = np.where(l > 0, np.asarray(L0, dtype=float) / l, np.inf)
+        rows = zip(*(np.asarray(v, dtype=float).tolist() for v in (H, V, L0, length, te, ta, lam)))
+        return tuple(CableState(*row) for row in rows), self._stiffness_eigenvalues(flex)
 
     def stiffness_eigenvalues(self, H, V, L0) -> np.ndarray:
         """Eigenvalues [N/m] of the tangent stiffness of the cable forces on the end-effector."""
@@ -458,17 +456,19 @@ class DirectSolver:
 
     def _stiffness_eigenvalues(self, flex: np.ndarray) -> np.ndarray:
         # K = sum_i -D J_i^-1 with D = d(force on EE)/d(H, V) = diag(-1, 1), J_i the flexibility
-        J = flex.reshape(self.robot.n, 2, 2).transpose(0, 2, 1)  # column-major blocks
-        det = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0]
-        if not np.all(np.isfinite(det)) or np.any(det == 0):
+        # block of cable i (columns stored in flex); eigenvalues of its symmetric part, ascending
+        f = np.asarray(flex, dtype=float).reshape(-1, 4)  # vec() of each block: j00, j10, j01, j11
+        det = f[:, 0] * f[:, 3] - f[:, 2] * f[:, 1]
+        if not (np.isfinite(det).all() and det.all()):
             return np.full(2, np.nan)
-        inv = np.empty_like(J)
-        inv[:, 0, 0], inv[:, 1, 1] = J[:, 1, 1] / det, J[:, 0, 0] / det
-        inv[:, 0, 1], inv[:, 1, 0] = -J[:, 0, 1] / det, -J[:, 1, 0] / det
-        K = np.einsum("ij,njk->ik", -np.diag([-1.0, 1.0]), inv)
-        if not np.all(np.isfinite(K)):
+        s0, s1, s2, s3 = (f / det[:, None]).sum(axis=0).tolist()
+        k00, k11, k01 = s3, -s0, 0.5 * (s1 - s2)  # K = [[s3, -s2], [s1, -s0]], symmetric part
+        if not all(math.isfinite(v) for v in (k00, k11, k01)):
             return np.full(2, np.nan)
-        return np.linalg.eigvalsh(0.5 * (K + K.T))
+        half_tr, rad = 0.5 * (k00 + k11), math.hypot(0.5 * (k00 - k11), k01)
+        big = half_tr + math.copysign(rad, half_tr)  # the eigenvalue of larger magnitude, no cancellation
+        small = (k00 * k11 - k01 * k01) / big if big != 0 else 0.0
+        return np.array(sorted((big, small)))
 
 
 def solve_direct(robot: Robot, L0=None, *, trial=None, lambda0: float = 1.01) -> DirectResult:

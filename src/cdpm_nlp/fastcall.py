@@ -45,6 +45,7 @@ class Packed:
             size = int(np.prod(shape))
             self._slices.append((k, k + size, shape))
             k += size
+        self._view_list = self._views()
 
     @classmethod
     def build(cls, name: str, inputs: list, outputs: list) -> "Packed":
@@ -77,8 +78,7 @@ class Packed:
         for a in flat:
             self._in[k:k + a.size] = a
             k += a.size
-        inp, trigger = self._in, self._trigger
-        views = self._views()
+        inp, trigger, views = self._in, self._trigger, self._view_list
 
         def call(u):
             inp[:k0] = u

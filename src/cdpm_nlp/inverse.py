@@ -296,48 +296,57 @@ class InverseSolver:
     def _problem(self, target: np.ndarray, lambda_max: float, objective: str,
                  fixed: tuple[tuple[int, float], ...], trust_cap: float | None = None) -> dict:
         r, n = self.robot, self.robot.n
-        l = chords(r, target)
-        Lr = float(np.max(l))
-        w = r.weight_per_length
+        a, w, EA = r.anchors, r.weight_per_length, r.EA
+        d = target - a
+        dx = d[:, 0]
+        l = np.hypot(dx, d[:, 1])
+        Lr = float(l.max())
         Fr = r.weight + float(np.sum(w * l))
         lbar = l / Lr
-        dx = target[0] - r.anchors[:, 0]
         # within a tenth of the position tolerance of the anchor's vertical, H = 0 is exact enough
         vertical = np.abs(dx) <= 0.1 * min(POSITION_TOL, 1e-11 * Lr) + 1e-12 * Lr
-        above = r.anchors[:, 1] > target[1]
-        vdir = np.where(vertical, np.where(above, -1.0, 1.0), 0.0)
-        p = np.concatenate([(r.anchors / Lr).T.ravel(), target / Lr, w * Lr / Fr, r.EA / Fr, 1 / lbar,
-                            [r.weight / Fr], vdir])
+        above = d[:, 1] < 0  # the anchor is above the target
         tmax = self._tmax_given
-        auto = _in_hull_interior(r.anchors, target, 1e-12 * Lr)
+        auto = _in_hull_interior(a, target, 1e-12 * Lr)
         if auto:
-            tmax = np.where(self._no_max, self.settings.max_strain * r.EA, tmax)
+            tmax = np.where(self._no_max, self.settings.max_strain * EA, tmax)
         if trust_cap is not None:  # an artificial cap (a multiple of the weight carried), see _bounded
             tmax = np.minimum(tmax, trust_cap * Fr)
         tmin = self._tmin
+        capped, floored = np.isfinite(tmax), tmin > 0
+        # p = [anchors (column-major), target, w, EA, 1/lbar, W, vdir, (Fr/tmax)^2, (Fr/tmin)^2]
+        p = np.empty(8 * n + 3)
+        p[:2 * n] = a.T.ravel() / Lr
+        p[2 * n:2 * n + 2] = target / Lr
+        p[2 * n + 2:3 * n + 2] = w * Lr / Fr
+        p[3 * n + 2:4 * n + 2] = EA / Fr
+        p[4 * n + 2:5 * n + 2] = 1 / lbar
+        p[5 * n + 2] = r.weight / Fr
+        p[5 * n + 3:6 * n + 3] = np.where(vertical, np.where(above, -1.0, 1.0), 0.0)
+        p[6 * n + 3:7 * n + 3] = np.where(capped, (Fr / np.where(capped, tmax, 1.0)) ** 2, 1.0)
+        p[7 * n + 3:8 * n + 3] = np.where(floored, (Fr / np.where(floored, tmin, 1.0)) ** 2, 1.0)
         # bounds on x = [h, v, L0, (t)]
         # A vertical cable's H is left free: its x equation pins H = 0, and the sign of its end
         # force (below) keeps it on the smooth branch (no tension zero inside the span).
-        h_lo = np.where(vertical | (dx < 0), -np.inf, 0.0)
-        h_hi = np.where(vertical | (dx > 0), np.inf, 0.0)
-        vf_lo = np.where(vertical & above, 0.0, -np.inf)  # hanging: V - w L0 >= 0
-        v_hi = np.where(vertical & ~above, 0.0, np.inf)  # standing: V <= 0
-        ell_lo = np.maximum(lbar / (1 + tmax / r.EA), 1e-9 * lbar)
-        ell_hi = np.full(n, np.inf) if math.isinf(lambda_max) else lambda_max * lbar
+        m = objective == "max"
+        lbx, ubx = np.full(3 * n + m, -np.inf), np.full(3 * n + m, np.inf)
+        lbx[:n][~vertical & (dx >= 0)] = 0.0
+        ubx[:n][~vertical & (dx <= 0)] = 0.0
+        ubx[n:2 * n][vertical & ~above] = 0.0  # standing: V <= 0
+        ell_lo = np.maximum(lbar / (1 + tmax / EA), 1e-9 * lbar)
+        lbx[2 * n:3 * n] = ell_lo
+        if not math.isinf(lambda_max):
+            ubx[2 * n:3 * n] = lambda_max * lbar
         for i, lam in fixed:
-            ell_lo[i] = ell_hi[i] = lam * lbar[i]
-        lbx = np.concatenate([h_lo, np.full(n, -np.inf), ell_lo])
-        ubx = np.concatenate([h_hi, v_hi, ell_hi])
-        capped, floored = np.isfinite(tmax), tmin > 0
-        p = np.concatenate([p, np.where(capped, (Fr / np.where(capped, tmax, 1.0)) ** 2, 1.0),
-                            np.where(floored, (Fr / np.where(floored, tmin, 1.0)) ** 2, 1.0)])
-        ta2_hi = np.where(capped, 1.0, np.inf)
-        te2_lo = np.where(floored, 1.0, -np.inf)
-        lbg = np.concatenate([np.zeros(2 * n + 2), np.full(n, -np.inf), te2_lo, vf_lo])
-        ubg = np.concatenate([np.zeros(2 * n + 2), ta2_hi, np.full(n, np.inf), np.full(n, np.inf)])
-        if objective == "max":
-            lbx, ubx = np.append(lbx, -np.inf), np.append(ubx, np.inf)
-            lbg, ubg = np.append(lbg, np.full(n, -np.inf)), np.append(ubg, np.zeros(n))
+            lbx[2 * n + i] = ubx[2 * n + i] = lam * lbar[i]
+        ng = 5 * n + 2 + m * n
+        lbg, ubg = np.full(ng, -np.inf), np.full(ng, np.inf)
+        lbg[:2 * n + 2] = ubg[:2 * n + 2] = 0.0
+        ubg[2 * n + 2:3 * n + 2][capped] = 1.0
+        lbg[3 * n + 2:4 * n + 2][floored] = 1.0
+        lbg[4 * n + 2:5 * n + 2][vertical & above] = 0.0  # hanging: V - w L0 >= 0
+        if m:
+            ubg[5 * n + 2:] = 0.0
         return dict(l=l, Lr=Lr, Fr=Fr, lbar=lbar, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg,
                     tmax=tmax, tmin=tmin, auto_cap=auto, lambda_max=lambda_max)
 

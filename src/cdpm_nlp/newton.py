@@ -63,12 +63,13 @@ class NewtonResult:
 
 
 def kkt_function(name: str, X: ca.SX, p: ca.SX, f: ca.SX, G: ca.SX):
-    """The two packed functions (``fastcall.pack``) of the Newton method, built once per NLP:
+    """The packed function (``fastcall.pack``) of the Newton method, built once per NLP:
+    (x, lam_g, p, free, eq, b) -> (M, r, |F|, max |r_p|, max |r_d|), one iteration's data.
 
-    - ``name``: (x, p, lam_g) -> (grad f, g, jac g, Hessian of f + lam_g' g);
-    - ``name_step``: (x, lam_g, p, free, eq, b) -> (the same four, |F|, max |r_p|, max |r_d|): one
-      Newton iteration's data with the norms of the KKT residual F = (r_d, r_p), r_d = grad f + J' lam
-      on the free variables (free = 1), r_p = g - b on the active rows (eq = 1), where lam = 0.
+    M = [[Hessian of f + lam_g' g, J'], [J, 0]] and r = [-grad f; b - g] hold the KKT system of every
+    active set (its rows and columns are picked out of them); F = (r_d, r_p) is the KKT residual,
+    r_d = grad f + J' lam on the free variables (free = 1), r_p = g - b on the active rows (eq = 1),
+    where lam = 0.
     """
     nx, ng = X.shape[0], G.shape[0]
     lam = ca.SX.sym("lam_g", ng)
@@ -78,19 +79,23 @@ def kkt_function(name: str, X: ca.SX, p: ca.SX, f: ca.SX, G: ca.SX):
     rd = free * (grad + ca.mtimes(jac.T, lam))
     rp = eq * (G - b)
     nrm = ca.sqrt(ca.sumsqr(rd) + ca.sumsqr(rp))
-    return (pack(name, [X, p, lam], [grad, G, jac, hess]),
-            pack(f"{name}_step", [X, lam, p, free, eq, b],
-                 [grad, G, jac, hess, nrm, ca.mmax(ca.fabs(rp)), ca.mmax(ca.fabs(rd))]))
+    M = ca.blockcat([[hess, jac.T], [jac, ca.SX.zeros(ng, ng)]])
+    return pack(name, [X, lam, p, free, eq, b],
+                [M, ca.vertcat(-grad, b - G), nrm, ca.mmax(ca.fabs(rp)), ca.mmax(ca.fabs(rd))])
 
 
 class KKT:
-    """The compiled pair of ``kkt_function`` (one instance per solver: not thread-safe)."""
+    """The compiled ``kkt_function`` of one NLP (one instance per solver: not thread-safe)."""
 
-    def __init__(self, full, step) -> None:
-        self.full, self.step = Packed(*full), Packed(*step)
+    def __init__(self, function, shapes) -> None:
+        self.step = Packed(function, shapes)
 
     def __call__(self, x, p, lam):
-        return self.full(x, p, lam)
+        """(grad f, g, jac g, Hessian of f + lam' g) at x."""
+        x, lam = np.asarray(x, dtype=float), np.asarray(lam, dtype=float)
+        nx, ng = x.size, lam.size
+        M, r = self.step(x, lam, p, np.zeros(nx), np.zeros(ng), np.zeros(ng))[:2]
+        return -r[:nx], -r[nx:], M[nx:, :nx], M[:nx, :nx]
 
 
 def solve(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet,
@@ -124,29 +129,26 @@ def solve(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet,
     fi, ei = np.flatnonzero(free), np.flatnonzero(eq)
     bfull = np.where(eq, np.where(act.g_hi & ~act.g_lo, ubg, lbg), 0.0)
     step = kkt.step.bind(p, free.astype(float), eq.astype(float), bfull, copy=False)
-    ff, ef = np.ix_(fi, fi), np.ix_(ei, fi)
     nx = x.size
-    K = np.zeros((nf + ne, nf + ne))
-    rhs = np.zeros(nf + ne)
+    N = nx + lbg.size
+    idx = np.concatenate([fi, nx + ei])  # the rows and columns of M for this active set
+    pick = idx[None, :] * N + idx[:, None]  # M is stored column-major
 
     def evaluate(xv, lv):
-        gf, G, J, HL, nrm, rp, rd = step(np.concatenate([xv, lv]))
-        return float(nrm[0]), float(rp[0]), float(rd[0]), (gf, G, J, HL)
+        M, r, nrm, rp, rd = step(np.concatenate([xv, lv]))
+        return float(nrm[0]), float(rp[0]), float(rd[0]), (M, r)
 
-    nrm, rp, rd, (gf, G, J, HL) = evaluate(x, lam)
+    nrm, rp, rd, (M, r) = evaluate(x, lam)
+    fresh = True  # the buffer holds the data of x (not of a rejected trial point)
     it = 0
     for it in range(1, max_iter + 1):
         if not math.isfinite(nrm):
             return NewtonResult(x, lam, np.zeros_like(x), False, it, "non-finite KKT residual")
         if it > 1 and rp <= 1e-14 and rd <= tol:
             break
-        # (gf, G, J, HL are views of the function's buffer: used up before the next evaluation)
-        JE = J[ef]
-        K[:nf, :nf] = HL[ff]
-        K[:nf, nf:] = JE.T
-        K[nf:, :nf] = JE
-        rhs[:nf] = -gf[fi]
-        rhs[nf:] = bfull[ei] - G[ei]
+        # (M and r are views of the function's buffer: used up before the next evaluation)
+        K = M.ravel(order="F").take(pick)
+        rhs = r.take(idx)
         try:
             sol = np.linalg.solve(K, rhs)
         except np.linalg.LinAlgError:
@@ -163,6 +165,7 @@ def solve(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet,
             xt = x + alpha * dx
             lt = lam + alpha * dlam
             trial = evaluate(xt, lt)
+            fresh = False
             # accept a decrease of |F|, or any finite point once |F| is at rounding level
             if math.isfinite(trial[0]) and (trial[0] <= (1 - 1e-4 * alpha) * nrm or nrm <= 1e-13):
                 break
@@ -174,10 +177,14 @@ def solve(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet,
                 break
             return NewtonResult(x, lam, np.zeros_like(x), False, it, "no descent of the KKT residual")
         x, lam = xt, lt
-        nrm, rp, rd, (gf, G, J, HL) = trial
+        nrm, rp, rd, (M, r) = trial
+        fresh = True
     else:
         return NewtonResult(x, lam, np.zeros_like(x), False, it, "no convergence")
-    gf, G, J, HL = kkt.full(x, p, lam)
+    if not fresh:
+        _, _, _, (M, r) = evaluate(x, lam)
+    # the parts of the last evaluation (views of the buffer, as above: no evaluation follows)
+    HL, J, gf, G = M[:nx, :nx], M[nx:, :nx], -r[:nx], bfull - r[nx:]
     JE = J[np.ix_(ei, fi)]
     ff = np.ix_(fi, fi)
     # first-order conditions of the full problem; on failure, the active set they suggest
@@ -189,7 +196,7 @@ def solve(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet,
     g_above = ~eq & (G > ubg + sl * np.maximum(1, np.abs(ubg)))
     x_below = ~fixed & (x < lbx - sl * np.maximum(1, np.abs(lbx)))
     x_above = ~fixed & (x > ubx + sl * np.maximum(1, np.abs(ubx)))
-    mtol = 1e-10 * max(1.0, float(np.max(np.abs(lam), initial=0)))
+    mtol = 1e-10 * max(1.0, float(np.abs(lam).max()) if lam.size else 0.0)
     bx = lbx != ubx
     g_release = ineq & ((act.g_lo & ~act.g_hi & (lam > mtol)) | (act.g_hi & ~act.g_lo & (lam < -mtol)))
     x_release = bx & ((act.x_lo & ~act.x_hi & (lam_x > mtol)) | (act.x_hi & ~act.x_lo & (lam_x < -mtol)))
