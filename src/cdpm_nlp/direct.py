@@ -253,7 +253,10 @@ class DirectSolver:
         dist = np.hypot(*d.T)
         e = d / np.where(dist > 0, dist, 1.0)[:, None]
         Wt = r.weight + float(np.sum(r.weight_per_length * L0))
-        t = e.T.T @ np.linalg.lstsq(e.T @ e.T.T + 1e-12 * np.eye(2), np.array([0.0, Wt]), rcond=None)[0]
+        # least-norm straight-cable tensions t = e y with (e'e + 1e-12 I) y = (0, Wt): a 2x2 solve
+        A, B, C = float(e[:, 0] @ e[:, 0]) + 1e-12, float(e[:, 0] @ e[:, 1]), float(e[:, 1] @ e[:, 1]) + 1e-12
+        det = A * C - B * B
+        t = e @ np.array([-B * Wt / det, A * Wt / det])
         t = np.maximum(t, 0.05 * Wt / r.n)
         H = -t * e[:, 0]
         V = t * e[:, 1] + r.weight_per_length * L0
@@ -324,9 +327,9 @@ class DirectSolver:
         for it in range(1, self.max_iter + 1):
             f, du, dec, f_full = step(u)
             f, dec, f_full = float(f[0]), float(dec[0]), float(f_full[0])
-            if not (math.isfinite(f) and math.isfinite(dec) and np.all(np.isfinite(du))) or dec < 0:
+            if not (math.isfinite(f) and math.isfinite(dec) and np.isfinite(du).all()) or dec < 0:
                 return u, it, False
-            if np.max(np.abs(du)) <= 1e-14 * max(1.0, np.max(np.abs(u))):
+            if np.abs(du).max() <= 1e-14 * max(1.0, np.abs(u).max()):
                 return u + du, it, True
             if dec < 1e-12 * max(1.0, abs(f)) or f_full <= f - 1e-4 * dec:
                 # (a decrease at the rounding level of f cannot be tested: the iterate is deep in the
