@@ -42,6 +42,7 @@ STUDIES = ("csa", "csb")
 OBJECTIVES = ("sum", "max")
 ERR_FLOOR_M = 1e-16  # floor on an end error when taking ratios (IK errors can round to exactly 0)
 IK_PASSES = 3  # passes over the IK targets (samples pooled)
+TRAJ_CENTRE, TRAJ_RADIUS = (1.0, -1.2), 0.3  # the smooth path of bench_trajectory [m]
 
 # Goals of the issue
 GOAL_WARM_MS = 1.0
@@ -266,6 +267,37 @@ def bench_ik(sc, targets: np.ndarray, path: np.ndarray, n_warmup: int, passes: i
                  "no_warm_start": fallback, "newton_fast_path": newton}
         out[obj] = {"cold": cold, "warm": warmd}
     return out, extra
+
+
+def bench_trajectory(sc, passes: int, step_m: float = 1e-3) -> dict:
+    """Warm IK along a smooth path, as in online use: a circle of radius 0.3 m around (1.0, -1.2)
+    sampled every ``step_m``, each solve warm-started from the previous one."""
+    ik = InverseSolver(sc.robot, sc.inverse)
+    k = int(round(2 * math.pi * TRAJ_RADIUS / step_m))
+    th = np.linspace(0.0, 2 * math.pi, k + 1)
+    pts = np.column_stack([TRAJ_CENTRE[0] + TRAJ_RADIUS * np.cos(th), TRAJ_CENTRE[1] + TRAJ_RADIUS * np.sin(th)])
+    out = {"centre": TRAJ_CENTRE, "radius_m": TRAJ_RADIUS, "step_m": step_m, "points": len(pts)}
+    for obj in OBJECTIVES:
+        times, per_pass = [], []
+        for _ in range(passes):
+            prev = ik.solve(pts[0], objective=obj, required=False)
+            reached, newton, iters, tk = 0, 0, [], []
+            with Timer():
+                for t in pts[1:]:
+                    warm = prev.warm if prev.reached else None
+                    a = time.perf_counter()
+                    r = ik.solve(t, objective=obj, required=False, warm=warm)
+                    tk.append(time.perf_counter() - a)
+                    reached += r.reached
+                    newton += r.method == "newton"
+                    iters.append(r.iterations)
+                    prev = r
+            times += tk
+            per_pass.append(float(np.median(tk)) * 1e3)
+        out[obj] = {**stats_ms(times), "passes": passes, "pass_medians_ms": per_pass, "reached": reached,
+                    "failed": len(pts) - 1 - reached, "newton_fast_path": newton,
+                    "median_iterations": float(np.median(iters))}
+    return out
 
 
 def bench_dk(sc, targets: np.ndarray) -> dict:
@@ -608,6 +640,18 @@ def report(res: dict, sweep_key: str) -> str:
     s.append(table(["case", "obj", "start", "n (all passes)", "reached", "failed", "median ms", "p90 ms",
                     "pass medians ms", "med iters"], rows))
     s.append("  reached/failed: in the last pass")
+    tr = res["trajectory"][STUDIES[0]]
+    s += ["", f"IK along a smooth path (circle r = {tr['radius_m']} m around {tuple(tr['centre'])}, "
+              f"{tr['step_m'] * 1e3:g} mm steps, {tr['points']} points; warm = previous point's result)"]
+    rows = []
+    for st in STUDIES:
+        for obj in OBJECTIVES:
+            d = res["trajectory"][st][obj]
+            rows.append([st.upper(), obj, d["n"], d["reached"], d["failed"], d["newton_fast_path"],
+                         fmt(d["median_ms"], ".3f"), fmt(d["p90_ms"], ".3f"),
+                         "/".join(fmt(v, ".3f") for v in d["pass_medians_ms"]), fmt(d["median_iterations"], ".0f")])
+    s.append(table(["case", "obj", "n (all passes)", "reached", "failed", "newton", "median ms", "p90 ms",
+                    "pass medians ms", "med iters"], rows))
     s += ["", "DK latency per solve (DirectSolver.solve, L0 = 1.01 * chords, trial = target)"]
     rows = [[st.upper(), d["n"], d["solved"], fmt(d["median_ms"], ".3f"), fmt(d["p90_ms"], ".3f"),
              fmt(d["median_iterations"], ".0f")] for st, d in res["dk"].items()]
@@ -691,7 +735,7 @@ def main(argv=None) -> int:
     if quick:
         de_settings = {k: dict(v, maxiter=300) for k, v in de_settings.items()}
     t_start = time.perf_counter()
-    res: dict = {"machine": machine_info(quick), "target_sets": {}, "ik": {}, "dk": {}, "sweep": {},
+    res: dict = {"machine": machine_info(quick), "target_sets": {}, "ik": {}, "trajectory": {}, "dk": {}, "sweep": {},
                  "baseline": {}, "lower_bound": {}, "cpu_load": {}}
     scen = {st: load_scenario(ROOT / "scenarios" / f"{st}.yaml") for st in STUDIES}
     meter = CpuMeter()
@@ -712,6 +756,9 @@ def main(argv=None) -> int:
         res["ik"][st], extras[st] = bench_ik(sc, pts, path, n_warmup=3 if quick else 5,
                                               passes=1 if quick else IK_PASSES)
         res["cpu_load"][f"{st}_ik"] = m.read()
+        say(f"[{st}] IK along a smooth path ...")
+        res["trajectory"][st] = bench_trajectory(sc, passes=1 if quick else IK_PASSES,
+                                                 step_m=1e-2 if quick else 1e-3)
         say(f"[{st}] DK latency ...")
         m = CpuMeter()
         res["dk"][st] = bench_dk(sc, pts)
