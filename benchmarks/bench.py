@@ -399,9 +399,10 @@ class Residual:
                 "equilibrium_error_rel": eq / self.F if math.isfinite(eq) else float("inf")}
 
 
-def casadi_residual(robot) -> ca.Function:
-    """CasADi Function (u [3n], target [2]) -> (residual [2n+2], Jacobian [(2n+2) x 3n]), the same
-    scaled rows as Residual, built from cdpm_nlp.cable.end_point."""
+def casadi_residual(robot, literal: bool = False) -> ca.Function:
+    """CasADi Function (u [3n], target [2]) -> (residual, Jacobian w.r.t. u), built from
+    cdpm_nlp.cable.end_point: the 2n + 2 scaled rows of Residual, or with ``literal`` the paper's
+    3n rows of Eq. (6) as printed (equilibrium 2, end_i - end_1 for i >= 2, |end_i - target|)."""
     n = robot.n
     u = ca.SX.sym("u", 3 * n)
     tgt = ca.SX.sym("target", 2)
@@ -414,11 +415,18 @@ def casadi_residual(robot) -> ca.Function:
     F = robot.weight + sum(float(w[i]) * d[i] for i in range(n))
     H, V, L0 = u[:n] * F, u[n:2 * n] * F, u[2 * n:] * L
     rows = [ca.sum1(H) / F, (ca.sum1(V) - sum(float(w[i]) * L0[i] for i in range(n)) - robot.weight) / F]
+    ends = []
     for i in range(n):
         x, y = cable_mod.end_point(H[i], V[i], L0[i], float(w[i]), float(EA[i]))
-        rows += [(anc[i, 0] + x - tgt[0]) / L, (anc[i, 1] + y - tgt[1]) / L]
+        ends.append(ca.vertcat(anc[i, 0] + x, anc[i, 1] + y))
+    if literal:
+        rows += [(ends[i] - ends[0]) / L for i in range(1, n)]
+        rows += [ca.norm_2(ends[i] - tgt) / L for i in range(n)]
+    else:
+        rows += [(ends[i] - tgt) / L for i in range(n)]
     r = ca.vertcat(*rows)
-    return ca.Function("eq6_residual_jacobian", [u, tgt], [r, ca.jacobian(r, u)], ["u", "target"], ["r", "J"])
+    name = "eq6_literal_residual_jacobian" if literal else "eq6_residual_jacobian"
+    return ca.Function(name, [u, tgt], [r, ca.jacobian(r, u)], ["u", "target"], ["r", "J"])
 
 
 def dk_start(ik: InverseSolver, target):
@@ -519,36 +527,43 @@ def bench_baselines(sc, targets: np.ndarray, rj: ca.Function, ik_cold_times: np.
             **out, "least_squares": lsq, "ik_same_targets": ik_ref}
 
 
+def _eval_times(f: ca.Function, u: np.ndarray, t: np.ndarray, calls: int, batch: int = 1000) -> tuple[float, float]:
+    """Time [s] of one call of f(u, t) from Python, and per evaluation inside one f.map(batch) call."""
+    for _ in range(200):
+        f(u, t)
+    with Timer():
+        a = time.perf_counter()
+        for _ in range(calls):
+            f(u, t)
+        dt = (time.perf_counter() - a) / calls
+    fmap = f.map(batch, "serial")
+    U, T = np.tile(u[:, None], (1, batch)), np.tile(t[:, None], (1, batch))
+    fmap(U, T)
+    with Timer():
+        per = []
+        for _ in range(max(3, calls // batch)):
+            a = time.perf_counter()
+            fmap(U, T)
+            per.append((time.perf_counter() - a) / batch)
+    return dt, float(np.median(per))
+
+
 def bench_lower_bound(sc, rj: ca.Function, targets: np.ndarray, calls: int) -> dict:
     ik = InverseSolver(sc.robot, sc.inverse)
     t = np.asarray(targets[0], dtype=float)
     R = Residual(sc.robot, t)
     u = R.scaled(*dk_start(ik, t))
-    for _ in range(200):
-        rj(u, t)
-    with Timer():
-        a = time.perf_counter()
-        for _ in range(calls):
-            rj(u, t)
-        dt = (time.perf_counter() - a) / calls
-    # the evaluation itself, without the per-call Python/DM overhead: one mapped call over many copies
-    batch = 1000
-    fmap = rj.map(batch, "serial")
-    U, T = np.tile(u[:, None], (1, batch)), np.tile(t[:, None], (1, batch))
-    fmap(U, T)
-    reps = max(3, calls // batch)
-    with Timer():
-        per = []
-        for _ in range(reps):
-            a = time.perf_counter()
-            fmap(U, T)
-            per.append((time.perf_counter() - a) / batch)
-    return {"residual_jacobian_us": dt * 1e6, "calls": calls,
-            "residual_jacobian_in_c_us": float(np.median(per)) * 1e6, "in_c_batch": batch, "in_c_reps": reps,
-            "rows": 2 * sc.robot.n + 2, "unknowns": 3 * sc.robot.n,
+    dt, dc = _eval_times(rj, u, t, calls)
+    lt, lc = _eval_times(casadi_residual(sc.robot, literal=True), u, t, calls)
+    n = sc.robot.n
+    return {"residual_jacobian_us": dt * 1e6, "calls": calls, "residual_jacobian_in_c_us": dc * 1e6,
+            "in_c_batch": 1000, "in_c_reps": max(3, calls // 1000), "rows": 2 * n + 2, "unknowns": 3 * n,
+            "literal_3n": {"rows": 3 * n, "residual_jacobian_us": lt * 1e6, "residual_jacobian_in_c_us": lc * 1e6},
             "note": "residual_jacobian_us: one call of ca.Function(u, target) -> (r, dr/du) (SX, from Python, "
                     "NumPy in/out); residual_jacobian_in_c_us: the same per evaluation inside one "
-                    f"Function.map({batch}) call (no Python overhead)"}
+                    "Function.map(1000) call (no Python overhead). The 2n + 2 smooth rows are the ones the "
+                    "baselines solve; literal_3n: the paper's 3n rows as printed (|end_i - target| rows are "
+                    "not differentiable at a solution; timed at the DK start)"}
 
 
 # ---------------------------------------------------------------------------------------- report
@@ -710,6 +725,11 @@ def report(res: dict, sweep_key: str) -> str:
             rows.append([st.upper(), f"{lb['rows']}x{lb['unknowns']}", label, fmt(lb[key], ".3g"),
                          fmt(k["sum"]["cold"], ".0f"), fmt(k["sum"]["warm"], ".0f"),
                          fmt(k["max"]["cold"], ".0f"), fmt(k["max"]["warm"], ".0f")])
+        k3 = lb["literal_3n"]
+        rows.append([st.upper(), f"{k3['rows']}x{lb['unknowns']}", "Python call, paper's 3n rows",
+                     fmt(k3["residual_jacobian_us"], ".3g"), "", "", "", ""])
+        rows.append([st.upper(), f"{k3['rows']}x{lb['unknowns']}", "in C (map), paper's 3n rows",
+                     fmt(k3["residual_jacobian_in_c_us"], ".3g"), "", "", "", ""])
     s.append(table(["case", "J size", "how", "us/eval", "K sum cold", "K sum warm", "K max cold", "K max warm"], rows))
     s.append("  K = IK median / (residual+Jacobian time): one IK solve costs K such evaluations")
     s += ["", "Goals of the issue"]

@@ -112,3 +112,30 @@ def test_bound_views_are_overwritten_and_copies_are_not():
     views(np.array([5.0, 6.0]))
     np.testing.assert_array_equal(a, [10.0, 12.0])  # the buffer, overwritten by the last call
     np.testing.assert_array_equal(c, [2.0, 4.0])
+
+
+def test_overdetermined_guess_is_searched_without_repeats():
+    # min x0^2 + x1^2 s.t. x0 >= 1, x1 >= 1, x0 + x1 >= 0: all three guessed active is one too
+    # many; releasing the row with the smallest start multiplier (the first) is wrong, and so is the
+    # second; the search must reach {x0 >= 1, x1 >= 1} (x = (1, 1)) without trying a set twice
+    kkt = _nlp(lambda x, p: x[0] ** 2 + x[1] ** 2, lambda x, p: ca.vertcat(x[0], x[1], x[0] + x[1]), nx=2)
+    inf = np.full(2, np.inf)
+    lbg, ubg = np.array([1.0, 1.0, 0.0]), np.full(3, np.inf)
+    every = newton.ActiveSet(np.zeros(2, bool), np.zeros(2, bool), np.ones(3, bool), np.zeros(3, bool))
+    lam0 = np.array([-0.1, -1.0, -1.0])
+    tried = []
+    solve = newton.solve
+
+    def spy(*a, **k):
+        tried.append(newton._key(a[8]))
+        return solve(*a, **k)
+
+    newton.solve = spy
+    try:
+        r = newton.solve_active_set(kkt, np.zeros(1), np.array([0.5, 2.0]), lam0, -inf, inf, lbg, ubg, every)
+    finally:
+        newton.solve = solve
+    assert r.ok, r.reason
+    np.testing.assert_allclose(r.x, [1.0, 1.0], atol=1e-14)
+    np.testing.assert_allclose(r.lam_g, [-2.0, -2.0, 0.0], atol=1e-12)
+    assert len(tried) == len(set(tried)) >= 3

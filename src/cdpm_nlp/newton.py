@@ -60,6 +60,7 @@ class NewtonResult:
     reason: str = ""
     next_active: ActiveSet | None = None  # the active set the failed checks point to, if any
     active: ActiveSet | None = None  # the active set of a certified solution
+    alternatives: tuple[ActiveSet, ...] = ()  # further candidates after next_active, best first
 
 
 def kkt_function(name: str, X: ca.SX, p: ca.SX, f: ca.SX, G: ca.SX):
@@ -99,13 +100,15 @@ class KKT:
 
 
 def solve(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet,
-          max_iter: int = 40, tol: float = 1e-12, max_step: float = 0.5) -> NewtonResult:
+          max_iter: int = 40, tol: float = 1e-12, max_step: float = 0.5, rank_lam=None) -> NewtonResult:
     """Newton on the KKT system with the active set ``act``; see the module docstring.
 
     Globalised by backtracking on the norm of the KKT residual F = (grad L on the free variables,
     active constraints - bounds): the Newton direction solves J_F d = -F exactly, so it descends
     on |F|^2 from anywhere J_F is regular. Steps are also capped at ``max_step`` (relative) so that
-    trial points stay where the cable functions are defined."""
+    trial points stay where the cable functions are defined. An overdetermined active set is not
+    solved: the sets with inequality rows released are suggested instead, the rows with the smallest
+    multipliers ``rank_lam`` (default ``lam_g0``) first."""
     x = np.array(x0, dtype=float)
     lam = np.array(lam_g0, dtype=float)
     fixed = act.x_lo | act.x_hi | (lbx == ubx)
@@ -116,16 +119,19 @@ def solve(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet,
     lam[~eq] = 0.0
     nf, ne = int(free.sum()), int(eq.sum())
     if ne > nf:
-        # overdetermined: suggest releasing the active inequality rows with the smallest multipliers
-        lam0 = np.asarray(lam_g0, dtype=float)
+        # overdetermined: suggest releasing active inequality rows, smallest multipliers first
+        lam0 = np.asarray(lam_g0 if rank_lam is None else rank_lam, dtype=float)
         rows = np.flatnonzero(eq & (lbg != ubg) & (lam0 != 0))  # rows that were active before
-        nxt = None
-        if rows.size >= ne - nf:
-            drop = rows[np.argsort(np.abs(lam0[rows]))[:ne - nf]]
+        rows = rows[np.argsort(np.abs(lam0[rows]), kind="stable")]
+        k = ne - nf
+        drops = [rows[:k]] if k > 1 else [rows[j:j + 1] for j in range(rows.size)]
+        sets = []
+        for drop in drops if rows.size >= k else []:
             keep = np.ones(lbg.size, bool)
             keep[drop] = False
-            nxt = ActiveSet(act.x_lo, act.x_hi, act.g_lo & keep, act.g_hi & keep)
-        return NewtonResult(x, lam, np.zeros_like(x), False, 0, "more active constraints than free variables", nxt)
+            sets.append(ActiveSet(act.x_lo, act.x_hi, act.g_lo & keep, act.g_hi & keep))
+        return NewtonResult(x, lam, np.zeros_like(x), False, 0, "more active constraints than free variables",
+                            sets[0] if sets else None, alternatives=tuple(sets[1:]))
     fi, ei = np.flatnonzero(free), np.flatnonzero(eq)
     bfull = np.where(eq, np.where(act.g_hi & ~act.g_lo, ubg, lbg), 0.0)
     step = kkt.step.bind(p, free.astype(float), eq.astype(float), bfull, copy=False)
@@ -222,17 +228,29 @@ def solve(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet,
     return NewtonResult(x, lam, lam_x, True, it, active=act)
 
 
-def solve_active_set(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet, changes: int = 3,
+def _key(act: ActiveSet) -> bytes:
+    return np.concatenate([act.x_lo, act.x_hi, act.g_lo, act.g_hi]).tobytes()
+
+
+def solve_active_set(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet, changes: int = 5,
                      **kw) -> NewtonResult:
-    """``solve`` with up to ``changes`` active-set corrections: constraints found violated are
-    added, those with a multiplier of the wrong sign released (a primal-dual active-set step), each
-    time from the same start. The answer carries the same certification as ``solve``."""
-    iters = 0
-    for _ in range(changes + 1):
-        r = solve(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act, **kw)
+    """``solve`` with up to ``changes`` active-set corrections, each time from the same start: a
+    primal-dual active-set search. Constraints found violated are added and those with a multiplier
+    of the wrong sign released; of an overdetermined set, the rows are released in the order of the
+    multipliers of the last point solved (its own suggestions first, then earlier ones). No set is
+    tried twice. The answer carries the same certification as ``solve``."""
+    iters, seen, pending, rank, r = 0, set(), [act], None, None
+    while pending and len(seen) <= changes:
+        act = pending.pop(0)
+        if _key(act) in seen:
+            continue
+        seen.add(_key(act))
+        r = solve(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act, rank_lam=rank, **kw)
         iters += r.iterations
-        if r.ok or r.next_active is None:
+        if r.ok:
             break
-        act = r.next_active
+        if r.next_active is not None and r.iterations > 0:
+            rank = r.lam_g  # multipliers at a point that solved the previous set
+        pending = [a for a in (r.next_active, *r.alternatives) if a is not None] + pending
     r.iterations = iters
     return r
