@@ -244,29 +244,34 @@ def bench_ik(sc, targets: np.ndarray, path: np.ndarray, n_warmup: int, passes: i
         cold = {**stats_ms(times), "passes": passes, "pass_medians_ms": per_pass, "reached": reached,
                 "failed": len(targets) - reached, "median_iterations": float(np.median(iters))}
         # warm: previous target's result along the path (the first path target primes the chain)
-        tp = targets[path]
-        times, per_pass = [], []
-        for _ in range(passes):
-            prev = ik.solve(tp[0], objective=obj, required=False)
-            reached, iters, fallback, newton, tk = 0, [], 0, 0, []
-            with Timer():
-                for t in tp[1:]:
-                    warm = prev.warm if prev.reached else None  # enables the active-set Newton fast path
-                    fallback += warm is None
-                    a = time.perf_counter()
-                    r = ik.solve(t, objective=obj, required=False, warm=warm)
-                    tk.append(time.perf_counter() - a)
-                    reached += r.reached
-                    newton += r.method == "newton"
-                    iters.append(r.iterations)
-                    prev = r
-            times += tk
-            per_pass.append(float(np.median(tk)) * 1e3)
-        warmd = {**stats_ms(times), "passes": passes, "pass_medians_ms": per_pass, "reached": reached,
-                 "failed": len(tp) - 1 - reached, "median_iterations": float(np.median(iters)),
-                 "no_warm_start": fallback, "newton_fast_path": newton}
+        warmd = warm_chain(ik, targets[path], obj, passes)
         out[obj] = {"cold": cold, "warm": warmd}
     return out, extra
+
+
+def warm_chain(ik: InverseSolver, points: np.ndarray, obj: str, passes: int) -> dict:
+    """Latency of IK solves along ``points``, each warm-started from the previous result (its
+    ``warm``: the Newton fast path, IPOPT as fallback), in ``passes`` passes pooled."""
+    times, per_pass = [], []
+    for _ in range(passes):
+        prev = ik.solve(points[0], objective=obj, required=False)
+        reached, iters, fallback, newton, tk = 0, [], 0, 0, []
+        with Timer():
+            for t in points[1:]:
+                warm = prev.warm if prev.reached else None
+                fallback += warm is None
+                a = time.perf_counter()
+                r = ik.solve(t, objective=obj, required=False, warm=warm)
+                tk.append(time.perf_counter() - a)
+                reached += r.reached
+                newton += r.method == "newton"
+                iters.append(r.iterations)
+                prev = r
+        times += tk
+        per_pass.append(float(np.median(tk)) * 1e3)
+    return {**stats_ms(times), "passes": passes, "pass_medians_ms": per_pass, "reached": reached,
+            "failed": len(points) - 1 - reached, "median_iterations": float(np.median(iters)),
+            "no_warm_start": fallback, "newton_fast_path": newton}
 
 
 def bench_trajectory(sc, passes: int, step_m: float = 1e-3) -> dict:
@@ -278,25 +283,7 @@ def bench_trajectory(sc, passes: int, step_m: float = 1e-3) -> dict:
     pts = np.column_stack([TRAJ_CENTRE[0] + TRAJ_RADIUS * np.cos(th), TRAJ_CENTRE[1] + TRAJ_RADIUS * np.sin(th)])
     out = {"centre": TRAJ_CENTRE, "radius_m": TRAJ_RADIUS, "step_m": step_m, "points": len(pts)}
     for obj in OBJECTIVES:
-        times, per_pass = [], []
-        for _ in range(passes):
-            prev = ik.solve(pts[0], objective=obj, required=False)
-            reached, newton, iters, tk = 0, 0, [], []
-            with Timer():
-                for t in pts[1:]:
-                    warm = prev.warm if prev.reached else None
-                    a = time.perf_counter()
-                    r = ik.solve(t, objective=obj, required=False, warm=warm)
-                    tk.append(time.perf_counter() - a)
-                    reached += r.reached
-                    newton += r.method == "newton"
-                    iters.append(r.iterations)
-                    prev = r
-            times += tk
-            per_pass.append(float(np.median(tk)) * 1e3)
-        out[obj] = {**stats_ms(times), "passes": passes, "pass_medians_ms": per_pass, "reached": reached,
-                    "failed": len(pts) - 1 - reached, "newton_fast_path": newton,
-                    "median_iterations": float(np.median(iters))}
+        out[obj] = warm_chain(ik, pts, obj, passes)
     return out
 
 
