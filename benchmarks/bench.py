@@ -176,6 +176,15 @@ class CpuMeter:
                 "steal_cores": (s1[1] - self.sys0[1]) / wall}
 
 
+def peak_rss_mb() -> dict:
+    """Peak resident memory [MB] of this process and of its largest child (sweep workers)."""
+    import resource
+
+    kb = 1024.0 if sys.platform != "darwin" else 1024.0 ** 2  # ru_maxrss: kB on Linux, bytes on macOS
+    return {"self": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / kb,
+            "largest_child": resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / kb}
+
+
 def say(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
 
@@ -618,7 +627,8 @@ def report(res: dict, sweep_key: str) -> str:
          f"machine: {m['cpu_count']} CPUs ({m['cpu_model']}), {m['platform']}",
          f"python {m['python']}, casadi {m['casadi']}, numpy {m['numpy']}, scipy {m['scipy']}; "
          f"load average start {fmt(m['loadavg_start'][0], '.2f')}, end {fmt(m['loadavg_end'][0], '.2f')}; "
-         f"total {m['total_s']:.0f} s",
+         f"total {m['total_s']:.0f} s; peak memory (RSS) {fmt(m['peak_rss_mb']['self'], '.0f')} MB, "
+         f"largest worker {fmt(m['peak_rss_mb']['largest_child'], '.0f')} MB",
          f"noise probe (median DK solve, CSA (0.7, -1.3)): start {m['probe_dk_ms_start']:.3f} ms, "
          f"end {m['probe_dk_ms_end']:.3f} ms; CPU over the run: this benchmark {fmt(m['cpu'].get('own_cores'), '.2f')} "
          f"cores, other processes {fmt(m['cpu'].get('other_cores'), '.2f')} cores (of {m['cpu_count']})"]
@@ -800,6 +810,7 @@ def main(argv=None) -> int:
     res["machine"]["probe_dk_ms_end"] = noise_probe(scen["csa"])
     res["machine"]["total_s"] = time.perf_counter() - t_start
     res["machine"]["cpu"] = meter.read()
+    res["machine"]["peak_rss_mb"] = peak_rss_mb()
     print(report(res, sweep_key))
     out = Path(args.out)
     write_json(out, res)
