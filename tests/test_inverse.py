@@ -175,3 +175,23 @@ def test_cold_newton_matches_ipopt(name, objective, request, monkeypatch):
         else:
             assert abs(a.required_lambda - b.required_lambda) < 1e-8
     assert sum(a.method == "newton" for a in fast) >= len(targets) // 2
+
+
+@pytest.mark.parametrize("a, b", [((0.8829, -0.3465), (0.912, -0.5948)), ((1.0061, -1.314), (0.7722, -1.4024)),
+                                  ((1.4132, -1.1555), (1.2267, -1.3219))])
+def test_continuation_solves_long_warm_jumps(csb, a, b, monkeypatch):
+    """0.25 m warm jumps in CSB (objective max) where Newton from the neighbour fails: by way of
+    midpoints it succeeds, with the answer of the IPOPT fallback."""
+    from cdpm_nlp import inverse
+
+    ik = InverseSolver(csb.robot, csb.inverse)
+    start = ik.solve(a, objective="max", required=False)
+    monkeypatch.setattr(inverse, "CONTINUATION_DEPTH", 0)
+    plain = ik.solve(b, objective="max", required=False, warm=start.warm)
+    monkeypatch.setattr(inverse, "CONTINUATION_DEPTH", 2)
+    cont = ik.solve(b, objective="max", required=False, warm=start.warm)
+    assert start.reached and plain.reached and cont.reached
+    assert plain.method != "newton", "pinned case: Newton alone now succeeds; pick a longer jump"
+    assert cont.method == "newton"
+    np.testing.assert_allclose(cont.aspect_ratios, plain.aspect_ratios, atol=1e-9)
+    np.testing.assert_allclose(cont.raw[2], plain.raw[2], rtol=1e-9)

@@ -38,6 +38,7 @@ POSITION_TOL = 1e-9  # m
 FORCE_TOL = 1e-9  # relative to the weight carried
 BOUND_TOL = 1e-9  # relative slack allowed on Lambda_max and tension bounds in verification
 RESTART_LAMBDA0 = (1.0, 1.05, 1.2, 1.5, 2.0)
+CONTINUATION_DEPTH = 2  # a failed warm Newton solve retries via the midpoint, up to quarter jumps
 
 
 def _ipopt_options(max_iter: int = 300) -> dict:
@@ -387,9 +388,8 @@ class InverseSolver:
             return self._finish(SolverStatus.INFEASIBLE, prob, x0, np.zeros(prob["lbg"].size),
                                 np.zeros(x0.size), 0, "bounds")
         if isinstance(start, WarmStart) and start.fits(objective, fixed, lambda_max):
-            raw_p, lam_p = start.predicted(target)
-            r = newton.solve_active_set(self._kkt[objective], prob["p"], self._x0(prob, objective, *raw_p), lam_p,
-                                        prob["lbx"], prob["ubx"], prob["lbg"], prob["ubg"], start.active)
+            r = self._warm_newton(target, objective, lambda_max, fixed, start, trust_cap, prob,
+                                  CONTINUATION_DEPTH)
             if r.ok:
                 return self._finish(SolverStatus.CONVERGED, prob, r.x, r.lam_g, r.lam_x, r.iterations, "newton",
                                     r.active)
@@ -449,6 +449,28 @@ class InverseSolver:
                 return self._finish(SolverStatus.CONVERGED, prob, r.x, r.lam_g, r.lam_x, iters + r.iterations,
                                     "ipopt+newton", r.active)
         return self._finish(status, prob, x, lam_g, np.asarray(sol["lam_x"]).ravel(), iters, "ipopt")
+
+    def _warm_newton(self, target, objective, lambda_max, fixed, start: WarmStart, trust_cap, prob,
+                     depth: int) -> newton.NewtonResult:
+        """The Newton fast path from a neighbour's solution; when it fails and ``depth`` > 0, by way
+        of the midpoint of the jump (a continuation step: Newton converges from nearer neighbours)."""
+        raw_p, lam_p = start.predicted(target)
+        r = newton.solve_active_set(self._kkt[objective], prob["p"], self._x0(prob, objective, *raw_p), lam_p,
+                                    prob["lbx"], prob["ubx"], prob["lbg"], prob["ubg"], start.active)
+        if r.ok or depth <= 0 or not np.all(np.isfinite(start.target)):
+            return r
+        mid = 0.5 * (np.asarray(start.target) + target)
+        pm = self._problem(mid, lambda_max, objective, fixed, trust_cap)
+        if np.any(pm["lbx"] > pm["ubx"]):
+            return r
+        rm = self._warm_newton(mid, objective, lambda_max, fixed, start, trust_cap, pm, depth - 1)
+        if not rm.ok:
+            return r
+        sm = self._finish(SolverStatus.CONVERGED, pm, rm.x, rm.lam_g, rm.lam_x, rm.iterations, "newton", rm.active)
+        ws = self._warm_of(sm, objective, fixed, lambda_max, mid)
+        r2 = self._warm_newton(target, objective, lambda_max, fixed, ws, trust_cap, prob, depth - 1)
+        r2.iterations += r.iterations + rm.iterations
+        return r2 if r2.ok else r
 
     def _verified(self, target, objective, lambda_max, fixed, start, trust_cap=None):
         """One solve from ``start`` and its independent check: (sol, verification, active bounds, ok)."""
