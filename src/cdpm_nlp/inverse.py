@@ -460,6 +460,8 @@ class InverseSolver:
         if r.ok or depth <= 0 or not np.all(np.isfinite(start.target)):
             return r
         mid = 0.5 * (np.asarray(start.target) + target)
+        if reachability_precheck(self.robot, mid) is not None:  # e.g. on an anchor: no detour there
+            return r
         pm = self._problem(mid, lambda_max, objective, fixed, trust_cap)
         if np.any(pm["lbx"] > pm["ubx"]):
             return r
