@@ -62,6 +62,16 @@ def test_known_infeasible_targets(csa, target, why):
     assert r.cables == () and r.position is None
 
 
+@pytest.mark.parametrize("target", [(0.7, 0.15), (0.133, 0.13), (1.65, 0.22)])
+def test_weight_outside_the_cone_of_chords_is_unreachable(csb, target):
+    """Anchors above the target only at shallow angles, cables from below pulling down: the upward
+    vertical is outside the cone of the chords, so no tensions carry the weight. A proof, where the
+    search before it only failed (IPOPT locally infeasible from every start); no Lambda_max helps."""
+    r = InverseSolver(csb.robot, csb.inverse).solve(target, lambda_max=math.inf)
+    assert r.status is IKStatus.UNREACHABLE and r.required_lambda is None
+    assert "cone of the cable chords" in r.reason
+
+
 def test_required_lambda_brackets_reachability(csa):
     ik = InverseSolver(csa.robot, csa.inverse)
     t = (0.01, -0.5)  # close to the vertical through anchor 1: needs slack cables

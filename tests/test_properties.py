@@ -28,7 +28,7 @@ from hypothesis import HealthCheck, Phase, event, example, given, settings
 from hypothesis import strategies as st
 
 from cdpm_nlp import (Cable, CdpmError, DirectSolver, InverseSettings, InverseSolver, Robot,
-                      lengths_from_trial)
+                      lengths_from_trial, reachability_precheck)
 from cdpm_nlp import cable as cable_mod
 from cdpm_nlp.status import IKStatus
 from cdpm_nlp.verify import cable_ends, verify
@@ -293,6 +293,15 @@ def test_dk_solved_answers_are_right(case, start):
         check_dk(case, res)
     else:
         assert res.status == "failed" and not res.stable and res.message
+
+
+@given(case=cases())
+def test_dk_equilibria_pass_the_exact_reachability_checks(case):
+    """Every equilibrium the DK finds is a reachable point: the exact unreachability proofs of
+    reachability_precheck (anchor sides, an anchor above, the cone of the chords) never fire there."""
+    res = DirectSolver(case.robot).solve(case.L0, trial=case.trial)
+    if res.solved:
+        assert reachability_precheck(case.robot, res.position) is None, res.position
 
 
 @given(case=cases(), u2=st.floats(0.02, 0.98), d2=st.floats(0.02, 2.0))

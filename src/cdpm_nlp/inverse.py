@@ -256,7 +256,8 @@ def reachability_precheck(robot: Robot, target) -> str | None:
       anchor on its vertical. A target on the vertical through the leftmost or rightmost anchor (the
       paper's cases (a)) is therefore never reached: H -> 0 needs L0 -> infinity.
     - A catenary is convex, so a cable from an anchor at or below the target pulls it down: some
-      anchor must lie strictly above the target to carry the weight.
+      anchor must lie strictly above the target to carry the weight. More generally a cable pulls
+      along its chord or below it, so the upward vertical must lie in the cone of the chords.
     """
     a = robot.anchors
     t = np.asarray(target, dtype=float)
@@ -272,6 +273,16 @@ def reachability_precheck(robot: Robot, target) -> str | None:
                 "cannot balance for any cable length")
     if not np.any(a[:, 1] - t[1] > tol):
         return "no anchor lies above the target: sagging cables cannot carry the weight"
+    # A catenary is convex, so the force of a cable on its end lies between its chord and the
+    # downward vertical: the weight is carried only if the upward vertical e_y lies in the cone of
+    # the chord directions c_i. By Farkas' lemma it does not when some direction d has d.e_y > 0 and
+    # d.c_i <= 0 for every i; in the plane such a d, if any, is e_y or normal to a chord.
+    c = (a - t) / np.hypot(*(a - t).T)[:, None]
+    normals = np.concatenate([c[:, ::-1] * [1.0, -1.0], c[:, ::-1] * [-1.0, 1.0], [[0.0, 1.0]]])
+    for d in normals:
+        if d[1] > 1e-9 and np.all(c @ d <= 1e-15):
+            return ("the upward vertical lies outside the cone of the cable chords: a sagging cable pulls "
+                    "along its chord or below it, so no cable tensions carry the weight")
     return None
 
 
