@@ -261,28 +261,27 @@ def reachability_precheck(robot: Robot, target) -> str | None:
     """
     a = robot.anchors
     t = np.asarray(target, dtype=float)
-    scale = max(robot.span, float(np.max(np.hypot(*(a - t).T))))
-    tol = 1e-12 * scale
-    if np.min(np.hypot(*(a - t).T)) <= tol:
+    d = a - t
+    dist = np.hypot(d[:, 0], d[:, 1])
+    tol = 1e-12 * max(robot.span, float(dist.max()))
+    if dist.min() <= tol:
         return "the target coincides with an anchor"
-    dx = a[:, 0] - t[0]
-    left, right = np.any(dx < -tol), np.any(dx > tol)
+    left, right = bool((d[:, 0] < -tol).any()), bool((d[:, 0] > tol).any())
     if (left or right) and not (left and right):
         side = "left of" if left else "right of"
         return (f"every anchor off the target's vertical lies {side} it: the horizontal cable forces "
                 "cannot balance for any cable length")
-    if not np.any(a[:, 1] - t[1] > tol):
+    if not (d[:, 1] > tol).any():
         return "no anchor lies above the target: sagging cables cannot carry the weight"
     # A catenary is convex, so the force of a cable on its end lies between its chord and the
     # downward vertical: the weight is carried only if the upward vertical e_y lies in the cone of
-    # the chord directions c_i. By Farkas' lemma it does not when some direction d has d.e_y > 0 and
-    # d.c_i <= 0 for every i; in the plane such a d, if any, is e_y or normal to a chord.
-    c = (a - t) / np.hypot(*(a - t).T)[:, None]
+    # the chord directions c_i. By Farkas' lemma it does not when some direction n has n.e_y > 0 and
+    # n.c_i <= 0 for every i; in the plane such an n, if any, is e_y or normal to a chord.
+    c = d / dist[:, None]
     normals = np.concatenate([c[:, ::-1] * [1.0, -1.0], c[:, ::-1] * [-1.0, 1.0], [[0.0, 1.0]]])
-    for d in normals:
-        if d[1] > 1e-9 and np.all(c @ d <= 1e-15):
-            return ("the upward vertical lies outside the cone of the cable chords: a sagging cable pulls "
-                    "along its chord or below it, so no cable tensions carry the weight")
+    if ((normals[:, 1] > 1e-9) & (normals @ c.T <= 1e-15).all(axis=1)).any():
+        return ("the upward vertical lies outside the cone of the cable chords: a sagging cable pulls "
+                "along its chord or below it, so no cable tensions carry the weight")
     return None
 
 
