@@ -55,8 +55,10 @@ def _ipopt_options(max_iter: int = 300) -> dict:
 
 
 def _ipopt_warm_options() -> dict:
-    """IPOPT from a neighbour's primal-dual solution: small barrier, little push off the bounds."""
-    o = _ipopt_options()
+    """IPOPT from a neighbour's primal-dual solution: small barrier, little push off the bounds.
+    Capped at 60 iterations: where it succeeds it takes 20-35, no fewer than a cold solve, and from
+    a poor neighbour it could wander for hundreds (the cold solve follows then)."""
+    o = _ipopt_options(max_iter=60)
     o.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
               "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_bound_frac": 1e-9,
               "ipopt.warm_start_slack_bound_push": 1e-9, "ipopt.warm_start_slack_bound_frac": 1e-9,
