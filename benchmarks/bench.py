@@ -108,7 +108,8 @@ def machine_info(quick: bool) -> dict:
         "scipy": scipy.__version__,
         "cdpm_nlp": cdpm_nlp.__version__,
         "git_commit": git("rev-parse", "--short", "HEAD"),
-        "git_dirty": bool(git("status", "--porcelain", "--untracked-files=no")),
+        # uncommitted changes to tracked files other than the generated results/
+        "git_dirty": bool(git("status", "--porcelain", "--untracked-files=no", "--", ".", ":(exclude)results")),
         "loadavg_start": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
         "mode": "quick" if quick else "full",
         "timer": "time.perf_counter",
