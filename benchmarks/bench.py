@@ -41,7 +41,7 @@ Y_RANGE = (-2.1, -0.3)
 STUDIES = ("csa", "csb")
 OBJECTIVES = ("sum", "max")
 ERR_FLOOR_M = 1e-16  # floor on an end error when taking ratios (IK errors can round to exactly 0)
-IK_PASSES = 3  # passes over the IK targets (samples pooled)
+IK_PASSES = 3  # passes over the IK and DK targets (samples pooled)
 TRAJ_CENTRE, TRAJ_RADIUS = (1.0, -1.2), 0.3  # the smooth path of bench_trajectory [m]
 
 # Goals of the issue
@@ -297,21 +297,25 @@ def bench_trajectory(sc, passes: int, step_m: float = 1e-3) -> dict:
     return out
 
 
-def bench_dk(sc, targets: np.ndarray) -> dict:
+def bench_dk(sc, targets: np.ndarray, passes: int) -> dict:
     ds = DirectSolver(sc.robot)
     L0s = [lengths_from_trial(sc.robot, t, 1.01) for t in targets]
     for L0, t in list(zip(L0s, targets))[:5]:
         ds.solve(L0, trial=t)
-    times, solved, iters = [], 0, []
-    with Timer():
-        for L0, t in zip(L0s, targets):
-            a = time.perf_counter()
-            d = ds.solve(L0, trial=t)
-            times.append(time.perf_counter() - a)
-            solved += d.solved
-            iters.append(d.iterations)
-    return {**stats_ms(times), "solved": solved, "failed": len(targets) - solved,
-            "median_iterations": float(np.median(iters)), "lambda0": 1.01}
+    times, per_pass = [], []
+    for _ in range(passes):
+        solved, iters, tk = 0, [], []
+        with Timer():
+            for L0, t in zip(L0s, targets):
+                a = time.perf_counter()
+                d = ds.solve(L0, trial=t)
+                tk.append(time.perf_counter() - a)
+                solved += d.solved
+                iters.append(d.iterations)
+        times += tk
+        per_pass.append(float(np.median(tk)) * 1e3)
+    return {**stats_ms(times), "passes": passes, "pass_medians_ms": per_pass, "solved": solved,
+            "failed": len(targets) - solved, "median_iterations": float(np.median(iters)), "lambda0": 1.01}
 
 
 def bench_sweep(sc, grid: WorkspaceGrid, jobs_list=(1, 2)) -> dict:
@@ -667,8 +671,9 @@ def report(res: dict, sweep_key: str) -> str:
                     "pass medians ms", "med iters"], rows))
     s += ["", "DK latency per solve (DirectSolver.solve, L0 = 1.01 * chords, trial = target)"]
     rows = [[st.upper(), d["n"], d["solved"], fmt(d["median_ms"], ".3f"), fmt(d["p90_ms"], ".3f"),
-             fmt(d["median_iterations"], ".0f")] for st, d in res["dk"].items()]
-    s.append(table(["case", "n", "solved", "median ms", "p90 ms", "med iters"], rows))
+             "/".join(fmt(v, ".3f") for v in d["pass_medians_ms"]), fmt(d["median_iterations"], ".0f")]
+            for st, d in res["dk"].items()]
+    s.append(table(["case", "n (all passes)", "solved", "median ms", "p90 ms", "pass medians ms", "med iters"], rows))
     s += ["", f"Workspace sweep CSA {sweep_key[4:]} (workspace.sweep, incl. boundary refinement)"]
     rows = []
     for jk, d in res["sweep"][sweep_key].items():
@@ -779,7 +784,7 @@ def main(argv=None) -> int:
                                                  step_m=1e-2 if quick else 1e-3)
         say(f"[{st}] DK latency ...")
         m = CpuMeter()
-        res["dk"][st] = bench_dk(sc, pts)
+        res["dk"][st] = bench_dk(sc, pts, passes=1 if quick else IK_PASSES)
         res["cpu_load"][f"{st}_dk"] = m.read()
     # workspace sweep
     sc = scen["csa"]
