@@ -11,9 +11,10 @@ Unknowns per cable: H_i, V_i [N] and the unstretched length L0_i [m] (the paper'
 
 It is built once per cable count and objective in dimensionless variables (lengths over the largest
 chord, forces over the weight carried), with target, cable data and scales as parameters, and is
-reused for every target. A result is 'reached' only when IPOPT converged (not "acceptable level")
-and an independent NumPy re-evaluation puts every cable end within 1e-9 m of the target with the
-forces balanced within 1e-9 of the weight.
+reused for every target. An active-set Newton method on its KKT conditions (``newton``) is tried
+first, IPOPT after it. A result is 'reached' only when IPOPT converged (not "acceptable level") or
+Newton certified a strict local minimum, and an independent NumPy re-evaluation puts every cable end
+within 1e-9 m of the target with the forces balanced within 1e-9 of the weight.
 """
 from __future__ import annotations
 
@@ -71,7 +72,7 @@ class _Nlp:
     solver: ca.Function
     solver_warm: ca.Function  # the same NLP, for primal-dual warm starts
     g_jac: tuple  # packed (x, p) -> (g, jac g), for the final polish
-    kkt: tuple  # packed (x, p, lam_g) -> (grad f, g, jac g, Hessian of the Lagrangian): Newton fast path
+    kkt: tuple  # newton.kkt_function: one Newton iteration's KKT matrix, right-hand side and residual
     n: int
     objective: str
 
