@@ -1,5 +1,7 @@
 # make run   - set up a virtual environment and reproduce the paper's CSA case study into results/
 # make test  - set up the same environment and run the test suite
+# A rerun of `make run` leaves `git status` clean: the report files are reproducible byte for byte;
+# run times, host and Python version go to results/<name>/timings.json, which .gitignore lists.
 PYTHON ?= python3
 VENV   ?= .venv
 PY      = $(VENV)/bin/python

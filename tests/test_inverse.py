@@ -99,15 +99,20 @@ def test_fixed_cables_hold_exactly(csb):
     ik = InverseSolver(csb.robot, csb.inverse)
     base = ik.solve((0.9, -1.3), required=False).aspect_ratios
     lam = (float(base[2]) + 1e-3, float(base[3]))  # a nearby member of the solution family
-    r = ik.solve((0.9, -1.3), fixed=[(2, lam[0]), (3, lam[1])], required=False)
+    r = ik.solve((0.9, -1.3), fixed={3: lam[0], 4: lam[1]}, required=False)  # cable numbers from 1
     assert r.reached, r.reason
     assert r.aspect_ratios[2] == pytest.approx(lam[0], abs=1e-12)
     assert r.aspect_ratios[3] == pytest.approx(lam[1], abs=1e-12)
 
 
 def test_fixed_above_lambda_max_is_unreachable(csa):
-    r = InverseSolver(csa.robot, csa.inverse).solve((1.0, -1.0), fixed=[(0, 1.5)], lambda_max=1.1)
+    r = InverseSolver(csa.robot, csa.inverse).solve((1.0, -1.0), fixed={1: 1.5}, lambda_max=1.1)
     assert r.status is IKStatus.UNREACHABLE
+    # rough edge 5: the verdict says which Lambda_max does reach it (the prescribed ratio, at least)
+    assert r.required_lambda is not None and r.required_lambda >= 1.5 * (1 - 1e-9)
+    again = InverseSolver(csa.robot, csa.inverse).solve((1.0, -1.0), fixed={1: 1.5},
+                                                       lambda_max=r.required_lambda * (1 + 1e-6))
+    assert again.reached, again.reason
 
 
 def _fully_constrained(max_tension=None):
@@ -192,13 +197,13 @@ def test_cold_newton_matches_ipopt(name, objective, request, monkeypatch):
 def test_continuation_solves_long_warm_jumps(csb, a, b, monkeypatch):
     """0.25 m warm jumps in CSB (objective max) where Newton from the neighbour fails: by way of
     midpoints it succeeds, with the answer of the IPOPT fallback."""
-    from cdpm_nlp import inverse
+    from cdpm_nlp import ik_local
 
     ik = InverseSolver(csb.robot, csb.inverse)
     start = ik.solve(a, objective="max", required=False)
-    monkeypatch.setattr(inverse, "CONTINUATION_DEPTH", 0)
+    monkeypatch.setattr(ik_local, "CONTINUATION_DEPTH", 0)
     plain = ik.solve(b, objective="max", required=False, warm=start.warm)
-    monkeypatch.setattr(inverse, "CONTINUATION_DEPTH", 2)
+    monkeypatch.setattr(ik_local, "CONTINUATION_DEPTH", 2)
     cont = ik.solve(b, objective="max", required=False, warm=start.warm)
     assert start.reached and plain.reached and cont.reached
     assert plain.method != "newton", "pinned case: Newton alone now succeeds; pick a longer jump"

@@ -49,7 +49,7 @@ def test_paper_member_of_ik_family(name, request):
         if k == 0:
             continue
         lam = np.array(ref["Lambda"][k])
-        fixed = [(int(i), float(lam[i])) for i in np.argsort(-lam)[: n - 2]]
+        fixed = {int(i) + 1: float(lam[i]) for i in np.argsort(-lam)[: n - 2]}  # cable numbers from 1
         res = ik.solve(t, fixed=fixed, lambda_max=math.inf, required=False)
         assert res.reached, res.reason
         np.testing.assert_allclose(res.aspect_ratios, lam, atol=1e-3)

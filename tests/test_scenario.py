@@ -32,7 +32,7 @@ def sub(old, new, text=BASE):
 
 
 def cable1(extra):
-    """BASE with extra entries in the second cable (cables[1])."""
+    """BASE with extra entries in the second cable (cable 2)."""
     return sub(CABLE1, "{anchor: [1.0, 0.0], " + extra + "}")
 
 
@@ -42,25 +42,25 @@ BAD = [
     ("no end_effector", sub("end_effector: {mass: 0.05}\n", ""), "end_effector", "missing"),
     ("no mass", sub("{mass: 0.05}", "{}"), "end_effector.mass", "missing"),
     ("no cables", HEAD, "cables", "missing"),
-    ("no anchor", sub("{anchor: [2.0, 0.0]}", "{EA: 1.0}"), "cables[2].anchor", "missing"),
+    ("no anchor", sub("{anchor: [2.0, 0.0]}", "{EA: 1.0}"), "cable 3.anchor", "missing"),
     ("no EA anywhere", sub("cable_defaults: {EA: 600.0, mass_per_length: 0.001}", "cable_defaults: {mass_per_length: 0.001}"),
-     "cables[0].EA", "missing"),
+     "cable 1.EA", "missing"),
     ("no mass_per_length anywhere", sub("cable_defaults: {EA: 600.0, mass_per_length: 0.001}", "cable_defaults: {EA: 600.0}"),
-     "cables[0].mass_per_length", "missing"),
+     "cable 1.mass_per_length", "missing"),
     ("no workspace.y", BASE + "workspace: {x: [0, 1, 3]}\n", "workspace.y", "missing"),
     # mistyped values
-    ("EA a word", cable1("EA: stiff"), "cables[1].EA", "must be a number"),
-    ("EA quoted number", cable1("EA: '600'"), "cables[1].EA", "must be a number"),
-    ("EA a boolean", cable1("EA: yes"), "cables[1].EA", "must be a number"),
-    ("EA a list", cable1("EA: [600.0]"), "cables[1].EA", "must be a number"),
+    ("EA a word", cable1("EA: stiff"), "cable 2.EA", "must be a number"),
+    ("EA quoted number", cable1("EA: '600'"), "cable 2.EA", "must be a number"),
+    ("EA a boolean", cable1("EA: yes"), "cable 2.EA", "must be a number"),
+    ("EA a list", cable1("EA: [600.0]"), "cable 2.EA", "must be a number"),
     ("mass a word", sub("mass: 0.05", "mass: heavy"), "end_effector.mass", "must be a number"),
     ("mass null", sub("mass: 0.05", "mass: null"), "end_effector.mass", "must be a number"),
     ("mass a date", sub("mass: 0.05", "mass: 2001-12-14"), "end_effector.mass", "must be a number"),
     ("gravity a word", sub("gravity: 9.81", "gravity: earth"), "gravity", "must be a number"),
-    ("anchor a word", sub("[1.0, 0.0]}", "[one, 0.0]}"), "cables[1].anchor[0]", "must be a number"),
-    ("anchor of 3", sub("[1.0, 0.0]}", "[1.0, 0.0, 0.0]}"), "cables[1].anchor", "pair"),
-    ("anchor a scalar", sub("[1.0, 0.0]}", "1.0}"), "cables[1].anchor", "pair"),
-    ("cable a list", sub(CABLE1, "[1.0, 0.0]"), "cables[1]", "mapping"),
+    ("anchor a word", sub("[1.0, 0.0]}", "[one, 0.0]}"), "cable 2.anchor.x", "must be a number"),
+    ("anchor of 3", sub("[1.0, 0.0]}", "[1.0, 0.0, 0.0]}"), "cable 2.anchor", "must be [x, y] (2 numbers), got 3"),
+    ("anchor a scalar", sub("[1.0, 0.0]}", "1.0}"), "cable 2.anchor", "must be [x, y] (2 numbers), got float"),
+    ("cable a list", sub(CABLE1, "[1.0, 0.0]"), "cable 2", "mapping"),
     ("cables a mapping", HEAD + "cables: {a: 1, b: 2}\n", "cables", "list"),
     ("cables null", HEAD + "cables:\n", "cables", "list"),
     ("end_effector a list", sub("{mass: 0.05}", "[0.05]"), "end_effector", "mapping"),
@@ -69,11 +69,21 @@ BAD = [
     ("name a number", sub("name: T", "name: 5"), "name", "non-empty"),
     ("description a list", BASE + "description: [1]\n", "description", "string"),
     ("targets a mapping", BASE + "targets: {a: 1}\n", "targets", "list"),
-    ("target of 3", BASE + "targets: [[0, -1, 2]]\n", "targets[0]", "pair"),
+    ("target of 3", BASE + "targets: [[0, -1, 2]]\n", "target 1", "must be [x, y] (2 numbers), got 3"),
     ("workspace x of 2", BASE + "workspace: {x: [0, 1], y: [0, 1, 2]}\n", "workspace.x", "[start, stop, count]"),
     ("workspace count 0", BASE + "workspace: {x: [0, 1, 0], y: [0, 1, 2]}\n", "workspace.x[2]", "integer"),
     ("workspace count float", BASE + "workspace: {x: [0, 1, 2.0], y: [0, 1, 2]}\n", "workspace.x[2]", "integer"),
     ("workspace reversed", BASE + "workspace: {x: [1, 0, 2], y: [0, 1, 2]}\n", "workspace.x", "below start"),
+    ("workspace zero width", BASE + "workspace: {x: [1, 1, 5], y: [0, 1, 2]}\n", "workspace.x", "zero width"),
+    ("workspace one point over a span", BASE + "workspace: {x: [0, 1, 2], y: [0, 1, 1]}\n", "workspace.y",
+     "single point"),
+    ("inverse fixed more than n-2", BASE + "inverse: {fixed: {1: 1.01, 2: 1.02}}\n", "inverse.fixed",
+     "at most 3-2 = 1 cables"),
+    ("reference without its lists", BASE + "targets: [[0.5, -1]]\nreference: {a: [1, {b: 2}], c: text}\n",
+     "reference.a", "unknown key"),
+    ("reference x_D short", BASE + "targets: [[0.5, -1], [1, -1]]\nreference: {x_D: [0.5]}\n", "reference.x_D",
+     "one entry per target (2)"),
+    ("reference without targets", BASE + "reference: {x_D: []}\n", "reference", "no targets"),
     ("inverse objective", BASE + "inverse: {objective: median}\n", "inverse.objective", "median"),
     ("inverse fixed cable 4 of 3", BASE + "inverse: {fixed: {4: 1.0}}\n", "inverse.fixed", "1..3"),
     ("inverse fixed ratio 0", BASE + "inverse: {fixed: {1: 0.0}}\n", "inverse.fixed.1", "> 0"),
@@ -82,14 +92,14 @@ BAD = [
     ("top level a word", "hello\n", "", "mapping"),
     ("non-string key", BASE + "1: 2\n", "", "keys must be strings"),
     # out of range
-    ("EA zero", cable1("EA: 0"), "cables[1].EA", "> 0"),
-    ("EA negative", cable1("EA: -5.0"), "cables[1].EA", "> 0"),
+    ("EA zero", cable1("EA: 0"), "cable 2.EA", "> 0"),
+    ("EA negative", cable1("EA: -5.0"), "cable 2.EA", "> 0"),
     ("default EA negative", sub("EA: 600.0", "EA: -600.0"), "cable_defaults.EA", "> 0"),
     ("mass zero", sub("mass: 0.05", "mass: 0"), "end_effector.mass", "> 0"),
     ("gravity negative", sub("gravity: 9.81", "gravity: -9.81"), "gravity", "> 0"),
-    ("mass_per_length negative", cable1("mass_per_length: -0.1"), "cables[1].mass_per_length", ">= 0"),
-    ("min_tension negative", cable1("min_tension: -1.0"), "cables[1].min_tension", ">= 0"),
-    ("max_tension below min_tension", cable1("max_tension: 1.0, min_tension: 2.0"), "cables[1].max_tension",
+    ("mass_per_length negative", cable1("mass_per_length: -0.1"), "cable 2.mass_per_length", ">= 0"),
+    ("min_tension negative", cable1("min_tension: -1.0"), "cable 2.min_tension", ">= 0"),
+    ("max_tension below min_tension", cable1("max_tension: 1.0, min_tension: 2.0"), "cable 2.max_tension",
      "min_tension"),
     ("inverse lambda_max zero", BASE + "inverse: {lambda_max: 0}\n", "inverse.lambda_max", "> 0"),
     # too few / too many cables, coincident anchors
@@ -97,29 +107,29 @@ BAD = [
     ("no cable", HEAD + "cables: []\n", "cables", "at least 2"),
     ("65 cables", HEAD + "cables:\n" + "".join(f"  - {{anchor: [{i}.0, 0.0]}}\n" for i in range(65)),
      "cables", "at most 64"),
-    ("coincident anchors", sub("[2.0, 0.0]}", "[0.0, 0.0]}"), "cables[2].anchor", "coincides"),
+    ("coincident anchors", sub("[2.0, 0.0]}", "[0.0, 0.0]}"), "cable 3.anchor", "coincides with the anchor of cable 1"),
     ("two cables, one anchor", HEAD + "cables: [{anchor: [0.5, 1.0]}, {anchor: [0.5, 1.0]}]\n",
-     "cables[1].anchor", "coincides"),
+     "cable 2.anchor", "coincides"),
     # NaN and infinity where they are not allowed
     ("gravity nan", sub("gravity: 9.81", "gravity: .nan"), "gravity", "finite"),
     ("gravity inf", sub("gravity: 9.81", "gravity: .inf"), "gravity", "finite"),
     ("mass inf", sub("mass: 0.05", "mass: .inf"), "end_effector.mass", "finite"),
-    ("EA inf", cable1("EA: .inf"), "cables[1].EA", "finite"),
-    ("EA overflows to inf", cable1("EA: 1.0e+400"), "cables[1].EA", "finite"),
-    ("EA nan", cable1("EA: .NaN"), "cables[1].EA", "finite"),
+    ("EA inf", cable1("EA: .inf"), "cable 2.EA", "finite"),
+    ("EA overflows to inf", cable1("EA: 1.0e+400"), "cable 2.EA", "finite"),
+    ("EA nan", cable1("EA: .NaN"), "cable 2.EA", "finite"),
     ("default mass_per_length nan", sub("mass_per_length: 0.001", "mass_per_length: .nan"),
      "cable_defaults.mass_per_length", "finite"),
-    ("anchor nan", sub("[1.0, 0.0]}", "[.nan, 0.0]}"), "cables[1].anchor[0]", "finite"),
-    ("anchor -inf", sub("[1.0, 0.0]}", "[1.0, -.inf]}"), "cables[1].anchor[1]", "finite"),
-    ("max_tension nan", cable1("max_tension: .nan"), "cables[1].max_tension", "finite"),
-    ("min_tension inf", cable1("min_tension: .inf"), "cables[1].min_tension", "finite"),
+    ("anchor nan", sub("[1.0, 0.0]}", "[.nan, 0.0]}"), "cable 2.anchor.x", "finite"),
+    ("anchor -inf", sub("[1.0, 0.0]}", "[1.0, -.inf]}"), "cable 2.anchor.y", "finite"),
+    ("max_tension nan", cable1("max_tension: .nan"), "cable 2.max_tension", "finite"),
+    ("min_tension inf", cable1("min_tension: .inf"), "cable 2.min_tension", "finite"),
     ("lambda_max nan", BASE + "inverse: {lambda_max: .nan}\n", "inverse.lambda_max", "finite"),
     ("lambda0 inf", BASE + "inverse: {lambda0: .inf}\n", "inverse.lambda0", "finite"),
-    ("target nan", BASE + "targets: [[0, .nan]]\n", "targets[0][1]", "finite"),
+    ("target nan", BASE + "targets: [[0, .nan]]\n", "target 1.y", "finite"),
     ("workspace x inf", BASE + "workspace: {x: [0, .inf, 2], y: [0, 1, 2]}\n", "workspace.x[1]", "finite"),
     # unknown keys
     ("unknown top key", BASE + "foo: 1\n", "foo", "unknown key"),
-    ("unknown cable key", sub("{anchor: [0.0, 0.0]}", "{anchor: [0.0, 0.0], foo: 1}"), "cables[0].foo", "unknown key"),
+    ("unknown cable key", sub("{anchor: [0.0, 0.0]}", "{anchor: [0.0, 0.0], foo: 1}"), "cable 1.foo", "unknown key"),
     ("unknown end_effector key", sub("{mass: 0.05}", "{mass: 0.05, size: 1}"), "end_effector.size", "unknown key"),
     ("anchor in cable_defaults", sub("mass_per_length: 0.001}", "mass_per_length: 0.001, anchor: [0, 0]}"),
      "cable_defaults.anchor", "unknown key"),
@@ -174,9 +184,9 @@ def bad_files(tmp_path):
     for k, (_, text, field, reason) in enumerate(BAD):
         p = tmp_path / f"bad{k}.yaml"
         p.write_text(text, encoding="utf-8")
-        files.append((p, field, reason))
+        files.append((p, field or str(p), reason))  # an error about the whole document names the file
     binary = {
-        "nul.yaml": (b"name: T\n\x00\x01\x02\x03binary\n", "", "NUL"),
+        "nul.yaml": (b"name: T\n\x00\x01\x02\x03binary\n", None, "NUL"),
         "png.yaml": (b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR\xff\xfe", None, "not a UTF-8 text file"),
         "latin1.yaml": ("name: caf\u00e9\n".encode("latin-1"), None, "not a UTF-8 text file"),
     }
@@ -188,7 +198,7 @@ def bad_files(tmp_path):
     big.write_bytes(BASE.encode() + b"#" * MAX_BYTES)
     files.append((big, str(big), "larger than"))
     files.append((tmp_path / "missing.yaml", str(tmp_path / "missing.yaml"), "no such file"))
-    files.append((tmp_path, str(tmp_path), "no such file"))  # a folder
+    files.append((tmp_path, str(tmp_path), "is a directory"))  # a folder
     return files
 
 
@@ -256,7 +266,9 @@ GOOD = [
     ("two cables", HEAD + "cables: [{anchor: [0, 0]}, {anchor: [0, 1]}]\n"),
     ("64 cables", HEAD + "cables:\n" + "".join(f"  - {{anchor: [{i}.0, 0.0]}}\n" for i in range(64))),
     ("comments, blank lines and a document marker", "---\n# a robot\n\n" + BASE + "# end\n"),
-    ("nested reference", BASE + "reference: {a: [1, {b: 2}], c: text}\n"),
+    ("reference", BASE + "targets: [[0.5, -1.0]]\nreference: {cases: [b], table_positions: Table 1, x_D: [0.5], "
+                  "y_D: [-1.0], x_I: [0.5], y_I: [-1.0], lhs_norm: [1e-14], N: [[0.3, 0.2, 0.1]], L: [[1, 1, 2]], "
+                  "Lambda: [[1.0, 1.0, 1.004]]}\n"),
     ("gravity defaulted", sub("gravity: 9.81\n", "")),
 ]
 
@@ -312,15 +324,15 @@ def test_errors_are_attributed_to_where_the_value_came_from():
     assert ei.value.field == "cable_defaults.EA"
     with pytest.raises(ScenarioError) as ei:
         parse_scenario(sub("EA: 250.0", "EA: -250.0", OVERRIDE))
-    assert ei.value.field == "cables[1].EA"
+    assert ei.value.field == "cable 2.EA"
     with pytest.raises(ScenarioError) as ei:
         parse_scenario(sub("min_tension: 0.0}", "min_tension: -1.0}", OVERRIDE))
-    assert ei.value.field == "cables[2].min_tension"
+    assert ei.value.field == "cable 3.min_tension"
     # an override removes the need for a default: no default EA, every cable has its own
     text = sub("EA: 100.0, ", "", OVERRIDE)
     with pytest.raises(ScenarioError) as ei:
         parse_scenario(text)
-    assert ei.value.field == "cables[0].EA"
+    assert ei.value.field == "cable 1.EA"
     text = sub("{anchor: [0.0, 0.0]}", "{anchor: [0.0, 0.0], EA: 90.0}", text)
     text = sub("{anchor: [2.0, 0.5],", "{anchor: [2.0, 0.5], EA: 80.0,", text)
     assert [c.EA for c in parse_scenario(text).robot.cables] == [90.0, 250.0, 80.0]

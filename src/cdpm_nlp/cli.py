@@ -1,130 +1,56 @@
-"""Command-line interface: ``cdpm-nlp validate | dk | ik | workspace | run``.
+"""Command-line interface: ``cdpm-nlp validate | dk | ik | workspace | run`` (the parser is in cli_args.py).
 
-Exit codes: 0 success (solved / reached), 1 failed solve, 2 bad input, 3 unreachable target,
-130 interrupted.
+Exit codes: 0 success (solved / reached), 1 failed solve (or a result file that could not be
+written), 2 bad input (one line ``cdpm-nlp: error: FIELD: reason``, nothing written), 3 unreachable
+target, 130 interrupted. Progress lines go to stderr (``--quiet`` silences them), results to stdout.
+Cables are numbered from 1 everywhere a user reads or writes them.
 """
 from __future__ import annotations
 
 import argparse
-import math
 import re
 import sys
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
-from .errors import CdpmError, UsageError
-from .io import to_json
+from .cli_args import (EXIT_FAILED, EXIT_INPUT, EXIT_INTERRUPT, EXIT_OK, EXIT_UNREACHABLE, build_parser, finite,
+                       positive_int)
+from .errors import CdpmError, ScenarioError, UsageError
+from .io import folder_problem, to_json
 
-EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_UNREACHABLE, EXIT_INTERRUPT = 0, 1, 2, 3, 130
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse with one-line errors, and negative numbers in any notation (-1e-3) read as values."""
-
-    def __init__(self, *args, **kwargs) -> None:
-        super().__init__(*args, **kwargs)
-        self._negative_number_matcher = re.compile(r"^-(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?$|^-inf$")
-
-    def error(self, message: str):  # type: ignore[override]
-        raise UsageError(message)
+__all__ = ["main", "build_parser", "EXIT_OK", "EXIT_FAILED", "EXIT_INPUT", "EXIT_UNREACHABLE", "EXIT_INTERRUPT"]
 
 
-def _float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if math.isnan(v):
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}")
-    return v
+def _say(args) -> Callable[[str], None]:
+    """A progress line on stderr, unless --quiet."""
+    if getattr(args, "quiet", False):
+        return lambda _msg: None
+
+    def say(msg: str) -> None:
+        print(msg, file=sys.stderr, flush=True)
+
+    return say
 
 
-def _finite(text: str) -> float:
-    v = _float(text)
-    if not math.isfinite(v):
-        raise argparse.ArgumentTypeError(f"must be finite: {text!r}")
-    return v
+def _announce_compiling(args) -> None:
+    """Print a line before the first C compilation of the solver functions (a cold cache)."""
+    from . import jit
+
+    say = _say(args)
+    jit.on_first_compile(lambda: say("compiling solver functions (first use, ~10 s; cached for later runs)..."))
 
 
-def _positive(text: str) -> float:
-    v = _float(text)
-    if not v > 0:
-        raise argparse.ArgumentTypeError(f"must be > 0: {text!r}")
-    return v
+def _slug(name: str) -> str:
+    """A scenario name as a folder name (no separators, no '..')."""
+    return re.sub(r"[^a-z0-9._-]+", "-", name.lower()).strip("-.") or "scenario"
 
 
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1: {text!r}")
-    return v
-
-
-def _fix(text: str) -> tuple[int, float]:
-    if "=" not in text:
-        raise argparse.ArgumentTypeError(f"expected I=LAMBDA, got {text!r}")
-    i, lam = text.split("=", 1)
-    try:
-        idx = int(i)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"cable number must be an integer, got {i!r}") from None
-    return idx, _positive(lam)
-
-
-def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="cdpm-nlp", description="Exact positioning of planar CDPMs with sagging elastic cables.")
-    p.add_argument("--version", action="version", version=f"cdpm-nlp {_version()}")
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
-
-    v = sub.add_parser("validate", help="check a scenario file")
-    v.add_argument("scenario")
-
-    d = sub.add_parser("dk", help="direct kinematics: where do given cable lengths put the end-effector?")
-    d.add_argument("scenario")
-    g = d.add_mutually_exclusive_group(required=True)
-    g.add_argument("--lengths", nargs="+", type=_positive, metavar="L", help="unstretched lengths L0_i [m]")
-    g.add_argument("--trial", nargs=2, type=_finite, metavar=("X", "Y"), help="trial point [m]: L0_i = lambda0 * chord")
-    d.add_argument("--lambda0", type=_positive, default=None, help="aspect ratio for --trial (default: scenario, 1.01)")
-    d.add_argument("--json", action="store_true", help="print one JSON object")
-
-    k = sub.add_parser("ik", help="sag-bounded inverse kinematics: lengths and tensions that reach a target")
-    k.add_argument("scenario")
-    k.add_argument("--target", nargs=2, type=_finite, metavar=("X", "Y"), required=True)
-    k.add_argument("--lambda-max", type=_positive, default=None, help="sag bound on L0_i/l_i (default: scenario, 1.1)")
-    k.add_argument("--objective", choices=("sum", "max"), default=None)
-    k.add_argument("--fix", nargs="+", type=_fix, default=None, metavar="I=LAMBDA",
-                   help="prescribe cable I's aspect ratio (I from 1)")
-    k.add_argument("--json", action="store_true")
-
-    w = sub.add_parser("workspace", help="reachability report over a grid of targets")
-    w.add_argument("scenario")
-    w.add_argument("--out", default=None, help="output folder (default results/<scenario>/)")
-    w.add_argument("--jobs", type=_positive_int, default=None, help="local processes (default: all cores)")
-    w.add_argument("--lambda-max", type=_positive, default=None)
-    w.add_argument("--objective", choices=("sum", "max"), default=None)
-    w.add_argument("--grid", nargs=6, default=None, metavar=("X0", "X1", "NX", "Y0", "Y1", "NY"))
-    w.add_argument("--executor", choices=("local", "dask"), default="local")
-    w.add_argument("--scheduler", default=None, help="Dask scheduler address (with --executor dask)")
-    w.add_argument("--quiet", action="store_true")
-
-    r = sub.add_parser("run", help="run a scenario: paper reproduction, targets and workspace report")
-    r.add_argument("scenario")
-    r.add_argument("--out", default=None, help="output folder (default results/<scenario>/)")
-    r.add_argument("--jobs", type=_positive_int, default=None)
-    r.add_argument("--no-workspace", action="store_true", help="skip the workspace sweep")
-    r.add_argument("--quiet", action="store_true")
-    return p
-
-
-def _version() -> str:
-    from . import __version__
-
-    return __version__
+def _check_out(out: Path, names) -> None:
+    why = folder_problem(out, names)
+    if why is not None:
+        raise UsageError(f"--out: {why}")
 
 
 def _fmt(x: float, width: int = 10) -> str:
@@ -163,6 +89,7 @@ def cmd_dk(args) -> int:
         lam0 = sc.inverse.lambda0 if args.lambda0 is None else args.lambda0
         trial = tuple(args.trial)
         L0 = lengths_from_trial(robot, trial, lam0)
+    _announce_compiling(args)
     res = DirectSolver(robot).solve(L0, trial=trial)
     if args.json:
         print(to_json(res.to_dict()))
@@ -179,23 +106,29 @@ def cmd_dk(args) -> int:
     return EXIT_OK if res.solved else EXIT_FAILED
 
 
+def _fixed(pairs, n: int) -> dict[int, float]:
+    """--fix I=LAMBDA flags (accumulated over repeated flags) as {cable number from 1: Lambda}."""
+    fixed: dict[int, float] = {}
+    for i, lam in pairs:
+        if not 1 <= i <= n:
+            raise UsageError(f"--fix: cable number must be in 1..{n}, got {i}")
+        if i in fixed:
+            raise UsageError(f"--fix: cable {i} given twice")
+        fixed[i] = lam
+    if len(fixed) > n - 2:
+        raise UsageError(f"--fix: at most {n}-2 = {n - 2} cables can be prescribed for this {n}-cable robot, "
+                         f"got {len(fixed)}")
+    return fixed
+
+
 def cmd_ik(args) -> int:
     from .inverse import InverseSolver
     from .scenario import load_scenario
     from .status import IKStatus
 
     sc = load_scenario(args.scenario)
-    fixed = None
-    if args.fix is not None:
-        seen = set()
-        fixed = []
-        for i, lam in args.fix:
-            if not 1 <= i <= sc.robot.n:
-                raise UsageError(f"--fix: cable number must be in 1..{sc.robot.n}, got {i}")
-            if i in seen:
-                raise UsageError(f"--fix: cable {i} given twice")
-            seen.add(i)
-            fixed.append((i - 1, lam))
+    fixed = None if args.fix is None else _fixed(args.fix, sc.robot.n)
+    _announce_compiling(args)
     res = InverseSolver(sc.robot, sc.inverse).solve(tuple(args.target), lambda_max=args.lambda_max,
                                                      objective=args.objective, fixed=fixed)
     if args.json:
@@ -232,14 +165,24 @@ def _grid(args, sc):
     vals = []
     for name, text in zip(names, args.grid):
         try:
-            vals.append(_positive_int(text) if name.startswith("N") else _finite(text))
+            vals.append(positive_int(text) if name.startswith("N") else finite(text))
         except argparse.ArgumentTypeError as exc:
             raise UsageError(f"--grid {name}: {exc}") from None
-    return WorkspaceGrid(vals[0], vals[1], vals[2], vals[3], vals[4], vals[5])
+    for ax, (a, b, n) in (("X", vals[0:3]), ("Y", vals[3:6])):
+        if b < a:
+            raise UsageError(f"--grid: {ax}1 = {b:g} is below {ax}0 = {a:g}")
+        if a == b and n > 1:
+            raise UsageError(f"--grid: {ax}0 = {ax}1 = {a:g} is a zero-width axis: N{ax} must be 1 there, got {n}")
+        if a < b and n == 1:
+            raise UsageError(f"--grid: N{ax} = 1 is a single point: give {ax}0 = {ax}1, or N{ax} >= 2")
+    try:
+        return WorkspaceGrid(vals[0], vals[1], vals[2], vals[3], vals[4], vals[5])
+    except ScenarioError as exc:  # pragma: no cover - the checks above come first
+        raise UsageError(f"--grid: {exc.reason}") from None
 
 
 def cmd_workspace(args) -> int:
-    from .report import write_workspace_report
+    from .report import TIMINGS, WORKSPACE_FILES, write_workspace_report
     from .scenario import load_scenario
     from .workspace import sweep
 
@@ -249,9 +192,19 @@ def cmd_workspace(args) -> int:
         raise UsageError("--executor dask needs --scheduler ADDRESS")
     if args.scheduler and args.executor != "dask":
         raise UsageError("--scheduler goes with --executor dask")
-    out = Path(args.out) if args.out else Path("results") / sc.name.lower()
+    # a folder of its own: the workspace report has a report.md too, and must never replace the
+    # reproduction that `run` writes to results/<name>/
+    out = Path(args.out) if args.out else Path("results") / f"{_slug(sc.name)}-workspace"
+    _check_out(out, (*WORKSPACE_FILES, "report.md", TIMINGS))
+    if (out / "run.json").exists():
+        raise UsageError(f"--out: {out} holds a reproduction written by `cdpm-nlp run` (run.json); the workspace "
+                         "report would replace its report.md: choose another folder")
+    say = _say(args)
+    _announce_compiling(args)
+    say(f"workspace sweep: {grid.nx} x {grid.ny} = {grid.nx * grid.ny} targets...")
     result = sweep(sc, grid, lambda_max=args.lambda_max, objective=args.objective, jobs=args.jobs,
                    executor=args.executor, scheduler=args.scheduler, progress=not args.quiet)
+    say(f"writing report to {out}/...")
     files = write_workspace_report(sc, result, out)  # written only once the sweep is complete
     if not args.quiet:
         print(result.summary_line())
@@ -259,13 +212,20 @@ def cmd_workspace(args) -> int:
     return EXIT_OK if result.counts.get("failed", 0) == 0 else EXIT_FAILED
 
 
+RUN_FILES = ("report.md", "run.json", "positions.csv", "cables.csv", "configurations.png", "timings.json")
+
+
 def cmd_run(args) -> int:
+    from .report import WORKSPACE_FILES
     from .reproduce import run_scenario
     from .scenario import load_scenario
 
     sc = load_scenario(args.scenario)
-    out = Path(args.out) if args.out else Path("results") / sc.name.lower()
-    summary = run_scenario(sc, out, jobs=args.jobs, workspace=not args.no_workspace, progress=not args.quiet)
+    out = Path(args.out) if args.out else Path("results") / _slug(sc.name)
+    _check_out(out, (*RUN_FILES, *WORKSPACE_FILES))
+    _announce_compiling(args)
+    summary = run_scenario(sc, out, jobs=args.jobs, workspace=not args.no_workspace, progress=not args.quiet,
+                           say=_say(args))
     if not args.quiet:
         for line in summary.lines:
             print(line)
@@ -293,6 +253,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_INTERRUPT
     except BrokenPipeError:
         return EXIT_OK
+    finally:
+        jit = sys.modules.get(f"{__package__}.jit")
+        if jit is not None:  # the notice belongs to this command only (main can be called in-process)
+            jit.on_first_compile(None)
 
 
 if __name__ == "__main__":

@@ -36,6 +36,28 @@ def atomic_write(path: str | os.PathLike, writer: Callable[[Path], None]) -> Pat
     return path
 
 
+def folder_problem(out: str | os.PathLike, names=()) -> str | None:
+    """Why results could not be written into folder ``out`` (files ``names``), or None.
+
+    Checked before a long computation, so that a bad ``--out`` fails at once and writes nothing: it
+    must be a folder or not exist yet, its nearest existing ancestor must be a writable folder, and
+    none of the files to be written may be a folder."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        return f"{out} is a file, not a folder"
+    probe = out
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    if not probe.is_dir():  # a file on the way: out/... cannot be created under it
+        return f"cannot create {out}: {probe} is a file, not a folder"
+    if not os.access(probe, os.W_OK | os.X_OK):
+        return f"{probe} is not writable"
+    for name in names:
+        if (out / name).is_dir():
+            return f"{out / name} is a folder, where a result file would be written"
+    return None
+
+
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)

@@ -25,6 +25,7 @@ import tempfile
 import threading
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Callable
 
 try:
     import fcntl
@@ -37,6 +38,21 @@ FLAGS = ("-O1", "-shared", "-fPIC")
 _lock = threading.Lock()
 _memo: dict[int, tuple[ca.Function, ca.Function]] = {}
 _stats = {"compiled": 0, "loaded": 0, "failed": 0, "last_error": ""}
+_notice: Callable[[], None] | None = None
+
+
+def on_first_compile(callback: Callable[[], None] | None) -> None:
+    """Have ``callback()`` called once, just before this process compiles its first function (a cache
+    miss; loading a cached build is silent). The CLI prints a progress line with it."""
+    global _notice
+    _notice = callback
+
+
+def _announce() -> None:
+    global _notice
+    callback, _notice = _notice, None
+    if callback is not None:
+        callback()
 
 
 def enabled() -> bool:
@@ -92,6 +108,7 @@ def _build(fn: ca.Function) -> ca.Function:
             folder.mkdir(parents=True, exist_ok=True)
             with _exclusive(folder / f".{name}_{digest}.lock"):  # one build per function at a time
                 if not lib.exists():
+                    _announce()
                     _compile(cc, source, name, folder, lib)
         ext = ca.external(name, str(lib))
         _stats["loaded"] += 1

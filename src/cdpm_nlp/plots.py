@@ -1,159 +1,554 @@
-"""Figures (the only module that imports matplotlib)."""
+"""Figures (the only module that imports matplotlib).
+
+Made to be quick, since every workspace report writes five of them:
+
+- importing this module is cheap: matplotlib (about 0.3-0.5 s to import) is loaded on the first
+  figure, or ahead of time with :func:`preload`;
+- each figure is a ``matplotlib.figure.Figure`` on its own Agg canvas (no pyplot, no global
+  figure state), laid out at fixed positions computed here in inches, and drawn once: no
+  ``bbox_inches="tight"`` or ``tight_layout`` (each a full extra layout pass);
+- the maps draw their own ticks, tick labels, axis labels and colorbars as plain figure text and
+  one line collection per figure: matplotlib's axis machinery costs about 20 ms per axes and
+  draw, most of a figure's time;
+- heat maps are ``imshow`` images (nearest); text is plain Unicode (no mathtext parser); the
+  PNG is RGB at a fast zlib level.
+
+Every function accepts empty input (no targets, a single row or column of the grid, no finite
+value) and then draws what exists with a note instead of failing.
+"""
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from .io import atomic_write
+from .robot import Robot
 
-from .io import atomic_write  # noqa: E402
-from .shapes import cable_profiles  # noqa: E402
-from .robot import Robot  # noqa: E402
+DPI = 100  # pixels per inch of the PNG files
+PNG_COMPRESS_LEVEL = 3  # zlib level: files about 10% larger than at the default 6, written 30% faster
+TICK_LEN = 3.5 / 72  # [in] tick marks, outward
+TICK_PAD = 3.0 / 72  # [in] between a tick mark and its label
+
+_MPL: dict = {}
 
 
-def _save(fig, path: Path) -> Path:
-    def writer(tmp: Path) -> None:
-        fig.savefig(tmp, format="png", dpi=130, bbox_inches="tight")
+def _mpl() -> dict:
+    """matplotlib's pieces used here, imported on first use."""
+    if not _MPL:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.collections import LineCollection
+        from matplotlib.colors import Normalize, PowerNorm
+        from matplotlib.figure import Figure
+        from matplotlib.lines import Line2D
+        from matplotlib.ticker import MaxNLocator
 
-    try:
+        _MPL.update(Figure=Figure, Canvas=FigureCanvasAgg, LineCollection=LineCollection, Line2D=Line2D,
+                    Normalize=Normalize, PowerNorm=PowerNorm, MaxNLocator=MaxNLocator)
+    return _MPL
+
+
+def preload() -> None:
+    """Import matplotlib and load its font now (e.g. while waiting for a sweep), so that the first
+    figure does not pay for it."""
+    _mpl()
+    from matplotlib import font_manager
+
+    font_manager.get_font(font_manager.findfont(font_manager.FontProperties()))
+
+
+def _plain(text) -> str:
+    """A caller's text shown as it is: a '$' would start matplotlib's mathtext."""
+    return str(text).replace("$", r"\$")
+
+
+class _Page:
+    """A figure of w x h inches; boxes (left, bottom, width, height) in inches from its bottom left."""
+
+    def __init__(self, w: float, h: float) -> None:
+        m = _mpl()
+        self.w, self.h = float(w), float(h)
+        self.fig = m["Figure"](figsize=(self.w, self.h), dpi=DPI, facecolor="white")
+        m["Canvas"](self.fig)
+        # polylines [in] drawn as one collection each: tick marks, colour-scale frames, marks on them
+        self.ticks: list = []
+        self.frames: list = []
+        self.marks: list = []
+
+    def axes(self, box, ticks: bool = False):
+        """Axes in ``box``; without matplotlib's ticks unless ``ticks``."""
+        l, b, w, h = box
+        ax = self.fig.add_axes((l / self.w, b / self.h, w / self.w, h / self.h))
+        if not ticks:
+            ax.xaxis.set_visible(False)
+            ax.yaxis.set_visible(False)
+        return ax
+
+    def text(self, x: float, y: float, s: str, **kw):
+        return self.fig.text(x / self.w, y / self.h, s, **kw)
+
+    def save(self, path: Path) -> Path:
+        LC = _mpl()["LineCollection"]
+        for lines, kw in ((self.marks, dict(colors="tab:orange", linewidths=2.0, zorder=3)),
+                          (self.frames, dict(colors="k", linewidths=0.8, zorder=3)),
+                          (self.ticks, dict(colors="k", linewidths=0.8, zorder=3))):
+            if lines:
+                self.fig.add_artist(LC(lines, transform=self.fig.dpi_scale_trans, **kw))
+        canvas = self.fig.canvas
+
+        def writer(tmp: Path) -> None:
+            from PIL import Image
+
+            canvas.draw()
+            rgba = np.asarray(canvas.buffer_rgba())
+            # opaque white background: RGB is a quarter less to compress than RGBA
+            Image.fromarray(np.ascontiguousarray(rgba[..., :3])).save(
+                tmp, format="png", compress_level=PNG_COMPRESS_LEVEL, dpi=(DPI, DPI))
+
         return atomic_write(path, writer)
-    finally:
-        plt.close(fig)
 
 
+def _note(ax, text: str) -> None:
+    ax.text(0.5, 0.5, text, transform=ax.transAxes, ha="center", va="center", fontsize=9, color="0.3",
+            bbox=dict(boxstyle="round", fc="white", ec="0.7"), zorder=10)
+
+
+# ---------------------------------------------------------------------------------------------- ticks
+_CHAR_EM = {".": 0.32, "−": 0.84, "-": 0.84, " ": 0.32, "e": 0.62, "+": 0.84}
+
+
+def _text_w(s: str, fontsize: float) -> float:
+    """Width [in] of ``s`` in DejaVu Sans (digits 0.64 em), for placing labels without measuring."""
+    return sum(_CHAR_EM.get(c, 0.64) for c in s) * fontsize / 72
+
+
+def _tick_values(lo: float, hi: float, nbins: int) -> np.ndarray:
+    if not (math.isfinite(lo) and math.isfinite(hi) and hi > lo):
+        return np.empty(0)
+    v = _mpl()["MaxNLocator"](nbins=max(1, nbins), steps=[1, 2, 2.5, 5, 10]).tick_values(lo, hi)
+    eps = 1e-9 * (hi - lo)
+    return v[(v >= lo - eps) & (v <= hi + eps)]
+
+
+def _tick_labels(values) -> list[str]:
+    """Labels with as many decimals as the ticks need, matplotlib's minus sign; %g beyond 1e5 or
+    below 1e-3."""
+    v = np.asarray(values, dtype=float)
+    if v.size == 0:
+        return []
+    scale = float(np.max(np.abs(v)))
+    if scale == 0:
+        return ["0" for _ in v]
+    step = float(np.min(np.diff(v))) if v.size > 1 else scale
+    if scale >= 1e5 or scale < 1e-3 or step < 1e-6 * scale:
+        out = [f"{x:.4g}" for x in v]
+    else:
+        dec = next((d for d in range(0, 10) if np.all(np.abs(np.round(v, d) - v) <= 1e-6 * step)), 10)
+        out = [f"{0.0 if abs(x) < 1e-9 * step else x:.{dec}f}" for x in v]
+    return [s.replace("-", "−") for s in out]
+
+
+def _xmap(box, lim):
+    l, _, w, _ = box
+    return lambda x: l + (np.asarray(x, float) - lim[0]) / (lim[1] - lim[0]) * w
+
+
+def _ymap(box, lim):
+    _, b, _, h = box
+    return lambda y: b + (np.asarray(y, float) - lim[0]) / (lim[1] - lim[0]) * h
+
+
+def _axis_ticks(page, box, view, fs: float, per_in: float) -> float:
+    """Ticks and tick labels below and left of an axes box (matplotlib's default look); returns
+    the width [in] of the widest y tick label."""
+    l, b, w, h = box
+    xv = _tick_values(*view[0], int(w / per_in))
+    yv = _tick_values(*view[1], int(h / per_in))
+    X, Y = _xmap(box, view[0])(xv), _ymap(box, view[1])(yv)
+    page.ticks += [[(x, b), (x, b - TICK_LEN)] for x in X] + [[(l, y), (l - TICK_LEN, y)] for y in Y]
+    for x, s in zip(X, _tick_labels(xv)):
+        page.text(x, b - TICK_LEN - TICK_PAD, s, ha="center", va="top", fontsize=fs)
+    ylab = _tick_labels(yv)
+    for y, s in zip(Y, ylab):
+        page.text(l - TICK_LEN - TICK_PAD, y, s, ha="right", va="center_baseline", fontsize=fs)
+    return max((_text_w(s, fs) for s in ylab), default=0.0)
+
+
+def _axis_labels(page, box, tick_fs: float, fs: float, ytick_w: float, xlabel=True, ylabel=True) -> None:
+    l, b, w, h = box
+    if xlabel:
+        page.text(l + w / 2, b - TICK_LEN - TICK_PAD - 1.2 * tick_fs / 72 - 0.03, "x [m]", ha="center", va="top",
+                  fontsize=fs)
+    if ylabel:
+        page.text(l - TICK_LEN - TICK_PAD - ytick_w - 0.07, b + h / 2, "y [m]", rotation=90, ha="right",
+                  va="center", fontsize=fs)
+
+
+def _y_room(view, box_h: float, tick_fs: float, fs: float, per_in: float) -> float:
+    """Room [in] left of an axes box for its y tick labels and label."""
+    labels = _tick_labels(_tick_values(*view[1], int(box_h / per_in)))
+    return TICK_LEN + TICK_PAD + max((_text_w(s, tick_fs) for s in labels), default=0.0) + 0.07 + 1.2 * fs / 72 + 0.05
+
+
+def _norm(lo: float, hi: float, power: float | None = None):
+    m = _mpl()
+    return m["PowerNorm"](gamma=power, vmin=lo, vmax=hi) if power and lo > 0 else m["Normalize"](vmin=lo, vmax=hi)
+
+
+def _cb_values(norm, h: float):
+    v = _tick_values(norm.vmin, norm.vmax, max(3, int(h / 0.35)))
+    return v, _tick_labels(v)
+
+
+def _cb_room(norm, h: float, tick_fs: float, fs: float) -> float:
+    """Room [in] right of a colorbar for its tick labels and label."""
+    _, labels = _cb_values(norm, h)
+    return TICK_LEN + TICK_PAD + max((_text_w(s, tick_fs) for s in labels), default=0.0) + 0.08 + 1.2 * fs / 72
+
+
+def _colorbar(page, box, cmap: str, norm, label: str, tick_fs: float, fs: float, mark: float | None = None) -> None:
+    """A vertical colour scale in ``box`` [in], drawn as a figure image and a frame (an Axes would
+    cost more than the rest of the scale): ticks at round values of the data, placed through
+    ``norm`` (so a power norm's scale is as uneven as its colours); ``mark``: a value to draw as an
+    orange line across the scale."""
+    l, b, w, h = box
+    x0, y0 = int(round(l * DPI)), int(round(b * DPI))
+    x1, y1 = int(round((l + w) * DPI)), int(round((b + h) * DPI))
+    ramp = np.repeat(((np.arange(y1 - y0) + 0.5) / max(y1 - y0, 1))[:, None], max(x1 - x0, 1), axis=1)
+    page.fig.figimage(ramp, xo=x0, yo=y0, cmap=cmap, vmin=0.0, vmax=1.0, origin="lower")
+    l, b, w, h = x0 / DPI, y0 / DPI, (x1 - x0) / DPI, (y1 - y0) / DPI  # on whole pixels, as the image
+    page.frames.append([(l, b), (l + w, b), (l + w, b + h), (l, b + h), (l, b)])
+    v, labels = _cb_values(norm, h)
+    Y = b + np.asarray(norm(v), dtype=float) * h
+    page.ticks += [[(l + w, y), (l + w + TICK_LEN, y)] for y in Y]
+    for y, s in zip(Y, labels):
+        page.text(l + w + TICK_LEN + TICK_PAD, y, s, ha="left", va="center_baseline", fontsize=tick_fs)
+    if mark is not None and norm.vmin < mark < norm.vmax:
+        y = b + float(norm(mark)) * h
+        page.marks.append([(l, y), (l + w, y)])
+    tw = max((_text_w(s, tick_fs) for s in labels), default=0.0)
+    page.text(l + w + TICK_LEN + TICK_PAD + tw + 0.08, b + h / 2, label, rotation=90, ha="left", va="center",
+              fontsize=fs)
+
+
+# ---------------------------------------------------------------------------------------------- geometry
+def _finite(a) -> np.ndarray:
+    a = np.asarray(a, dtype=float).ravel()
+    return a[np.isfinite(a)]
+
+
+def _cells(xs, ys, span: float) -> tuple[float, float]:
+    """Size of a grid cell [m]; a single row or column gets square cells, a single point a cell of
+    2% of the plotted span."""
+    def step(v):
+        u = np.unique(_finite(v))
+        return float(np.min(np.diff(u))) if u.size > 1 else 0.0
+
+    dx, dy = step(xs), step(ys)
+    dx = dx if dx > 0 else dy
+    dy = dy if dy > 0 else dx
+    if not dx > 0:
+        dx = dy = 0.02 * span if span > 0 else 1.0
+    return dx, dy
+
+
+def _bounds(points: list) -> tuple[float, float, float, float]:
+    """(x0, x1, y0, y1) of the finite points (pairs of x and y arrays); a unit square without any."""
+    x = np.concatenate([_finite(p[0]) for p in points])
+    y = np.concatenate([_finite(p[1]) for p in points])
+    if x.size == 0 or y.size == 0:
+        return -0.5, 0.5, -0.5, 0.5
+    return float(x.min()), float(x.max()), float(y.min()), float(y.max())
+
+
+def _view(bounds, box_w: float, box_h: float, pad: float = 0.05):
+    """Axis limits around ``bounds`` with equal scales in a box of box_w x box_h inches (they widen
+    in one direction so that a metre is as long along x as along y)."""
+    x0, x1, y0, y1 = bounds
+    span = max(x1 - x0, y1 - y0)
+    if not (math.isfinite(span) and span > 0):
+        span = max(abs(x0), abs(y0), 1.0) * 0.1
+    x0, x1, y0, y1 = x0 - pad * span, x1 + pad * span, y0 - pad * span, y1 + pad * span
+    scale = max((x1 - x0) / box_w, (y1 - y0) / box_h)  # metres per inch
+    cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+    return (cx - 0.5 * scale * box_w, cx + 0.5 * scale * box_w), (cy - 0.5 * scale * box_h, cy + 0.5 * scale * box_h)
+
+
+def _box(bounds, size: float) -> tuple[float, float]:
+    """An axes box [in] whose longer side is ``size`` and whose aspect follows the data (within 1:2)."""
+    x0, x1, y0, y1 = bounds
+    wx, wy = x1 - x0, y1 - y0
+    r = wy / wx if wx > 0 and wy > 0 else 1.0
+    r = min(max(r, 0.5), 2.0)
+    return (size, size * r) if r <= 1 else (size / r, size)
+
+
+def _grid_setup(robot: Robot, res):
+    """Grid coordinates, cell size, image extent (None without finite coordinates) and the bounds
+    of everything drawn on a map."""
+    xs = np.asarray(res.grid.xs, dtype=float).ravel()
+    ys = np.asarray(res.grid.ys, dtype=float).ravel()
+    a = robot.anchors
+    fx, fy = _finite(xs), _finite(ys)
+    if fx.size and fy.size:
+        x0, x1, y0, y1 = _bounds([(a[:, 0], a[:, 1]), ((fx.min(), fx.max()), (fy.min(), fy.max()))])
+        dx, dy = _cells(fx, fy, max(x1 - x0, y1 - y0))
+        extent = (float(fx.min()) - dx / 2, float(fx.max()) + dx / 2, float(fy.min()) - dy / 2, float(fy.max()) + dy / 2)
+        bounds = _bounds([(a[:, 0], a[:, 1]), (extent[:2], extent[2:])])
+    else:
+        bounds = _bounds([(a[:, 0], a[:, 1])])
+        dx = dy = 0.02 * max(bounds[1] - bounds[0], bounds[3] - bounds[2])
+        extent = None
+    return xs, ys, dx, dy, extent, bounds
+
+
+def _grid_shaped(z, ys, xs) -> bool:
+    return np.ndim(z) >= 2 and np.shape(z)[:2] == (ys.size, xs.size) and ys.size > 0 and xs.size > 0
+
+
+def _range(z) -> tuple[float, float] | None:
+    """(min, max) of the finite values, widened when they are all equal; None without any."""
+    f = _finite(z)
+    if f.size == 0:
+        return None
+    lo, hi = float(f.min()), float(f.max())
+    if not hi > lo:
+        d = max(abs(lo) * 1e-3, 1e-9)
+        lo, hi = lo - d, hi + d
+    return lo, hi
+
+
+def _decorate(ax, robot: Robot, res, view, fontsize=8) -> None:
+    """Limits, anchors (numbered) and the boundary Lambda* = Lambda_max."""
+    ax.set_xlim(*view[0])
+    ax.set_ylim(*view[1])
+    a = robot.anchors
+    ax.plot(a[:, 0], a[:, 1], "s", color="k", ms=6, zorder=5)
+    for i in range(robot.n):
+        ax.annotate(f"{i + 1}", a[i], textcoords="offset points", xytext=(4, 4), fontsize=fontsize)
+    seg = [s for s in (getattr(res, "boundary_segments", None) or []) if np.all(np.isfinite(np.asarray(s, float)))]
+    if seg:
+        ax.add_collection(_mpl()["LineCollection"](seg, colors="tab:orange", linewidths=1.8, zorder=4))
+
+
+def _image(ax, z, extent, cmap, norm):
+    return ax.imshow(np.ma.masked_invalid(z), origin="lower", extent=extent, cmap=cmap, norm=norm,
+                     aspect="auto", interpolation="nearest", zorder=1)
+
+
+def _legend_handles(entries):
+    L2 = _mpl()["Line2D"]
+    return [L2([], [], **kw, label=label) for label, kw in entries]
+
+
+def _legend(page, entries, fontsize=7.5) -> None:
+    page.fig.legend(handles=_legend_handles(entries), loc="lower center", bbox_to_anchor=(0.5, 0.06 / page.h),
+                    ncol=2, fontsize=fontsize, framealpha=0.9)
+
+
+ANCHOR_KW = dict(marker="s", color="k", ms=6, ls="none")
+BOUNDARY_KW = dict(color="tab:orange", lw=1.8)
+
+
+# ---------------------------------------------------------------------------------------------- figures
 def configuration_figure(robot: Robot, cases: list[dict], path: Path, title: str) -> Path:
     """Paper Figs. 2/4: per case, DK (blue) and IK (red) cable shapes, chords dashed grey.
 
     Each case: {"label", "target", "dk": (H, V, L0) or None, "ik": (H, V, L0) or None, "note"}.
+    With no cases: the anchors alone, with a note.
     """
+    from .shapes import cable_profiles
+
+    cases = list(cases)
     k = len(cases)
-    cols = min(k, 2)
-    rows = int(np.ceil(k / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 4.6 * rows), squeeze=False)
+    cols = min(max(k, 1), 2)
+    rows = max(1, math.ceil(k / cols))
+    bw, bh = 4.4, 3.7  # panel box [in]
+    left, gap_x, bottom, legend_h, head, gap_y = 0.75, 0.85, 0.5, 0.35, 0.55, 0.95
+    W = left + cols * bw + (cols - 1) * gap_x + 0.3
+    H = legend_h + bottom + rows * bh + (rows - 1) * gap_y + 0.5 + head
+    page = _Page(W, H)
     a = robot.anchors
-    for ax, case in zip(axes.ravel(), cases):
-        t = np.asarray(case["target"])
-        for i in range(robot.n):
-            ax.plot([a[i, 0], t[0]], [a[i, 1], t[1]], ls="--", color="0.6", lw=0.9,
-                    label="chords $l_i$" if i == 0 else None)
-        for key, color, label in (("dk", "tab:blue", "direct (DK)"), ("ik", "tab:red", "inverse (IK)")):
-            sol = case.get(key)
-            if sol is None:
-                continue
-            for i, prof in enumerate(cable_profiles(robot, *sol)):
-                ax.plot(prof[:, 0], prof[:, 1], color=color, lw=1.6, label=label if i == 0 else None)
-            end = cable_profiles(robot, *sol, points=2)
-            p = np.mean([e[-1] for e in end], axis=0)
-            ax.plot(*p, "o", color=color, ms=5)
-        ax.plot(*t, "x", color="k", ms=8, mew=2, label="target")
-        ax.plot(a[:, 0], a[:, 1], "s", color="k", ms=6, label="anchors")
+    drawn = set()
+    for j in range(max(k, 1)):
+        r, c = divmod(j, cols)
+        ax = page.axes((left + c * (bw + gap_x), legend_h + bottom + (rows - 1 - r) * (bh + gap_y), bw, bh), ticks=True)
+        case = cases[j] if k else None
+        if case is not None:
+            t = np.asarray(case["target"], dtype=float)
+            for i in range(robot.n):
+                ax.plot([a[i, 0], t[0]], [a[i, 1], t[1]], ls="--", color="0.6", lw=0.9)
+            drawn.add("chords")
+            for key, color in (("dk", "tab:blue"), ("ik", "tab:red")):
+                sol = case.get(key)
+                if sol is None:
+                    continue
+                profs = cable_profiles(robot, *sol)
+                for prof in profs:
+                    ax.plot(prof[:, 0], prof[:, 1], color=color, lw=1.6)
+                ends = np.array([p[-1] for p in profs])
+                ax.plot(*np.mean(ends, axis=0), "o", color=color, ms=5)
+                drawn.add(key)
+            if np.all(np.isfinite(t)):
+                ax.plot(*t, "x", color="k", ms=8, mew=2)
+                drawn.add("target")
+            note = case.get("note")
+            ax.set_title(f"case ({_plain(case.get('label', j + 1))}): target ({t[0]:g}, {t[1]:g}) m"
+                         + (f"\n{_plain(note)}" if note else ""), fontsize=10)
+        else:
+            _note(ax, "no targets in the scenario")
+        ax.plot(a[:, 0], a[:, 1], "s", color="k", ms=6)
         for i in range(robot.n):
             ax.annotate(f"{i + 1}", a[i], textcoords="offset points", xytext=(4, 5), fontsize=9)
-        ax.set_title(f"case ({case['label']}): target ({t[0]:g}, {t[1]:g}) m" + (f"\n{case['note']}" if case.get("note") else ""),
-                     fontsize=10)
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8, loc="lower right")
-    for ax in axes.ravel()[k:]:
-        ax.set_visible(False)
-    fig.suptitle(title)
-    return _save(fig, path)
+    entries = [(lab, kw) for key, lab, kw in (
+        ("chords", "chords lᵢ", dict(ls="--", color="0.6", lw=0.9)),
+        ("dk", "direct (DK)", dict(color="tab:blue", lw=1.6)),
+        ("ik", "inverse (IK)", dict(color="tab:red", lw=1.6)),
+        ("target", "target", dict(marker="x", color="k", ms=8, mew=2, ls="none"))) if key in drawn]
+    entries.append(("anchors", ANCHOR_KW))
+    page.fig.legend(handles=_legend_handles(entries), loc="lower center", bbox_to_anchor=(0.5, 0.05 / H),
+                    ncol=len(entries), fontsize=9, frameon=False)
+    page.text(W / 2, H - 0.3, _plain(title), ha="center", va="center", fontsize=12)
+    return page.save(path)
 
 
-def _grid_axes(ax, robot: Robot, xs, ys, boundary=None, legend=True):
-    a = robot.anchors
-    ax.plot(a[:, 0], a[:, 1], "s", color="k", ms=6, label="anchors", zorder=5)
-    for i in range(robot.n):
-        ax.annotate(f"{i + 1}", a[i], textcoords="offset points", xytext=(4, 4), fontsize=8)
-    if boundary:
-        from matplotlib.collections import LineCollection
+TICK_FS, LABEL_FS = 9, 10  # single maps: tick labels; axis and colour-scale labels [pt]
+MAP_TICKS_PER_IN, PANEL_TICKS_PER_IN = 0.75, 0.55  # [in] between ticks, about
 
-        ax.add_collection(LineCollection(boundary, colors="tab:orange", linewidths=1.8, zorder=4,
-                                         label=r"boundary $\Lambda^*=\Lambda_{max}$"))
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_aspect("equal", adjustable="box")
-    pad = 0.05 * max(xs[-1] - xs[0], ys[-1] - ys[0], 1e-9)
-    ax.set_xlim(min(xs[0], a[:, 0].min()) - pad, max(xs[-1], a[:, 0].max()) + pad)
-    ax.set_ylim(min(ys[0], a[:, 1].min()) - pad, max(ys[-1], a[:, 1].max()) + pad)
-    if legend:
-        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2, framealpha=0.9)
+
+def _map_page(robot: Robot, res, norm, legend_rows: int, title_lines: int):
+    """A page for one map, with a colour scale when ``norm`` is given: returns the page, the axes,
+    its box [in] and view, the colour scale's box, and the grid (xs, ys, dx, dy, extent)."""
+    xs, ys, dx, dy, extent, bounds = _grid_setup(robot, res)
+    bw, bh = _box(bounds, 4.6)
+    view = _view(bounds, bw, bh)
+    left = _y_room(view, bh, TICK_FS, LABEL_FS, MAP_TICKS_PER_IN) + 0.1
+    right = 0.3 + (0.2 + 0.18 + _cb_room(norm, bh, TICK_FS, LABEL_FS) if norm is not None else 0.0)
+    bottom = TICK_LEN + TICK_PAD + 1.2 * TICK_FS / 72 + 1.3 * LABEL_FS / 72 + 0.12
+    legend_h = 0.12 + 0.19 * legend_rows if legend_rows else 0.0
+    top = 0.22 + 0.19 * title_lines
+    W = max(left + bw + right, 6.0)
+    H = legend_h + bottom + bh + top
+    x_ax = left + 0.5 * (W - left - right - bw)  # centred when the title sets the width
+    box = (x_ax, legend_h + bottom, bw, bh)
+    page = _Page(W, H)
+    ax = page.axes(box)
+    cbox = (x_ax + bw + 0.2, legend_h + bottom, 0.18, bh) if norm is not None else None
+    return page, ax, box, view, cbox, (xs, ys, dx, dy, extent)
+
+
+def _frame(page, box, view, tick_fs, fs, per_in, xlabel=True, ylabel=True) -> None:
+    ytw = _axis_ticks(page, box, view, tick_fs, per_in)
+    _axis_labels(page, box, tick_fs, fs, ytw, xlabel=xlabel, ylabel=ylabel)
 
 
 def reachability_map(robot: Robot, res, path: Path) -> Path:
     """Paper Fig. 6 analogue: reached (black), needs a larger sag bound (red), no Lambda reaches
     it (grey), failed (magenta); the boundary Lambda* = Lambda_max refined along grid lines."""
-    xs, ys = res.grid.xs, res.grid.ys
-    X, Y = np.meshgrid(xs, ys)
-    fig, ax = plt.subplots(figsize=(6.4, 6.0))
-    st = res.status
-    finite = np.isfinite(res.required_lambda)
+    st = np.asarray(res.status).astype(str)
+    req = np.asarray(res.required_lambda, dtype=float)
+    lm = f"{res.settings.lambda_max:g}"
+    if req.shape != st.shape:
+        req = np.full(st.shape, np.nan)
+    finite = np.isfinite(req)
     groups = [
-        ((st == "reached"), "k", "o", rf"reached, all $\Lambda_i \leq {res.settings.lambda_max:g}$"),
-        ((st == "unreachable") & finite, "tab:red", "o", rf"needs $\Lambda_{{max}} > {res.settings.lambda_max:g}$"),
-        ((st == "unreachable") & ~finite, "0.6", "x", r"unreachable for every $\Lambda_{max}$"),
-        ((st == "failed"), "m", "D", "solver failed"),
+        ((st == "reached"), dict(color="k", marker="o"), f"reached, all Λᵢ ≤ {lm}"),
+        ((st == "unreachable") & finite, dict(color="tab:red", marker="o"), f"needs Λₘₐₓ > {lm}"),
+        ((st == "unreachable") & ~finite, dict(color="0.6", marker="x"), "unreachable for every Λₘₐₓ"),
+        ((st == "failed"), dict(color="m", marker="D"), "solver failed"),
     ]
-    for mask, color, marker, label in groups:
-        if np.any(mask):
-            ax.plot(X[mask], Y[mask], marker, color=color, ms=2.6, ls="none", label=f"{label} ({int(mask.sum())})")
-    _grid_axes(ax, robot, xs, ys, res.boundary_segments)
-    ax.set_title(f"{res.scenario}: reachability at $\\Lambda_{{max}}$ = {res.settings.lambda_max:g}\n"
-                 f"reachable area {res.area:.4g} m² ({100 * res.area_fraction:.1f}% of the grid)", fontsize=10)
-    return _save(fig, path)
+    groups = [g for g in groups if np.any(g[0])]
+    has_boundary = bool(getattr(res, "boundary_segments", None))
+    n_entries = len(groups) + 1 + has_boundary
+    page, ax, box, view, _, (xs, ys, dx, dy, _) = _map_page(robot, res, None, math.ceil(n_entries / 2), 2)
+    _decorate(ax, robot, res, view)
+    if st.ndim == 2 and st.size and st.shape == (ys.size, xs.size):
+        X, Y = np.meshgrid(xs, ys)
+        # marker size follows the grid spacing: about half a cell, in points
+        pts_per_m = 72.0 * box[2] / (view[0][1] - view[0][0])
+        ms = float(np.clip(0.45 * min(dx, dy) * pts_per_m, 0.8, 4.0))
+        for mask, kw, _label in groups:
+            ax.plot(X[mask], Y[mask], ls="none", ms=ms, **kw)
+    else:
+        groups = []
+    if not groups:
+        _note(ax, "no targets")
+    _frame(page, box, view, TICK_FS, LABEL_FS, MAP_TICKS_PER_IN)
+    entries = [(f"{label} ({int(mask.sum())})", dict(kw, ls="none", ms=4.0)) for mask, kw, label in groups]
+    entries.append(("anchors", ANCHOR_KW))
+    if has_boundary:
+        entries.append(("boundary Λ* = Λₘₐₓ", BOUNDARY_KW))
+    _legend(page, entries)
+    area, frac = float(getattr(res, "area", math.nan)), float(getattr(res, "area_fraction", math.nan))
+    ar = f"reachable area {area:.4g} m²" + (f" ({100 * frac:.1f}% of the grid)" if math.isfinite(frac) else
+                                            " (the grid has no area)")
+    page.text(page.w / 2, page.h - 0.12, f"{_plain(res.scenario)}: reachability at Λₘₐₓ = {lm}\n{ar}",
+              ha="center", va="top", fontsize=10)
+    return page.save(path)
 
 
 def required_lambda_map(robot: Robot, res, path: Path) -> Path:
-    """Heat map of the required sag Lambda* (log colour scale), with the boundary."""
-    from matplotlib.colors import PowerNorm
-
-    xs, ys = res.grid.xs, res.grid.ys
-    fig, ax = plt.subplots(figsize=(6.8, 6.0))
-    lam = np.where(np.isfinite(res.required_lambda), res.required_lambda, np.nan)
-    if np.any(np.isfinite(lam)):
-        lo, hi = float(np.nanmin(lam)), float(np.nanmax(lam))
-        hi = max(hi, lo * (1 + 1e-6))
-        dx = (xs[1] - xs[0]) if xs.size > 1 else 1.0
-        dy = (ys[1] - ys[0]) if ys.size > 1 else 1.0
-        extent = (xs[0] - dx / 2, xs[-1] + dx / 2, ys[0] - dy / 2, ys[-1] + dy / 2)
-        # a power norm spreads the colours over the many targets with Lambda* close to its minimum
-        im = ax.imshow(np.ma.masked_invalid(lam), origin="lower", extent=extent, cmap="viridis",
-                       aspect="equal", norm=PowerNorm(gamma=0.35, vmin=lo, vmax=hi), interpolation="nearest")
-        cb = fig.colorbar(im, ax=ax, shrink=0.85)
-        cb.set_label(r"required sag $\Lambda^* = \min\,\max_i\, L_{0,i}/l_i$ [-]")
-        if lo < res.settings.lambda_max < hi:
-            cb.ax.axhline(res.settings.lambda_max, color="tab:orange", lw=2)
-    _grid_axes(ax, robot, xs, ys, res.boundary_segments)
-    ax.set_title(f"{res.scenario}: required aspect ratio $\\Lambda^*$ (blank: no $\\Lambda$ reaches the target)", fontsize=10)
-    return _save(fig, path)
+    """Heat map of the required sag Lambda* (power-law colour scale), with the boundary."""
+    lam = np.asarray(res.required_lambda, dtype=float)
+    xs, ys = np.asarray(res.grid.xs).ravel(), np.asarray(res.grid.ys).ravel()
+    rng = _range(lam) if _grid_shaped(lam, ys, xs) else None
+    # a power norm spreads the colours over the many targets with Lambda* close to its minimum
+    norm = _norm(*rng, power=0.35) if rng is not None else None
+    page, ax, box, view, cbox, (xs, ys, dx, dy, extent) = _map_page(robot, res, norm, 1, 1)
+    _decorate(ax, robot, res, view)
+    if norm is not None:
+        _image(ax, lam, extent, "viridis", norm)
+        _colorbar(page, cbox, "viridis", norm, "required sag Λ* = min over solutions of maxᵢ L₀,ᵢ / lᵢ [-]",
+                  TICK_FS, LABEL_FS, mark=res.settings.lambda_max)
+    else:
+        _note(ax, "no target has a finite Λ*")
+    _frame(page, box, view, TICK_FS, LABEL_FS, MAP_TICKS_PER_IN)
+    entries = [("anchors", ANCHOR_KW)]
+    if getattr(res, "boundary_segments", None):
+        entries.append(("boundary Λ* = Λₘₐₓ", BOUNDARY_KW))
+    _legend(page, entries)
+    page.text(page.w / 2, page.h - 0.12, f"{_plain(res.scenario)}: required aspect ratio Λ* "
+              f"(blank: no Λ reaches the target)", ha="center", va="top", fontsize=10)
+    return page.save(path)
 
 
 def cable_maps(robot: Robot, res, quantity: str, label: str, path: Path, title: str) -> Path:
     """One panel per cable: a per-cable quantity over the reached targets (Figs. 3/5 analogues)."""
-    xs, ys = res.grid.xs, res.grid.ys
     n = robot.n
     cols = min(n, 4)
-    rows = int(np.ceil(n / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 4.0 * rows), squeeze=False)
-    data = getattr(res, quantity)
-    dx = (xs[1] - xs[0]) if xs.size > 1 else 1.0
-    dy = (ys[1] - ys[0]) if ys.size > 1 else 1.0
-    extent = (xs[0] - dx / 2, xs[-1] + dx / 2, ys[0] - dy / 2, ys[-1] + dy / 2)
-    for i, ax in enumerate(axes.ravel()):
-        if i >= n:
-            ax.set_visible(False)
-            continue
-        z = np.ma.masked_invalid(data[:, :, i])
-        im = ax.imshow(z, origin="lower", extent=extent, cmap="plasma", aspect="equal", interpolation="nearest")
-        cb = fig.colorbar(im, ax=ax, shrink=0.8)
-        cb.set_label(label, fontsize=8)
-        _grid_axes(ax, robot, xs, ys, res.boundary_segments, legend=False)
-        ax.set_title(f"cable {i + 1}", fontsize=9)
-    fig.suptitle(title, fontsize=11)
-    fig.tight_layout()
-    return _save(fig, path)
+    rows = math.ceil(n / cols)
+    data = np.asarray(getattr(res, quantity), dtype=float)
+    xs, ys, dx, dy, extent, bounds = _grid_setup(robot, res)
+    ok = data.ndim == 3 and _grid_shaped(data, ys, xs) and data.shape[2] >= n
+    ranges = [_range(data[:, :, i]) if ok else None for i in range(n)]
+    norms = [None if r is None else _norm(*r) for r in ranges]
+    tfs, fs = 8, 9  # tick labels; axis, colour-scale and panel labels [pt]
+    bw, bh = _box(bounds, 2.9)
+    view = _view(bounds, bw, bh)
+    left = _y_room(view, bh, tfs, fs, PANEL_TICKS_PER_IN)
+    cb_gap, cb_w = 0.12, 0.14
+    cb_room = max([_cb_room(nm, bh, tfs, fs) for nm in norms if nm is not None], default=0.0)
+    cell_w = left + bw + cb_gap + cb_w + cb_room + 0.12
+    bottom, head, top = TICK_LEN + TICK_PAD + 1.2 * tfs / 72 + 1.3 * fs / 72 + 0.08, 0.28, 0.42
+    cell_h = bottom + bh + head
+    W, H = cols * cell_w + 0.1, rows * cell_h + top
+    page = _Page(W, H)
+    for i in range(n):
+        r, c = divmod(i, cols)
+        box = (0.1 + c * cell_w + left, (rows - 1 - r) * cell_h + bottom, bw, bh)
+        ax = page.axes(box)
+        _decorate(ax, robot, res, view)
+        if norms[i] is not None:
+            _image(ax, data[:, :, i], extent, "plasma", norms[i])
+            _colorbar(page, (box[0] + bw + cb_gap, box[1], cb_w, bh), "plasma", norms[i], _plain(label), tfs, fs)
+        else:
+            _note(ax, "no reached target")
+        _frame(page, box, view, tfs, fs, PANEL_TICKS_PER_IN, xlabel=r == rows - 1 or i + cols >= n, ylabel=c == 0)
+        page.text(box[0] + bw / 2, box[1] + bh + 0.06, f"cable {i + 1}", ha="center", va="bottom", fontsize=9)
+    page.text(W / 2, H - 0.1, _plain(title), ha="center", va="top", fontsize=11)
+    return page.save(path)

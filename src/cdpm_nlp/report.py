@@ -1,8 +1,16 @@
-"""Workspace reports: CSV, JSON metadata, figures, and a Markdown summary (all written atomically)."""
+"""Workspace reports: CSV, JSON metadata, figures, and a Markdown summary (all written atomically).
+
+The report files hold only what a rerun reproduces bit for bit (results, settings, pinned package
+versions), so a rerun over committed results leaves them unchanged. What varies from run to run or
+machine to machine (wall times, points per second, jobs, the Python version, whether the functions
+are compiled, the host) goes to ``timings.json`` beside them, which ``.gitignore`` lists.
+"""
 from __future__ import annotations
 
 import math
 import platform
+import socket
+import time
 from pathlib import Path
 
 import numpy as np
@@ -42,13 +50,21 @@ def workspace_csv(res: WorkspaceResult) -> str:
     return "\n".join(lines) + "\n"
 
 
+TIMINGS = "timings.json"
+
+
+def _fraction(res: WorkspaceResult) -> float | None:
+    """Reachable share of the grid's area; None for a grid of no area (a line or a point)."""
+    return res.area_fraction if res.grid_area > 0 else None
+
+
 def workspace_metadata(sc: Scenario, res: WorkspaceResult) -> dict:
+    """workspace.json: settings, pinned versions, counts and areas (nothing that varies per run)."""
     import casadi
 
-    from . import __version__, jit
+    from . import __version__
 
     g = res.grid
-    pt = res.point_time
     return {
         "scenario": sc.name,
         "grid": {"x": [g.x0, g.x1, g.nx], "y": [g.y0, g.y1, g.ny]},
@@ -56,21 +72,39 @@ def workspace_metadata(sc: Scenario, res: WorkspaceResult) -> dict:
                    "objective": res.settings.objective, "nlp": "IPOPT via CasADi",
                    "reached_means": "IPOPT Solve_Succeeded or a Newton point certified by first- and second-order "
                                     "conditions, then independent re-evaluation within 1e-9 m, 1e-9 of weight",
-                   "compiled_functions": jit.enabled(),
                    "boundary_tol_m": res.settings.boundary_tol},
-        "versions": {"cdpm_nlp": __version__, "casadi": casadi.__version__, "numpy": np.__version__,
-                     "python": platform.python_version()},
+        "versions": {"cdpm_nlp": __version__, "casadi": casadi.__version__, "numpy": np.__version__},
         "counts": res.counts,
         "points": res.points,
         "reachable_area_m2": res.area,
         "grid_area_m2": res.grid_area,
-        "reachable_fraction": res.area_fraction,
+        "reachable_fraction": _fraction(res),
         "boundary_points": len(res.boundary),
-        "timings": {"wall_s": res.wall_time, "boundary_s": res.boundary_time,
-                    "points_per_s": res.points / res.wall_time if res.wall_time > 0 else None,
-                    "point_median_ms": float(np.median(pt)) * 1e3, "point_p90_ms": float(np.percentile(pt, 90)) * 1e3,
-                    "jobs": res.jobs, "executor": res.executor},
+        "timings": f"in {TIMINGS} (not part of the reproducible report)",
     }
+
+
+def workspace_timings(res: WorkspaceResult) -> dict:
+    """What a rerun does not reproduce: the sweep's times, workers and executor."""
+    pt = res.point_time
+    return {"wall_s": res.wall_time, "boundary_s": res.boundary_time,
+            "points_per_s": res.points / res.wall_time if res.wall_time > 0 else None,
+            "point_median_ms": float(np.median(pt)) * 1e3, "point_p90_ms": float(np.percentile(pt, 90)) * 1e3,
+            "jobs": res.jobs, "executor": res.executor}
+
+
+def environment() -> dict:
+    """The machine and the moment of a run (for timings.json only)."""
+    from . import jit
+
+    return {"finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "host": socket.gethostname(),
+            "python": platform.python_version(), "platform": platform.platform(),
+            "compiled_functions": jit.enabled()}
+
+
+def write_timings(out: Path, timings: dict) -> Path:
+    """timings.json: run-varying data, kept out of the reproducible report files."""
+    return write_json(Path(out) / TIMINGS, {"environment": environment(), **timings})
 
 
 def write_workspace_files(sc: Scenario, res: WorkspaceResult, out: Path) -> list[Path]:
@@ -114,24 +148,29 @@ def workspace_markdown(sc: Scenario, res: WorkspaceResult, heading_level: int = 
              f"| unreachable, needs a larger Λ_max | {int(np.sum((res.status == 'unreachable') & finite))} |",
              f"| unreachable for every Λ_max | {int(np.sum((res.status == 'unreachable') & ~finite))} |",
              f"| failed | {c['failed']} |",
-             f"| reachable area | {res.area:.5g} m² ({100 * res.area_fraction:.2f}% of {res.grid_area:.4g} m²) |",
+             (f"| reachable area | {res.area:.5g} m² ({100 * res.area_fraction:.2f}% of {res.grid_area:.4g} m²) |"
+              if res.grid_area > 0 else "| reachable area | — (the grid is a line or a point: no area) |"),
              f"| boundary points (Λ* = Λ_max, to {res.settings.boundary_tol:g} m along grid lines) | {len(res.boundary)} |"]
     if np.any(reached):
         lines.append(f"| Λ* over reached targets | {np.nanmin(res.required_lambda[reached]):.5f} … "
                      f"{np.nanmax(res.required_lambda[reached]):.5f} |")
         lines.append(f"| largest end-effector tension N_i | {np.nanmax(res.tension_end[reached]):.4g} N |")
         lines.append(f"| largest anchor tension | {np.nanmax(res.tension_anchor[reached]):.4g} N |")
-    rate = res.points / res.wall_time if res.wall_time > 0 else float("nan")
-    lines.append(f"| wall time | {res.wall_time:.2f} s ({rate:.0f} points/s, {res.jobs} job(s), boundary {res.boundary_time:.2f} s) |")
     lines.append("")
     lines += [f"![reachability]({FIGURES['reachability']})\n", f"![required lambda]({FIGURES['required_lambda']})\n",
               f"![tension at the end-effector]({FIGURES['tension_end']})\n",
               f"![tension at the anchor]({FIGURES['tension_anchor']})\n", f"![stretched lengths]({FIGURES['length']})\n",
-              "Data: `workspace.csv` (one row per target), `workspace_boundary.csv`, `workspace.json` (settings, versions, timings).\n"]
+              "Data: `workspace.csv` (one row per target), `workspace_boundary.csv`, `workspace.json` (settings, "
+              f"versions, counts). Run times are printed, and kept in `{TIMINGS}` (not committed).\n"]
     return "\n".join(lines)
 
 
+WORKSPACE_FILES = ("workspace.csv", "workspace_boundary.csv", "workspace.json", *FIGURES.values())
+
+
 def write_workspace_report(sc: Scenario, res: WorkspaceResult, out: Path) -> list[Path]:
+    """The `workspace` command's folder: the files above, report.md, and timings.json."""
     files = write_workspace_files(sc, res, out)
     files.append(write_text(Path(out) / "report.md", workspace_markdown(sc, res)))
+    files.append(write_timings(out, {"workspace": workspace_timings(res)}))
     return files

@@ -1,20 +1,24 @@
-"""``cdpm-nlp run``: reproduce the paper's tables and figures for a scenario, then its workspace."""
+"""``cdpm-nlp run``: reproduce the paper's tables and figures for a scenario, then its workspace.
+
+The report files (report.md, run.json, the CSVs, the figures and the workspace files) hold only
+what a rerun reproduces bit for bit, so rerunning over committed results leaves ``git status``
+clean; times and the machine go to timings.json (see report.py), which .gitignore lists.
+"""
 from __future__ import annotations
 
 import math
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
 from .direct import DirectSolver, lengths_from_trial
-from .errors import ScenarioError
 from .inverse import InverseSolver
 from .io import write_json, write_text
 from .robot import Robot, Scenario
-
-REF_KEYS = ("x_D", "y_D", "x_I", "y_I", "N", "L", "Lambda")
+from .scenario import check_reference
 
 
 @dataclass
@@ -29,19 +33,26 @@ def _with_mass(robot: Robot, m: float) -> Robot:
 
 
 def _reference(sc: Scenario) -> dict | None:
-    ref = sc.paper
-    if not ref:
+    """The scenario's published values, checked as `validate` checks them (a Scenario built in
+    Python has not been through the loader)."""
+    if sc.paper is None:
         return None
-    k = len(sc.targets)
-    for key in REF_KEYS:
-        val = ref.get(key)
-        if not isinstance(val, list) or len(val) != k:
-            raise ScenarioError(f"reference.{key}", f"must be a list with one entry per target ({k})")
-    for key in ("N", "L", "Lambda"):
-        for j, row in enumerate(ref[key]):
-            if not isinstance(row, list) or len(row) != sc.robot.n:
-                raise ScenarioError(f"reference.{key}[{j}]", f"must list {sc.robot.n} values")
-    return ref
+    return check_reference(sc.paper, sc.robot.n, len(sc.targets))
+
+
+def lambda_star(res) -> float | None:
+    """The smallest Lambda_max that reaches the target, from a reached 'max' solve: its
+    required_lambda or, with prescribed cables (which leave it unset), its largest aspect ratio."""
+    if not res.reached:
+        return None
+    if res.required_lambda is not None:
+        return float(res.required_lambda)
+    return float(max(c.aspect_ratio for c in res.cables))
+
+
+def _reproducible(d: dict | None) -> dict | None:
+    """A result's dict without its solve time (which goes to timings.json)."""
+    return None if d is None else {k: v for k, v in d.items() if k != "solve_time"}
 
 
 def dk_position_error(robot: Robot, targets, x_d, y_d, lambda0: float) -> np.ndarray:
@@ -95,8 +106,11 @@ def _f(x, nd=4):
 
 
 def run_scenario(sc: Scenario, out: Path, *, jobs: int | None = None, workspace: bool = True,
-                 progress: bool = True) -> RunSummary:
-    """Write the reproduction report (and the workspace report) for a scenario under ``out``."""
+                 progress: bool = True, say: Callable[[str], None] | None = None) -> RunSummary:
+    """Write the reproduction report (and the workspace report) for a scenario under ``out``.
+
+    ``progress``: the workspace sweep's progress bar; ``say``: called with a line per stage."""
+    say = say or (lambda _msg: None)
     t_start = time.perf_counter()
     summary = RunSummary()
     robot = sc.robot
@@ -105,9 +119,12 @@ def run_scenario(sc: Scenario, out: Path, *, jobs: int | None = None, workspace:
     dk = DirectSolver(robot)
     ik = InverseSolver(robot, sc.inverse)
     lam0, lmax = sc.inverse.lambda0, sc.inverse.lambda_max
-    labels = ref.get("cases", [str(k + 1) for k in range(len(sc.targets))]) if ref else \
-        [str(k + 1) for k in range(len(sc.targets))]
-    rows, cases, records = [], [], []
+    k_targets = len(sc.targets)
+    labels = [str(v) for v in ref["cases"]] if ref and "cases" in ref else [str(k + 1) for k in range(k_targets)]
+    rows, cases, records, times = [], [], [], []
+    if k_targets:
+        say(f"solving {k_targets} target{'s' if k_targets != 1 else ''} (DK, IK sum and max"
+            + (", IK with the paper's member)..." if ref else ")..."))
     for k, t in enumerate(sc.targets):
         d = dk.solve(lengths_from_trial(robot, t, lam0), trial=t)
         r_sum = ik.solve(t, objective="sum")
@@ -116,23 +133,27 @@ def run_scenario(sc: Scenario, out: Path, *, jobs: int | None = None, workspace:
         fixed = ()
         if ref:
             lam = np.array(ref["Lambda"][k], dtype=float)
-            fixed = tuple((int(i), float(lam[i])) for i in np.argsort(-lam)[: n - 2])
+            # the n-2 most slack cables, by their number from 1 (the API's convention, as the CLI's)
+            fixed = tuple((int(i) + 1, float(lam[i])) for i in sorted(np.argsort(-lam)[: n - 2]))
             fixed_res = ik.solve(t, fixed=fixed, lambda_max=math.inf, required=False)
         ik_draw = fixed_res if fixed_res is not None and fixed_res.reached else r_sum
         note = "" if r_sum.reached else f"IK {r_sum.status.value}" + (
             " for every Λ_max" if r_sum.required_lambda is None else f" (needs Λ_max ≥ {r_sum.required_lambda:.3g})")
         cases.append({"label": labels[k], "target": t, "dk": d.arrays() if d.solved else None,
                       "ik": ik_draw.raw if ik_draw.reached else None, "note": note})
-        rec = {"case": labels[k], "target": list(t), "dk": d.to_dict(), "ik_sum": r_sum.to_dict(),
-               "ik_max": r_max.to_dict(), "ik_fixed": fixed_res.to_dict() if fixed_res else None}
+        rec = {"case": labels[k], "target": list(t), "dk": d.to_dict(), "ik_sum": _reproducible(r_sum.to_dict()),
+               "ik_max": _reproducible(r_max.to_dict()),
+               "ik_fixed": _reproducible(fixed_res.to_dict()) if fixed_res else None}
         records.append(rec)
+        times.append({"case": labels[k], "ik_sum_s": r_sum.solve_time, "ik_max_s": r_max.solve_time,
+                      "ik_fixed_s": fixed_res.solve_time if fixed_res else None})
         rows.append((labels[k], t, d, r_sum, r_max, fixed_res))
         if not d.solved or r_sum.status.value == "failed":
             summary.ok = False
+        star = lambda_star(r_max)
         summary.lines.append(
             f"case ({labels[k]}) target ({t[0]:g}, {t[1]:g}): DK at ({d.position[0]:.4f}, {d.position[1]:.4f}); "
-            f"IK {r_sum.status.value}" + (f", Lambda* = {r_max.required_lambda:.5g}" if r_max.reached else
-                                          f" ({r_sum.reason})"))
+            f"IK {r_sum.status.value}" + (f", Lambda* = {star:.5g}" if star is not None else f" ({r_sum.reason})"))
     files = summary.files
     pending: list = []
     md = [f"# {sc.name}: reproduction of Ottaviano et al., Sect. 3\n",
@@ -142,6 +163,7 @@ def run_scenario(sc: Scenario, out: Path, *, jobs: int | None = None, workspace:
           "Every IK number below was re-evaluated independently (cable ends recomputed from H, V, L0; forces summed) "
           "and is shown only when the target is reached within 1e-9 m.\n"]
     if ref:
+        say("identifying the cable mass per length from the published DK positions...")
         m_fit, rms = identify_mass_per_length(robot, sc.targets, ref["x_D"], ref["y_D"], lam0)
         summary.lines.append(f"identified mass per length m = {m_fit:.4g} kg/m (rms DK position error {rms:.2e} m)")
         md += ["## Identification of the cable mass per length\n",
@@ -155,14 +177,14 @@ def run_scenario(sc: Scenario, out: Path, *, jobs: int | None = None, workspace:
         csv = ["case,x_T,y_T,x_D_paper,y_D_paper,x_D,y_D,x_I_paper,y_I_paper,lhs_norm_paper,ik_status,ik_max_end_error_m,required_lambda"]
         for k, (lab, t, d, r_sum, r_max, _) in enumerate(rows):
             err = r_sum.verification.max_position_error if r_sum.reached else None
-            req = r_max.required_lambda if r_max.reached else None
+            req = lambda_star(r_max)
             status = r_sum.status.value + ("" if r_sum.reached else (" (no Λ_max reaches it)" if r_sum.required_lambda is None else f" (needs Λ ≥ {r_sum.required_lambda:.4g})"))
             md.append(f"| ({lab}) | {t[0]:g} | {t[1]:g} | {ref['x_D'][k]:g} | {ref['y_D'][k]:g} | {d.position[0]:.4f} | "
-                      f"{d.position[1]:.4f} | {ref['x_I'][k]:g} | {ref['y_I'][k]:g} | {ref.get('lhs_norm', ['—'] * 9)[k]} | "
+                      f"{d.position[1]:.4f} | {ref['x_I'][k]:g} | {ref['y_I'][k]:g} | {ref.get('lhs_norm', ['—'] * k_targets)[k]} | "
                       f"{status} | {_f(err, 2)} |")
             csv.append(",".join(str(v) for v in (lab, t[0], t[1], ref["x_D"][k], ref["y_D"][k], f"{d.position[0]:.10g}",
                                                   f"{d.position[1]:.10g}", ref["x_I"][k], ref["y_I"][k],
-                                                  ref.get("lhs_norm", [""] * 9)[k], r_sum.status.value,
+                                                  ref.get("lhs_norm", [""] * k_targets)[k], r_sum.status.value,
                                                   "" if err is None else f"{err:.3e}", "" if req is None else f"{req:.10g}")))
         pending.append(lambda csv=csv: write_text(out / "positions.csv", "\n".join(csv) + "\n"))
         md += ["", "Cases (a) lie on the vertical through the leftmost anchor: no cable lengths balance the horizontal "
@@ -183,7 +205,8 @@ def run_scenario(sc: Scenario, out: Path, *, jobs: int | None = None, workspace:
                 if res is not None and res.reached:
                     fixed_idx = {i for i, _ in res.fixed}
                     vals = ([f"{c.tension_end:.4f}" for c in res.cables] + [f"{c.length:.4f}" for c in res.cables] +
-                            [f"{c.aspect_ratio:.4f}" + ("*" if i in fixed_idx else "") for i, c in enumerate(res.cables)])
+                            [f"{c.aspect_ratio:.4f}" + ("*" if i in fixed_idx else "")
+                             for i, c in enumerate(res.cables, 1)])  # res.fixed: cable numbers from 1
                     ccsv.append(f"{lab},{name.replace(',', ';')}," + ",".join(v.rstrip("*") for v in vals))
                 else:
                     vals = ["—"] * (3 * n)
@@ -191,26 +214,38 @@ def run_scenario(sc: Scenario, out: Path, *, jobs: int | None = None, workspace:
                 md.append(f"| ({lab}) | {name} | " + " | ".join(vals) + " |")
         pending.append(lambda: write_text(out / "cables.csv", "\n".join(ccsv) + "\n"))
         md.append("")
-    from .plots import configuration_figure
+    if cases:  # a figure of no configurations has no axes to draw (a scenario without targets)
+        from .plots import configuration_figure
 
-    pending.append(lambda: configuration_figure(robot, cases, out / "configurations.png",
-                                                f"{sc.name}: DK at Λ⁰ = {lam0:g} (blue) vs IK (red); chords dashed"))
-    md += ["## Configurations (paper Fig. 2 / Fig. 4)\n", "![configurations](configurations.png)\n"]
+        pending.append(lambda: configuration_figure(robot, cases, out / "configurations.png",
+                                                    f"{sc.name}: DK at Λ⁰ = {lam0:g} (blue) vs IK (red); chords dashed"))
+        md += ["## Configurations (paper Fig. 2 / Fig. 4)\n", "![configurations](configurations.png)\n"]
+    else:
+        md += ["The scenario lists no `targets`: no DK/IK configurations to compare.\n"]
+    timings: dict = {"targets": times}
     if workspace and sc.workspace is not None:
-        from .report import workspace_markdown, write_workspace_files
+        from .report import workspace_markdown, workspace_timings, write_workspace_files
         from .workspace import sweep
 
-        result = sweep(sc, sc.workspace, jobs=jobs, progress=progress)
+        g = sc.workspace
+        say(f"workspace sweep: {g.nx} x {g.ny} = {g.nx * g.ny} targets...")
+        result = sweep(sc, g, jobs=jobs, progress=progress)
         pending.append(lambda: write_workspace_files(sc, result, out))
         md.append(workspace_markdown(sc, result, heading_level=2))
         summary.lines.append(result.summary_line())
+        timings["workspace"] = workspace_timings(result)
         if result.counts.get("failed", 0):
             summary.ok = False
-    meta = {"scenario": sc.name, "targets": records, "wall_time_s": time.perf_counter() - t_start}
+    meta = {"scenario": sc.name, "targets": records, "timings": "in timings.json (not part of the reproducible report)"}
     pending.append(lambda: write_json(out / "run.json", meta))
     pending.append(lambda: write_text(out / "report.md", "\n".join(md) + "\n"))
     # Everything is computed before anything is written: an interrupted run leaves the previous
     # results as they were; each file is itself written atomically.
+    say(f"writing report to {out}/...")
+    timings["wall_s"] = time.perf_counter() - t_start
+    from .report import write_timings
+
+    pending.append(lambda: write_timings(out, timings))
     for write in pending:
         written = write()
         files.extend(written if isinstance(written, list) else [written])

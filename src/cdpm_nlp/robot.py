@@ -34,6 +34,19 @@ def check_number(value, name: str, *, positive: bool = False, nonneg: bool = Fal
     return v
 
 
+def cable_field(index: int) -> str:
+    """How messages name the cable at list position ``index``: by its number from 1 (``cable 2``),
+    as the CLI (``--fix 2=...``), the YAML ``inverse.fixed`` keys and every report number cables."""
+    return f"cable {index + 1}"
+
+
+def point_reason(value) -> str:
+    """Why ``value`` is not a point [x, y]."""
+    if isinstance(value, (list, tuple)):
+        return f"must be [x, y] (2 numbers), got {len(value)}"
+    return f"must be [x, y] (2 numbers), got {_typename(value)}"
+
+
 def _frozen(a: np.ndarray) -> np.ndarray:
     a.setflags(write=False)
     return a
@@ -45,8 +58,10 @@ class Cable:
 
     anchor: fixed end (x, y) [m], x right, y up.  EA: axial stiffness [N].
     mass_per_length: mass per unit unstretched length [kg/m] (0 for a weightless cable).
-    max_tension: cap on the tension at the anchor end, where a heavy cable's tension is largest [N];
-    None: no cap given (the inverse problem then applies its default where one is needed).
+    max_tension: cap on the largest tension along the cable [N]. The tension is convex along the
+    cable, so its largest value is at one end: the higher one (the anchor for a suspended cable, the
+    end-effector when the anchor is below it). None: no cap given (the inverse problem then applies
+    its default where one is needed).
     min_tension: lower bound on the tension at the end-effector end [N]; None: the inverse
     problem's default (InverseSettings.min_tension_ratio times the end-effector weight).
     """
@@ -58,9 +73,9 @@ class Cable:
     min_tension: float | None = None
 
     def validated(self, where: str) -> "Cable":
-        if len(self.anchor) != 2:
-            raise ScenarioError(f"{where}.anchor", "must be a pair [x, y]")
-        anchor = (check_number(self.anchor[0], f"{where}.anchor[0]"), check_number(self.anchor[1], f"{where}.anchor[1]"))
+        if isinstance(self.anchor, (str, bytes)) or not hasattr(self.anchor, "__len__") or len(self.anchor) != 2:
+            raise ScenarioError(f"{where}.anchor", point_reason(self.anchor))
+        anchor = (check_number(self.anchor[0], f"{where}.anchor.x"), check_number(self.anchor[1], f"{where}.anchor.y"))
         ea = check_number(self.EA, f"{where}.EA", positive=True)
         m = check_number(self.mass_per_length, f"{where}.mass_per_length", nonneg=True)
         tmin = None if self.min_tension is None else check_number(self.min_tension, f"{where}.min_tension", nonneg=True)
@@ -89,7 +104,7 @@ class Robot:
     def __post_init__(self) -> None:
         if not isinstance(self.cables, (tuple, list)) or len(self.cables) < 2:
             raise ScenarioError("cables", "a planar CDPM needs at least 2 cables")
-        cables = tuple(c.validated(f"cables[{i}]") for i, c in enumerate(self.cables))
+        cables = tuple(c.validated(cable_field(i)) for i, c in enumerate(self.cables))
         object.__setattr__(self, "cables", cables)
         object.__setattr__(self, "end_effector_mass", check_number(self.end_effector_mass, "end_effector.mass", positive=True))
         object.__setattr__(self, "gravity", check_number(self.gravity, "gravity", positive=True))
@@ -100,7 +115,7 @@ class Robot:
         for i in range(len(cables)):
             for j in range(i):
                 if np.hypot(*(a[i] - a[j])) <= 1e-12 * max(span, 1e-300):
-                    raise ScenarioError(f"cables[{i}].anchor", f"coincides with the anchor of cables[{j}]")
+                    raise ScenarioError(f"{cable_field(i)}.anchor", f"coincides with the anchor of {cable_field(j)}")
 
     @property
     def n(self) -> int:
@@ -148,6 +163,44 @@ class Robot:
         }
 
 
+GLOBAL_SEARCH = ("auto", "always", "never")
+
+
+def normalize_fixed(fixed, n: int | None = None, field: str = "fixed") -> tuple[tuple[int, float], ...]:
+    """Prescribed aspect ratios as sorted (cable number from 1, Lambda) pairs, from a mapping
+    {number: Lambda} or (number, Lambda) pairs; with ``n`` cables, numbers in 1..n and at most n - 2
+    of them (the other two balance the weight). Raises UsageError naming ``field``."""
+    from .errors import UsageError
+
+    if fixed is None:
+        return ()
+    try:
+        pairs = list(fixed.items()) if isinstance(fixed, dict) else [tuple(p) for p in fixed]
+    except TypeError:
+        raise UsageError(f"{field}: must be a mapping {{cable number: Lambda}} or (number, Lambda) pairs, "
+                         f"got {_typename(fixed)}") from None
+    out, seen = [], set()
+    for p in pairs:
+        if len(p) != 2:
+            raise UsageError(f"{field}: each entry must be a (cable number, Lambda) pair, got {p!r}")
+        i, lam = p
+        if isinstance(i, bool) or not isinstance(i, (int, np.integer)) or i < 1 or (n is not None and i > n):
+            rng = f"1..{n}" if n is not None else ">= 1"
+            raise UsageError(f"{field}: cable number must be an integer in {rng} (cables are numbered from 1), "
+                             f"got {i!r}")
+        if i in seen:
+            raise UsageError(f"{field}: cable {i} is prescribed twice")
+        seen.add(int(i))
+        if isinstance(lam, bool) or not isinstance(lam, (int, float, np.floating, np.integer)) \
+                or not math.isfinite(lam) or lam <= 0:
+            raise UsageError(f"{field}: the aspect ratio of cable {i} must be a finite number > 0, got {lam!r}")
+        out.append((int(i), float(lam)))
+    if n is not None and len(out) > max(n - 2, 0):
+        raise UsageError(f"{field}: at most n - 2 = {max(n - 2, 0)} of the {n} cables can be prescribed "
+                         f"(the other two balance the weight), got {len(out)}")
+    return tuple(sorted(out))
+
+
 @dataclass(frozen=True)
 class InverseSettings:
     """Settings of the sag-bounded inverse problem.
@@ -157,7 +210,9 @@ class InverseSettings:
     max_strain: default tension cap as a strain, max_tension = max_strain * EA [-], applied to cables
     without their own max_tension where the target lies inside the anchors' convex hull (there the
     internal forces, and so the stretch, are otherwise unbounded).
-    fixed: prescribed aspect ratios, pairs (cable index from 0, Lambda) [-].
+    fixed: prescribed aspect ratios, (cable number from 1, Lambda) pairs [-] (a mapping is accepted).
+    global_search: 'auto' (scan the solution family where a local answer may not be the global one,
+    or none was found), 'always', or 'never' (local solves only: faster, no global guarantee).
     min_tension_ratio: default lower bound on each cable's tension at the end-effector, as a fraction
     of the end-effector weight, for cables without their own min_tension [-]. A cable with zero end
     tension is slack and useless, and there the catenary is singular (its free end has infinite
@@ -170,6 +225,7 @@ class InverseSettings:
     max_strain: float = 0.01
     fixed: tuple[tuple[int, float], ...] = field(default=())
     min_tension_ratio: float = 1e-3
+    global_search: str = "auto"
 
     def __post_init__(self) -> None:
         lm = self.lambda_max
@@ -180,12 +236,16 @@ class InverseSettings:
             raise ScenarioError("inverse.objective", f"must be one of {', '.join(OBJECTIVES)}, got {self.objective!r}")
         check_number(self.max_strain, "inverse.max_strain", positive=True)
         check_number(self.min_tension_ratio, "inverse.min_tension_ratio", nonneg=True)
-        seen = set()
-        for i, lam in self.fixed:
-            if i in seen:
-                raise ScenarioError("inverse.fixed", f"cable {i + 1} is fixed twice")
-            seen.add(i)
-            check_number(lam, f"inverse.fixed[{i + 1}]", positive=True)
+        if self.global_search not in GLOBAL_SEARCH:
+            raise ScenarioError("inverse.global_search", f"must be one of {', '.join(GLOBAL_SEARCH)}, "
+                                f"got {self.global_search!r}")
+        from .errors import UsageError
+
+        try:
+            fixed = normalize_fixed(self.fixed, field="inverse.fixed")
+        except UsageError as exc:
+            raise ScenarioError("", str(exc)) from None
+        object.__setattr__(self, "fixed", fixed)
 
 
 @dataclass(frozen=True)
@@ -206,8 +266,15 @@ class WorkspaceGrid:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= 10_000:
                 raise ScenarioError(f"workspace.{name[1]}", f"count must be an integer in 1..10000, got {v!r}")
-        if self.x1 < self.x0 or self.y1 < self.y0:
-            raise ScenarioError("workspace", "stop must not be below start")
+        for axis, a, b, n in (("x", self.x0, self.x1, self.nx), ("y", self.y0, self.y1, self.ny)):
+            if b < a:
+                raise ScenarioError(f"workspace.{axis}", f"stop ({b:g}) is below start ({a:g})")
+            if a == b and n > 1:
+                raise ScenarioError(f"workspace.{axis}", f"start = stop = {a:g} has zero width: "
+                                                         f"use count 1 for a single point, got count {n}")
+            if a < b and n == 1:
+                raise ScenarioError(f"workspace.{axis}", f"count 1 is a single point: give start = stop, "
+                                                         f"or count >= 2 for [{a:g}, {b:g}]")
 
     @property
     def xs(self) -> np.ndarray:

@@ -9,14 +9,19 @@ from typing import Any
 import yaml
 
 from .errors import ScenarioError
-from .robot import Cable, InverseSettings, Robot, Scenario, WorkspaceGrid, _typename, check_number
+from .robot import (Cable, InverseSettings, Robot, Scenario, WorkspaceGrid, _typename, cable_field, check_number,
+                    point_reason)
 
 MAX_BYTES = 1 << 20
 TOP_KEYS = {"name", "description", "gravity", "end_effector", "cable_defaults", "cables", "inverse",
             "targets", "workspace", "reference"}
 CABLE_KEYS = {"anchor", "EA", "mass_per_length", "max_tension", "min_tension", "name"}
 DEFAULT_KEYS = CABLE_KEYS - {"anchor", "name"}
-INVERSE_KEYS = {"lambda_max", "lambda0", "objective", "max_strain", "min_tension_ratio", "fixed"}
+INVERSE_KEYS = {"lambda_max", "lambda0", "objective", "max_strain", "min_tension_ratio", "fixed", "global_search"}
+# reference: published values per target, compared side by side by `run` (see reproduce.py)
+REF_PER_TARGET = ("x_D", "y_D", "x_I", "y_I")  # one number per target (required)
+REF_PER_CABLE = {"N": "nonneg", "L": "positive", "Lambda": "positive"}  # per target, one per cable (required)
+REF_KEYS = {*REF_PER_TARGET, *REF_PER_CABLE, "lhs_norm", "cases", "table_positions", "table_cables"}
 
 
 class _StrictLoader(yaml.SafeLoader):
@@ -69,8 +74,63 @@ def _mapping(value: Any, field: str, allowed: set[str]) -> dict:
 
 def _point(value: Any, field: str) -> tuple[float, float]:
     if not isinstance(value, list) or len(value) != 2:
-        raise ScenarioError(field, f"must be a pair [x, y], got {_typename(value)}")
-    return (check_number(value[0], f"{field}[0]"), check_number(value[1], f"{field}[1]"))
+        raise ScenarioError(field, point_reason(value))
+    return (check_number(value[0], f"{field}.x"), check_number(value[1], f"{field}.y"))
+
+
+def target_field(index: int) -> str:
+    """How messages name the target at list position ``index``: by its number from 1, as the
+    reproduction report numbers its cases."""
+    return f"target {index + 1}"
+
+
+def _label(value: Any, field: str, max_len: int) -> str:
+    """A short one-line text for a Markdown table or CSV cell."""
+    if isinstance(value, bool) or not isinstance(value, (str, int)):
+        raise ScenarioError(field, f"must be a short text, got {_typename(value)}")
+    text = str(value)
+    if not text.strip() or len(text) > max_len or not text.isprintable() or any(c in text for c in ",|"):
+        raise ScenarioError(field, f"must be a one-line text of at most {max_len} characters without ',' or '|'")
+    return text
+
+
+def check_reference(ref: Any, n: int, k: int) -> dict:
+    """The ``reference`` block: the checks `run` relies on, so that `validate` accepts only what runs.
+
+    Per target (``k`` of them): x_D, y_D, x_I, y_I (numbers), optional lhs_norm (numbers) and cases
+    (labels); N, L, Lambda: per target a list of ``n`` numbers, one per cable."""
+    ref = _mapping(ref, "reference", REF_KEYS)
+    if k == 0:
+        raise ScenarioError("reference", "holds published values per target, but the scenario has no targets")
+
+    def per_target(key: str) -> list:
+        val = ref.get(key)
+        if val is None:
+            raise ScenarioError(f"reference.{key}", f"missing (a list with one entry per target, {k})")
+        if not isinstance(val, list) or len(val) != k:
+            got = f"{len(val)} entries" if isinstance(val, list) else _typename(val)
+            raise ScenarioError(f"reference.{key}", f"must be a list with one entry per target ({k}), got {got}")
+        return val
+
+    for key in REF_PER_TARGET + (("lhs_norm",) if "lhs_norm" in ref else ()):
+        for j, v in enumerate(per_target(key)):
+            check_number(v, f"reference.{key}.{target_field(j)}")
+    for key, sign in REF_PER_CABLE.items():
+        for j, row in enumerate(per_target(key)):
+            f = f"reference.{key}.{target_field(j)}"
+            if not isinstance(row, list) or len(row) != n:
+                got = f"{len(row)}" if isinstance(row, list) else _typename(row)
+                raise ScenarioError(f, f"must list {n} values (one per cable), got {got}")
+            for i, v in enumerate(row):
+                check_number(v, f"{f}.{cable_field(i)}", positive=sign == "positive", nonneg=sign == "nonneg")
+    if "cases" in ref:
+        labels = [_label(v, f"reference.cases.{target_field(j)}", 40) for j, v in enumerate(per_target("cases"))]
+        if len(set(labels)) != len(labels):
+            raise ScenarioError("reference.cases", "labels must be distinct")
+    for key in ("table_positions", "table_cables"):
+        if key in ref:
+            _label(ref[key], f"reference.{key}", 80)
+    return ref
 
 
 def scenario_from_dict(doc: Any, default_name: str = "scenario") -> Scenario:
@@ -100,7 +160,7 @@ def scenario_from_dict(doc: Any, default_name: str = "scenario") -> Scenario:
         raise ScenarioError("cables", f"at most 64 cables are supported, got {len(raw)}")
     cables = []
     for i, c in enumerate(raw):
-        f = f"cables[{i}]"
+        f = cable_field(i)
         c = _mapping(c, f, CABLE_KEYS)
         if "anchor" not in c:
             raise ScenarioError(f"{f}.anchor", "missing")
@@ -125,11 +185,11 @@ def scenario_from_dict(doc: Any, default_name: str = "scenario") -> Scenario:
         t = doc["targets"]
         if not isinstance(t, list):
             raise ScenarioError("targets", f"must be a list of [x, y], got {_typename(t)}")
-        targets = tuple(_point(p, f"targets[{k}]") for k, p in enumerate(t))
+        targets = tuple(_point(p, target_field(k)) for k, p in enumerate(t))
     workspace = _workspace(doc["workspace"]) if "workspace" in doc else None
     reference = doc.get("reference")
-    if reference is not None and not isinstance(reference, dict):
-        raise ScenarioError("reference", "must be a mapping")
+    if reference is not None:
+        reference = check_reference(reference, robot.n, len(targets))
     return Scenario(name, robot, inverse, targets, workspace, reference)
 
 
@@ -148,16 +208,25 @@ def _inverse(value: Any, n: int) -> InverseSettings:
         if v["objective"] not in ("sum", "max"):
             raise ScenarioError("inverse.objective", f"must be 'sum' or 'max', got {v['objective']!r}")
         kw["objective"] = v["objective"]
+    if "global_search" in v:
+        if v["global_search"] not in ("auto", "always", "never"):
+            raise ScenarioError("inverse.global_search", f"must be 'auto', 'always' or 'never', got "
+                                f"{_key(v['global_search'])}")
+        kw["global_search"] = v["global_search"]
     if "fixed" in v:
         fx = v["fixed"]
         if not isinstance(fx, dict):
             raise ScenarioError("inverse.fixed", "must be a mapping {cable number (1..n): aspect ratio}")
+        if len(fx) > n - 2:
+            raise ScenarioError("inverse.fixed", f"at most {n}-2 = {n - 2} cables can be prescribed for this "
+                                                 f"{n}-cable robot, got {len(fx)}")
         pairs = []
         for k, lam in fx.items():
             if isinstance(k, bool) or not isinstance(k, int) or not 1 <= k <= n:
-                raise ScenarioError("inverse.fixed", f"cable number must be an integer in 1..{n}, got {k!r}")
-            pairs.append((k - 1, check_number(lam, f"inverse.fixed.{k}", positive=True)))
-        kw["fixed"] = tuple(pairs)
+                raise ScenarioError("inverse.fixed", f"cable number must be an integer in 1..{n}, got {_key(k)}")
+            # cables by their number from 1, as in the file and on the command line
+            pairs.append((k, check_number(lam, f"inverse.fixed.{k}", positive=True)))
+        kw["fixed"] = tuple(sorted(pairs))
     return InverseSettings(**kw)
 
 
@@ -186,8 +255,12 @@ def load_scenario(path: str | os.PathLike) -> Scenario:
     """Read and validate a YAML scenario file; raises ScenarioError with the field and reason."""
     p = Path(path)
     try:
-        if not p.is_file():
+        if p.is_dir():
+            raise ScenarioError(str(p), "is a directory, not a scenario file")
+        if not p.exists():
             raise ScenarioError(str(p), "no such file")
+        if not p.is_file():
+            raise ScenarioError(str(p), "not a regular file")
         if p.stat().st_size > MAX_BYTES:
             raise ScenarioError(str(p), f"file larger than {MAX_BYTES} bytes")
         data = p.read_bytes()
@@ -197,7 +270,13 @@ def load_scenario(path: str | os.PathLike) -> Scenario:
         text = data.decode("utf-8")
     except UnicodeDecodeError:
         raise ScenarioError(str(p), "not a UTF-8 text file") from None
-    return parse_scenario(text, default_name=p.stem)
+    try:
+        return parse_scenario(text, default_name=p.stem)
+    except ScenarioError as exc:
+        if exc.field:
+            raise
+        # an error about the document as a whole (not YAML, not a mapping, empty): name the file
+        raise ScenarioError(str(p), exc.reason) from None
 
 
 def parse_scenario(text: str, default_name: str = "scenario") -> Scenario:

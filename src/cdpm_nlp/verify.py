@@ -34,7 +34,18 @@ def cable_ends(robot: Robot, H, V, L0) -> np.ndarray:
 
 def _cable_ends(robot: Robot, H, V, L0) -> np.ndarray:
     H, V, L0 = (np.asarray(v, dtype=float) for v in (H, V, L0))
-    w, EA = robot.weight_per_length, robot.EA
+    return robot.anchors + _offsets(H, V, L0, robot.weight_per_length, robot.EA)
+
+
+def end_offsets(H, V, L0, w, EA) -> np.ndarray:
+    """(m, 2) offsets [m] of cable ends from their anchors (Eq. 3, general form), elementwise over
+    arrays of H, V [N], L0 [m], w [N/m], EA [N] (no warnings: callers check finiteness)."""
+    H, V, L0, w, EA = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (H, V, L0, w, EA)))
+    with np.errstate(all="ignore"):
+        return _offsets(*(v.ravel() for v in (H, V, L0, w, EA)))
+
+
+def _offsets(H, V, L0, w, EA) -> np.ndarray:
     a, b = -V, w * L0 - V
     Na, Nb = np.hypot(H, a), np.hypot(H, b)
     ab = a * b
@@ -53,7 +64,7 @@ def _cable_ends(robot: Robot, H, V, L0) -> np.ndarray:
     out = np.empty((H.size, 2))
     out[:, 0] = H * L0 / EA + H * k
     out[:, 1] = L0 * (w * L0 / 2 - V) / EA + L0 * (a + b) / s
-    return robot.anchors + out
+    return out
 
 
 def force_scale(robot: Robot, L0) -> float:

@@ -87,9 +87,10 @@ class WorkspaceResult:
     def summary_line(self) -> str:
         c = self.counts
         rate = self.points / self.wall_time if self.wall_time > 0 else float("nan")
+        area = (f"reachable area {self.area:.4g} m^2 ({100 * self.area_fraction:.1f}% of the grid)"
+                if self.grid_area > 0 else "no reachable area (the grid is a line or a point)")
         return (f"{self.scenario} workspace {self.grid.nx}x{self.grid.ny} at Lambda_max = {self.settings.lambda_max:g}: "
-                f"{c['reached']} reached, {c['unreachable']} unreachable, {c['failed']} failed; "
-                f"reachable area {self.area:.4g} m^2 ({100 * self.area_fraction:.1f}% of the grid); "
+                f"{c['reached']} reached, {c['unreachable']} unreachable, {c['failed']} failed; {area}; "
                 f"{self.wall_time:.2f} s ({rate:.0f} points/s, {self.jobs} job{'s' if self.jobs != 1 else ''})")
 
 
@@ -97,6 +98,15 @@ class WorkspaceResult:
 def _nan_point(n: int, status: str, req: float, t: float, reason: str = "") -> PointData:
     nan = np.full(n, np.nan)
     return PointData(status, req, nan, nan.copy(), nan.copy(), nan.copy(), nan.copy(), t, reason)
+
+
+def _required(res) -> float:
+    """Lambda* of a reached 'max' solve without sag bound: its required_lambda, or, with cables
+    prescribed (inverse.fixed), where the result carries none, the largest aspect ratio of the
+    optimum (the prescribed ones included): the smallest Lambda_max that reaches the target."""
+    if res.required_lambda is not None:
+        return float(res.required_lambda)
+    return float(max(c.aspect_ratio for c in res.cables))
 
 
 def solve_point(solver: InverseSolver, target, s: SweepSettings, warm=(None, None)):
@@ -111,7 +121,7 @@ def solve_point(solver: InverseSolver, target, s: SweepSettings, warm=(None, Non
         return _nan_point(n, "unreachable", np.nan, time.perf_counter() - t0, star.reason), (None, None)
     if not star.reached:
         return _nan_point(n, "failed", np.nan, time.perf_counter() - t0, star.reason), (None, None)
-    req = float(star.required_lambda)
+    req = _required(star)
     if req > s.lambda_max * (1 + 1e-9):
         return (_nan_point(n, "unreachable", req, time.perf_counter() - t0, "needs a larger Lambda_max"),
                 (star.warm, None))
@@ -245,7 +255,7 @@ def _inside(status: str) -> bool:
 def _lam_star(solver: InverseSolver, target, warm=None) -> tuple[float, object]:
     r = solver.solve(target, objective="max", lambda_max=math.inf, warm=warm, required=False)
     if r.reached:
-        return float(r.required_lambda), r.warm
+        return _required(r), r.warm
     return (math.inf if r.status is IKStatus.UNREACHABLE else math.nan), None
 
 

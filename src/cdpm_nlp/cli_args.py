@@ -1,0 +1,194 @@
+"""The ``cdpm-nlp`` argument parser: flags, their types and help texts (commands are in cli.py)."""
+from __future__ import annotations
+
+import argparse
+import math
+import re
+import textwrap
+
+from .errors import UsageError
+
+EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_UNREACHABLE, EXIT_INTERRUPT = 0, 1, 2, 3, 130
+
+EXIT_CODES = """\
+exit codes:
+  0    success (validated / solved / reached; every workspace point solved)
+  1    a solve failed (reported as failed, never as a result), or a result file could not be written
+  2    bad input: one line 'cdpm-nlp: error: FIELD: reason' on stderr, nothing written
+  3    target unreachable (ik)
+  130  interrupted (Ctrl-C); result files of an earlier run are left as they were"""
+
+CABLES = "Cables are numbered 1..n in the scenario's order, as in the paper, everywhere (flags, YAML, output)."
+
+QUIET = "no progress lines on stderr (compiling, solving, writing)"
+
+
+def _epilog(*examples: str) -> str:
+    return "examples:\n" + "\n".join(f"  {e}" for e in examples) + "\n\n" + EXIT_CODES
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors, and negative numbers in any notation (-1e-3) read as values."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("formatter_class", argparse.RawDescriptionHelpFormatter)
+        if kwargs.get("description"):  # raw formatting keeps the epilog's layout: wrap the prose here
+            kwargs["description"] = "\n".join(textwrap.fill(par, 88) for par in kwargs["description"].split("\n"))
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = re.compile(r"^-(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?$|^-inf$")
+
+    def error(self, message: str):  # type: ignore[override]
+        raise UsageError(message)
+
+
+def _float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if math.isnan(v):
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}")
+    return v
+
+
+def finite(text: str) -> float:
+    v = _float(text)
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"must be finite: {text!r}")
+    return v
+
+
+def positive(text: str) -> float:
+    """A number > 0; infinity allowed (--lambda-max inf: no sag bound)."""
+    v = _float(text)
+    if not v > 0:
+        raise argparse.ArgumentTypeError(f"must be > 0: {text!r}")
+    return v
+
+
+def positive_finite(text: str) -> float:
+    v = positive(text)
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"must be finite: {text!r}")
+    return v
+
+
+def positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1: {text!r}")
+    return v
+
+
+def fix(text: str) -> tuple[int, float]:
+    """I=LAMBDA: cable number I (from 1) and its aspect ratio."""
+    if "=" not in text:
+        raise argparse.ArgumentTypeError(f"expected I=LAMBDA, got {text!r}")
+    i, lam = text.split("=", 1)
+    try:
+        idx = int(i)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"cable number must be an integer, got {i!r}") from None
+    return idx, positive_finite(lam)
+
+
+SCENARIO = "scenario file (YAML; see README, 'Scenario files')"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="cdpm-nlp",
+                description="Exact positioning of planar CDPMs with sagging elastic cables.\n" + CABLES,
+                epilog=_epilog("cdpm-nlp validate scenarios/csa.yaml",
+                               "cdpm-nlp ik scenarios/csb.yaml --target 0.5 -1.2125",
+                               "cdpm-nlp run scenarios/csa.yaml"))
+    p.add_argument("--version", action="version", version=f"cdpm-nlp {_version()}")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser, metavar="COMMAND")
+
+    v = sub.add_parser("validate", help="check a scenario file", description="Check a scenario file: every "
+                       "field, as `run` will use it. Prints one line: ok, the cable count, targets and grid.",
+                       epilog=_epilog("cdpm-nlp validate scenarios/csa.yaml"))
+    v.add_argument("scenario", help=SCENARIO)
+
+    d = sub.add_parser("dk", help="direct kinematics: where do given cable lengths put the end-effector?",
+                       description="Direct kinematics: the equilibrium (position, tensions, stability) for given "
+                       "unstretched cable lengths.\n" + CABLES,
+                       epilog=_epilog("cdpm-nlp dk scenarios/csa.yaml --trial 0.3 -1.0",
+                                      "cdpm-nlp dk scenarios/csa.yaml --lengths 1.05 1.23 1.99 --json"))
+    d.add_argument("scenario", help=SCENARIO)
+    g = d.add_mutually_exclusive_group(required=True)
+    g.add_argument("--lengths", nargs="+", type=positive_finite, metavar="L",
+                   help="unstretched lengths L0_1 ... L0_n [m], one per cable")
+    g.add_argument("--trial", nargs=2, type=finite, metavar=("X", "Y"),
+                   help="trial point [m]: L0_i = lambda0 * (chord from anchor i to the point)")
+    d.add_argument("--lambda0", type=positive_finite, default=None,
+                   help="aspect ratio for --trial (default: the scenario's inverse.lambda0, else 1.01)")
+    d.add_argument("--json", action="store_true", help="print one JSON object (SI units) instead of a table")
+    d.add_argument("--quiet", action="store_true", help=QUIET)
+
+    k = sub.add_parser("ik", help="sag-bounded inverse kinematics: lengths and tensions that reach a target",
+                       description="Sag-bounded inverse kinematics: cable lengths and tensions that put the "
+                       "end-effector exactly on a target with every Lambda_i = L0_i / l_i <= Lambda_max; if none "
+                       "does, the smallest Lambda_max that would.\n" + CABLES,
+                       epilog=_epilog("cdpm-nlp ik scenarios/csb.yaml --target 0.5 -1.2125 --lambda-max 1.1",
+                                      "cdpm-nlp ik scenarios/csb.yaml --target 0.25 -0.975 --fix 3=1.0079 "
+                                      "--fix 4=1.0071 --json"))
+    k.add_argument("scenario", help=SCENARIO)
+    k.add_argument("--target", nargs=2, type=finite, metavar=("X", "Y"), required=True,
+                   help="target position of the end-effector [m]")
+    k.add_argument("--lambda-max", type=positive, default=None,
+                   help="sag bound on every L0_i/l_i; 'inf' for none (default: the scenario's, else 1.1)")
+    k.add_argument("--objective", choices=("sum", "max"), default=None,
+                   help="minimise the sum of the Lambda_i or the largest (default: the scenario's, else sum)")
+    k.add_argument("--fix", nargs="+", action="extend", type=fix, default=None, metavar="I=LAMBDA",
+                   help="prescribe cable I's aspect ratio (I from 1); repeatable, at most n-2 cables; "
+                        "replaces the scenario's inverse.fixed")
+    k.add_argument("--json", action="store_true", help="print one JSON object (SI units) instead of a table")
+    k.add_argument("--quiet", action="store_true", help=QUIET)
+
+    w = sub.add_parser("workspace", help="reachability report over a grid of targets",
+                       description="Solve every target of a grid: status, required sag Lambda*, the cables at "
+                       "Lambda_max, the boundary Lambda* = Lambda_max and the reachable area. Writes CSV, JSON, "
+                       "figures and report.md into --out once the sweep is complete.",
+                       epilog=_epilog("cdpm-nlp workspace scenarios/csb.yaml --grid 0 2 21 -2.2 -0.2 21 --jobs 2",
+                                      "cdpm-nlp workspace scenarios/csb.yaml --executor dask "
+                                      "--scheduler tcp://HOST:8786"))
+    w.add_argument("scenario", help=SCENARIO)
+    w.add_argument("--out", default=None,
+                   help="output folder (default results/<scenario name>-workspace/, a folder of its own: never "
+                        "a folder holding a reproduction written by `run`)")
+    w.add_argument("--jobs", type=positive_int, default=None, help="local worker processes (default: all cores)")
+    w.add_argument("--lambda-max", type=positive, default=None,
+                   help="sag bound (default: the scenario's inverse.lambda_max, else 1.1)")
+    w.add_argument("--objective", choices=("sum", "max"), default=None,
+                   help="objective for the cable data at Lambda_max (default: the scenario's, else sum)")
+    w.add_argument("--grid", nargs=6, default=None, metavar=("X0", "X1", "NX", "Y0", "Y1", "NY"),
+                   help="grid x from X0 to X1 in NX points, y likewise [m] (default: the scenario's workspace "
+                        "block); an axis of one point has X0 = X1 and NX = 1")
+    w.add_argument("--executor", choices=("local", "dask"), default="local",
+                   help="local processes (default) or a Dask cluster (needs --scheduler)")
+    w.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://HOST:8786 (with --executor dask)")
+    w.add_argument("--quiet", action="store_true", help=QUIET + ", no progress bar, no summary on stdout")
+
+    r = sub.add_parser("run", help="run a scenario: paper reproduction, targets and workspace report",
+                       description="Run a scenario: DK and IK at its targets, side by side with its reference "
+                       "block (published values) if any, the configuration figure, and the workspace report if "
+                       "it has a workspace block. Everything is computed before anything is written. Run times "
+                       "go to timings.json, not to the report files, so a rerun reproduces them byte for byte.",
+                       epilog=_epilog("cdpm-nlp run scenarios/csa.yaml",
+                                      "cdpm-nlp run scenarios/csb.yaml --out /tmp/csb --no-workspace"))
+    r.add_argument("scenario", help=SCENARIO)
+    r.add_argument("--out", default=None, help="output folder (default results/<scenario name>/)")
+    r.add_argument("--jobs", type=positive_int, default=None,
+                   help="local worker processes for the workspace sweep (default: all cores)")
+    r.add_argument("--no-workspace", action="store_true", help="skip the workspace sweep")
+    r.add_argument("--quiet", action="store_true", help=QUIET + ", no progress bar, no summary on stdout")
+    return p
+
+
+def _version() -> str:
+    from . import __version__
+
+    return __version__

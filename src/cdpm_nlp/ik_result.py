@@ -1,0 +1,163 @@
+"""What an inverse solve returns: the result, the warm start it offers the next solve, and the
+bookkeeping of one solve (its best verified answer so far)."""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import newton
+from .direct import CableState
+from .robot import Robot
+from .status import IKStatus, SolverStatus
+from .verify import Verification
+
+
+@dataclass(frozen=True)
+class WarmStart:
+    """A converged neighbour: its (H, V, L0) [N, N, m], and for the Newton fast path its scaled
+    multipliers and active set, valid for the same objective, prescribed cables and sag bound."""
+
+    raw: tuple[np.ndarray, np.ndarray, np.ndarray]
+    objective: str
+    fixed: tuple[tuple[int, float], ...]
+    lambda_max: float
+    lam_g: np.ndarray
+    lam_x: np.ndarray
+    active: newton.ActiveSet
+    target: tuple[float, float] = (math.nan, math.nan)
+    previous: tuple | None = None  # (target, raw, lam_g) of the solution before it in a chain
+
+    def fits(self, objective: str, fixed, lambda_max: float) -> bool:
+        """Its multipliers and active set belong to this problem (same objective, prescribed
+        cables and sag bound)."""
+        return self.objective == objective and self.fixed == fixed and self.lambda_max == lambda_max
+
+    def predicted(self, target) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
+        """(H, V, L0) and multipliers extrapolated along a straight chain of targets (a secant
+        predictor), or this solution itself when the chain is not straight."""
+        if self.previous is None:
+            return self.raw, self.lam_g
+        t0, raw0, lam0 = self.previous
+        d1 = np.subtract(self.target, t0)
+        d2 = np.subtract(target, self.target)
+        n1, n2 = float(np.hypot(*d1)), float(np.hypot(*d2))
+        if n1 == 0 or n2 == 0 or n2 > 2 * n1 or float(d1 @ d2) < 0.999 * n1 * n2:
+            return self.raw, self.lam_g
+        s = n2 / n1
+        raw = tuple(a + s * (a - b) for a, b in zip(self.raw, raw0))
+        return raw, self.lam_g + s * (self.lam_g - lam0)
+
+
+@dataclass
+class LocalSolution:
+    status: SolverStatus
+    raw: tuple[np.ndarray, np.ndarray, np.ndarray]
+    prob: dict
+    iterations: int
+    x: np.ndarray
+    lam_g: np.ndarray
+    lam_x: np.ndarray
+    method: str
+    active: newton.ActiveSet | None = None  # known when a Newton method certified it
+
+
+@dataclass(frozen=True)
+class InverseResult:
+    """Outcome of one inverse solve.
+
+    status: reached / unreachable / failed (after verification). cables and position are given only
+    when reached. required_lambda: the smallest Lambda_max that reaches the target (None when no
+    Lambda_max does, or when it was not computed). active: bounds the optimum sits on.
+    """
+
+    status: IKStatus
+    target: tuple[float, float]
+    lambda_max: float
+    objective: str
+    cables: tuple[CableState, ...] = ()
+    position: np.ndarray | None = None
+    required_lambda: float | None = None
+    verification: Verification | None = None
+    stable: bool = False
+    stiffness_eigenvalues: np.ndarray | None = None
+    active: tuple[str, ...] = ()
+    reason: str = ""
+    solver_status: SolverStatus | None = None
+    iterations: int = 0
+    solve_time: float = 0.0
+    fixed: tuple[tuple[int, float], ...] = ()
+    raw: tuple[np.ndarray, np.ndarray, np.ndarray] | None = field(default=None, repr=False)
+    robot: Robot | None = field(default=None, repr=False)
+    method: str = ""
+    warm: WarmStart | None = field(default=None, repr=False)
+
+    @property
+    def reached(self) -> bool:
+        return self.status is IKStatus.REACHED
+
+    @property
+    def aspect_ratios(self) -> np.ndarray:
+        return np.array([c.aspect_ratio for c in self.cables])
+
+    def to_dict(self) -> dict:
+        def num(x):
+            return None if x is None or not math.isfinite(x) else float(x)
+
+        return {
+            "status": self.status.value,
+            "target": list(self.target),
+            "lambda_max": num(self.lambda_max),
+            "objective": self.objective,
+            "fixed": {str(i): lam for i, lam in self.fixed},  # cable numbers from 1
+            "required_lambda": num(self.required_lambda),
+            "position": None if self.position is None else [float(v) for v in self.position],
+            "stable": self.stable,
+            "stiffness_eigenvalues": None if self.stiffness_eigenvalues is None
+            else [float(v) for v in self.stiffness_eigenvalues],
+            "robot": self.robot.to_dict() if self.robot is not None else None,
+            "cables": [c.to_dict() for c in self.cables],
+            "verification": None if self.verification is None else self.verification.to_dict(),
+            "active_bounds": list(self.active),
+            "reason": self.reason,
+            "solver_status": None if self.solver_status is None else self.solver_status.value,
+            "method": self.method,
+            "iterations": self.iterations,
+            "solve_time": self.solve_time,
+        }
+
+
+class Run:
+    """The bookkeeping of one solve: iterations, the best verified answer so far, the last status."""
+
+    def __init__(self, t0: float, base: dict) -> None:
+        self.t0, self.base = t0, base
+        self.iters = 0
+        self.best = None
+        self.value = math.inf
+        self.status: SolverStatus | None = None
+
+    def add(self, out, start=None) -> bool:
+        """Count a verified solve ``out`` = (sol, verification, active, ok); keep it when it is the
+        best answer so far by the objective. Returns ok."""
+        sol, ver, active, ok = out
+        self.iters += sol.iterations
+        if not ok:
+            self.status = sol.status
+            return False
+        lam = sol.raw[2] / sol.prob["l"]
+        value = float(np.sum(lam) if self.base["objective"] == "sum" else np.max(lam))
+        if self.best is None or value < self.value * (1 - 1e-12):
+            self.best, self.value = (sol, ver, active, start), value
+        return True
+
+    def unreachable(self, reason: str, required_lambda: float | None = None, status=None) -> InverseResult:
+        return InverseResult(IKStatus.UNREACHABLE, required_lambda=required_lambda, solver_status=status,
+                             iterations=self.iters, solve_time=time.perf_counter() - self.t0, reason=reason,
+                             **self.base)
+
+    def failed(self, reason: str, status) -> InverseResult:
+        return InverseResult(IKStatus.FAILED, solver_status=status, iterations=self.iters,
+                             solve_time=time.perf_counter() - self.t0, reason=reason, **self.base)
