@@ -317,10 +317,10 @@ def scan(anchors, target, w, EA, weight, tmin, tmax, vertical, fixed=(), force=N
 
 
 def pick(c: Candidates, chords: np.ndarray, w: np.ndarray, score: str, lambda_max: float = np.inf,
-         count: int = 3) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """Up to ``count`` starts from the candidates: the best by ``score`` ('sum' or 'max' of the
-    aspect ratios, among those within lambda_max) of each branch (signs of the cables' vertical end
-    forces), best first."""
+         count: int = 3) -> list[tuple[tuple[np.ndarray, np.ndarray, np.ndarray], float]]:
+    """Up to ``count`` starts from the candidates, each with its (approximate) score: the best by
+    ``score`` ('sum' or 'max' of the aspect ratios, among those within lambda_max) of each branch
+    (signs of the cables' vertical end forces), best first."""
     if c is None or c.size == 0:
         return []
     lam = c.L0 / chords
@@ -337,7 +337,7 @@ def pick(c: Candidates, chords: np.ndarray, w: np.ndarray, score: str, lambda_ma
         if key in seen:
             continue
         seen.add(key)
-        out.append((c.H[q].copy(), c.V[q].copy(), c.L0[q].copy()))
+        out.append(((c.H[q].copy(), c.V[q].copy(), c.L0[q].copy()), float(val[q])))
         if len(out) == count:
             break
     return out

@@ -12,8 +12,8 @@ Unknowns per cable: H_i, V_i [N] and the unstretched length L0_i [m] (the paper'
 
 It is stated in dimensionless variables (lengths over the largest chord, forces over the weight
 carried), with target, cable data and scales as parameters, and reused for every target.
-Constraint rows: [2n ends, 2 balance, n anchor-tension caps, n end-tension floors, n vertical end
-forces V - w L0, n end-tension caps, (n epigraph rows for 'max')].
+Constraint rows: [2n ends, 2 balance, n tension caps (at the higher end), n end-tension floors,
+n vertical end forces V - w L0, (n epigraph rows for 'max')].
 """
 from __future__ import annotations
 
@@ -87,7 +87,11 @@ def _build_nlp(n: int, objective: str, _thread: int) -> _Nlp:
     # tension rows are T^2 / bound^2 (bounds then 1), so that IPOPT's absolute tolerances are
     # relative to each bound however small it is
     s_ta, s_te = ca.SX.sym("inv_tmax2", n), ca.SX.sym("inv_tmin2", n)
-    p = ca.vertcat(ca.vec(anc), tgt, om, ka, inv_l, W, vdir, s_ta, s_te)
+    # the tension cap acts on the higher end, where the tension is largest: d(N + N^2/(2 EA)) = w dy
+    # along the cable, so T_end > T_anchor exactly when the end-effector is above the anchor
+    # (end_higher = 1: the cap row is H^2 + (w L0 - V)^2, else H^2 + V^2; one row per cable)
+    eh = ca.SX.sym("end_higher", n)
+    p = ca.vertcat(ca.vec(anc), tgt, om, ka, inv_l, W, vdir, s_ta, s_te, eh)
     ends, ta2, te2 = [], [], []
     for i in range(n):
         x, y = cable.end_point(h[i], v[i], ell[i], om[i], ka[i])
@@ -102,14 +106,12 @@ def _build_nlp(n: int, objective: str, _thread: int) -> _Nlp:
         is_vert = vdir[i] * vdir[i] > 0.5
         ends += [ca.if_else(is_vert, h[i], anc[i, 0] + x - tgt[0]),
                  ca.if_else(is_vert, anc[i, 1] + y_vert - tgt[1], anc[i, 1] + y - tgt[1])]
-        ta2.append((h[i] ** 2 + v[i] ** 2) * s_ta[i])
+        ta2.append((h[i] ** 2 + (v[i] - eh[i] * om[i] * ell[i]) ** 2) * s_ta[i])
         te2.append((h[i] ** 2 + (om[i] * ell[i] - v[i]) ** 2) * s_te[i])
     eq = ca.vertcat(*ends, ca.sum1(h), ca.sum1(v) - ca.dot(om, ell) - W)
     lam = ell * inv_l
     xs = [h, v, ell]
-    # the largest tension along a cable is at one of its ends (N(S) is convex): both are capped
-    te2_cap = [(h[i] ** 2 + (om[i] * ell[i] - v[i]) ** 2) * s_ta[i] for i in range(n)]
-    g = [eq, ca.vertcat(*ta2), ca.vertcat(*te2), v - om * ell, ca.vertcat(*te2_cap)]
+    g = [eq, ca.vertcat(*ta2), ca.vertcat(*te2), v - om * ell]
     if objective == "sum":
         f = ca.sum1(lam)
     else:
@@ -163,7 +165,7 @@ class ProblemData:
         tmin = self._tmin
         capped, floored = np.isfinite(tmax), tmin > 0
         # p = [anchors (column-major), target, w, EA, 1/lbar, W, vdir, (Fr/tmax)^2, (Fr/tmin)^2]
-        p = np.empty(8 * n + 3)
+        p = np.empty(9 * n + 3)
         p[:2 * n] = a.T.ravel() / Lr
         p[2 * n:2 * n + 2] = target / Lr
         p[2 * n + 2:3 * n + 2] = w * Lr / Fr
@@ -173,6 +175,7 @@ class ProblemData:
         p[5 * n + 3:6 * n + 3] = np.where(vertical, np.where(fold, 2.0, np.where(above, -1.0, 1.0)), 0.0)
         p[6 * n + 3:7 * n + 3] = np.where(capped, (Fr / np.where(capped, tmax, 1.0)) ** 2, 1.0)
         p[7 * n + 3:8 * n + 3] = np.where(floored, (Fr / np.where(floored, tmin, 1.0)) ** 2, 1.0)
+        p[8 * n + 3:9 * n + 3] = d[:, 1] > 0  # the end-effector above the anchor: its end is capped
         # bounds on x = [h, v, L0, (t)]
         # A vertical cable's H is left free: its x equation pins H = 0, and the sign of its end
         # force (below) keeps it on the smooth branch (no tension zero inside the span).
@@ -188,20 +191,15 @@ class ProblemData:
             ubx[2 * n:3 * n] = lambda_max * lbar
         for i, lam in fixed:
             lbx[2 * n + i] = ubx[2 * n + i] = lam * lbar[i]
-        ng = 6 * n + 2 + m * n
+        ng = 5 * n + 2 + m * n
         lbg, ubg = np.full(ng, -np.inf), np.full(ng, np.inf)
         lbg[:2 * n + 2] = ubg[:2 * n + 2] = 0.0
-        # The cap acts on the higher end, where the tension is largest: d(N + N^2/(2 EA)) = w dy along
-        # the cable, so T_end > T_anchor exactly when the end-effector is above the anchor. One row
-        # per cable (both would be degenerate where they coincide).
-        end_higher = d[:, 1] > 0
-        ubg[2 * n + 2:3 * n + 2][capped & ~end_higher] = 1.0
-        ubg[5 * n + 2:6 * n + 2][capped & end_higher] = 1.0
+        ubg[2 * n + 2:3 * n + 2][capped] = 1.0  # the higher end's tension (see end_higher)
         lbg[3 * n + 2:4 * n + 2][floored] = 1.0
         lbg[4 * n + 2:5 * n + 2][vertical & above & ~fold] = 0.0  # hanging: V - w L0 >= 0
         ubg[4 * n + 2:5 * n + 2][fold] = 0.0  # folded: V - w L0 <= 0 (and V >= 0 above)
         if m:
-            ubg[6 * n + 2:] = 0.0
+            ubg[5 * n + 2:] = 0.0
         return dict(l=l, Lr=Lr, Fr=Fr, lbar=lbar, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg,
                     tmax=tmax, tmin=tmin, auto_cap=auto, lambda_max=lambda_max, fixed=fixed,
                     vertical=vertical)

@@ -28,7 +28,8 @@ __all__ = ["InverseResult", "InverseSolver", "WarmStart", "build_nlp", "reachabi
 
 RESTART_LAMBDA0 = (1.0, 1.05, 1.2, 1.5, 2.0)
 RISK_VERTICAL = 0.02  # |dx|/l below which a cable counts as near its anchor's vertical (see _risky)
-RISK_TENSION = 100.0  # end tension below this multiple of its minimum: near a split of the family
+SEED_MARGIN = 1e-2  # a scanned member is polished unless its estimated objective is this much worse
+RISK_TENSION = 1.5  # an end tension on (or near) its minimum: the local solve may have stopped at a split of the family
 
 
 class InverseSolver:
@@ -97,7 +98,9 @@ class InverseSolver:
                 break
         # (2) the global scan where the local answer may not be the best one, or none was found
         if run.best is None or self._risky(target, run.best[0], fx):
-            for seed in self._seeds(target, fx, obj, lm):
+            for seed, estimate in self._seeds(target, fx, obj, lm):
+                if estimate > run.value * (1 + SEED_MARGIN):
+                    break  # this branch (and every later one) cannot beat the answer in hand
                 run.add(self.local.verified(target, obj, lm, fx, seed))
         # (3) other landscapes: the other objective's optimum, artificial tension caps
         if run.best is None:
@@ -224,7 +227,9 @@ class InverseSolver:
             if alt_ok:
                 attempt(alt.raw)
         if best is None or self._risky(target, best[1], fx):
-            for seed in self._seeds(target, fx, "max"):
+            for seed, estimate in self._seeds(target, fx, "max"):
+                if best is not None and estimate > best[0] * (1 + SEED_MARGIN):
+                    break
                 attempt(seed)
         for lam0 in RESTART_LAMBDA0:
             if best is not None:
