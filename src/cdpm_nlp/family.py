@@ -29,8 +29,8 @@ import numpy as np
 from .verify import end_offsets
 
 LAMBDA_CAP = 1e4  # aspect ratios beyond this are not scanned
-COARSE, FINE = 160, 700  # table points per cable: range finding, then the table itself
-BUDGET = 160_000  # grid points of one scan
+COARSE, FINE = 120, 600  # table points per cable: range finding, then the table itself
+BUDGET = 80_000  # grid points of one scan
 
 
 @dataclass(frozen=True)

@@ -28,7 +28,7 @@ __all__ = ["InverseResult", "InverseSolver", "WarmStart", "build_nlp", "reachabi
 
 RESTART_LAMBDA0 = (1.0, 1.05, 1.2, 1.5, 2.0)
 RISK_VERTICAL = 0.02  # |dx|/l below which a cable counts as near its anchor's vertical (see _risky)
-SEED_MARGIN = 1e-2  # a scanned member is polished unless its estimated objective is this much worse
+SEED_MARGIN = 5e-2  # a scanned member is polished unless its estimated objective is this much worse
 RISK_TENSION = 1.5  # an end tension on (or near) its minimum: the local solve may have stopped at a split of the family
 
 

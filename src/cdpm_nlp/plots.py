@@ -110,7 +110,7 @@ class _Page:
 
 
 def _note(ax, text: str) -> None:
-    ax.text(0.5, 0.5, text, transform=ax.transAxes, ha="center", va="center", fontsize=9, color="0.3",
+    ax.text(0.5, 0.3, text, transform=ax.transAxes, ha="center", va="center", fontsize=9, color="0.3",
             bbox=dict(boxstyle="round", fc="white", ec="0.7"), zorder=10)
 
 
