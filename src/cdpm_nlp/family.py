@@ -62,9 +62,10 @@ class Curve:
         return self.t[k] + th * (self.t[k + 1] - self.t[k])
 
 
-def _solve_given_h(H, X, Y, w, EA):
+def _solve_given_h(H, X, Y, w, EA, refine: bool = True):
     """(V, L0, ok) of cables with horizontal tension H > 0 spanning (X > 0, Y), elementwise over
-    arrays of equal size (H, X, Y [m], w [N/m], EA [N])."""
+    arrays of equal size (H, X, Y [m], w [N/m], EA [N]); without ``refine`` the better of the two
+    closed-form starts (for finding a table's range)."""
     l = np.hypot(X, Y)
     with np.errstate(all="ignore"):
         # start A: the inextensible closed form for the span less the elastic stretch (fixed point)
@@ -90,6 +91,8 @@ def _solve_given_h(H, X, Y, w, EA):
         r = np.where(pick_b, rb, ra)
         rx = np.where(pick_b, eB[:, 0], eA[:, 0]) - X
         ry = np.where(pick_b, eB[:, 1], eA[:, 1]) - Y
+        if not refine:
+            return V, L0, np.isfinite(r) & (L0 > 0)
         tol = 1e-11 * l
         # beyond the scanned aspect ratios a point is of no use: not refined
         act = np.nonzero((r > tol) & (w > 0) & np.isfinite(r) & ~(L0 > 2 * LAMBDA_CAP * l))[0]
@@ -159,11 +162,11 @@ def curves(d: np.ndarray, w: np.ndarray, EA: np.ndarray, force: float, tcap: np.
     out: list[Curve | None] = [None] * n
     nv = np.nonzero(~vertical)[0]
 
-    def table(u):  # u: (m, k) log H for the cables nv
+    def table(u, refine=True):  # u: (m, k) log H for the cables nv
         m = u.shape[0]
         rep = lambda x: np.broadcast_to(x[nv], (m, nv.size)).ravel()  # noqa: E731
         H = np.exp(u).ravel()
-        V, L0, ok = _solve_given_h(H, rep(np.abs(d[:, 0])), rep(d[:, 1]), rep(w), rep(EA))
+        V, L0, ok = _solve_given_h(H, rep(np.abs(d[:, 0])), rep(d[:, 1]), rep(w), rep(EA), refine)
         with np.errstate(all="ignore"):
             tm = np.maximum(np.hypot(H, V), np.hypot(H, rep(w) * L0 - V))
         ok &= (L0 <= LAMBDA_CAP * rep(l)) & (tm <= rep(tcap))
@@ -171,7 +174,7 @@ def curves(d: np.ndarray, w: np.ndarray, EA: np.ndarray, force: float, tcap: np.
 
     if nv.size:
         u = np.linspace(np.log(1e-16 * force), np.log(tcap[nv]), COARSE)
-        _, _, ok = table(u)
+        _, _, ok = table(u, refine=False)
         lo = np.empty(nv.size)
         hi = np.empty(nv.size)
         good = np.ones(nv.size, bool)
@@ -258,7 +261,8 @@ def scan(anchors, target, w, EA, weight, tmin, tmax, vertical, fixed=(), force=N
         n_other = max(int((BUDGET / n_last) ** (1 / (P - 1))), 3) if P > 1 else 1
         sizes = [n_other] * (P - 1) + [n_last]
     else:
-        sizes = [max(int(BUDGET ** (1 / P)), 3)] * P if P else []
+        # every grid point is a member here (no bracketing): a coarser grid does
+        sizes = [max(int((BUDGET / 3) ** (1 / P)), 3)] * P if P else []
     axes = []
     for i, m in zip(params, sizes):
         t = curves[i].t

@@ -98,10 +98,12 @@ class InverseSolver:
                 break
         # (2) the global scan where the local answer may not be the best one, or none was found
         if run.best is None or self._risky(target, run.best[0], fx):
+            known = self._branch(run.best[0].raw) if run.best is not None else None
             for seed, estimate in self._seeds(target, fx, obj, lm):
                 if estimate > run.value * (1 + SEED_MARGIN):
                     break  # this branch (and every later one) cannot beat the answer in hand
-                run.add(self.local.verified(target, obj, lm, fx, seed))
+                if self._branch(seed) != known:  # the answer's own branch is where it came from
+                    run.add(self.local.verified(target, obj, lm, fx, seed))
         # (3) other landscapes: the other objective's optimum, artificial tension caps
         if run.best is None:
             other = "sum" if obj == "max" else "max"
@@ -161,6 +163,10 @@ class InverseSolver:
                            prob["tmax"], prob["vertical"], fixed_len, prob["Fr"])
         self._last_scan = (key, (cand, prob["l"]))
         return self._last_scan[1]
+
+    def _branch(self, raw) -> tuple:
+        """The branch of the family a solution lies on: the signs of the cables' vertical end forces."""
+        return tuple(np.sign(raw[1] - self.robot.weight_per_length * raw[2]))
 
     def _seeds(self, target, fx, score: str, lambda_max: float = math.inf):
         cand, l = self._scan(target, fx)
@@ -227,10 +233,12 @@ class InverseSolver:
             if alt_ok:
                 attempt(alt.raw)
         if best is None or self._risky(target, best[1], fx):
+            known = self._branch(best[1].raw) if best is not None else None
             for seed, estimate in self._seeds(target, fx, "max"):
                 if best is not None and estimate > best[0] * (1 + SEED_MARGIN):
                     break
-                attempt(seed)
+                if self._branch(seed) != known:
+                    attempt(seed)
         for lam0 in RESTART_LAMBDA0:
             if best is not None:
                 break

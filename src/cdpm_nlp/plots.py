@@ -319,14 +319,16 @@ def _range(z) -> tuple[float, float] | None:
     return lo, hi
 
 
-def _decorate(ax, robot: Robot, res, view, fontsize=8) -> None:
-    """Limits, anchors (numbered) and the boundary Lambda* = Lambda_max."""
+def _decorate(page, ax, box, robot: Robot, res, view, fontsize=8) -> None:
+    """Limits, anchors (numbered, as figure text: cheaper than annotations) and the boundary
+    Lambda* = Lambda_max."""
     ax.set_xlim(*view[0])
     ax.set_ylim(*view[1])
     a = robot.anchors
     ax.plot(a[:, 0], a[:, 1], "s", color="k", ms=6, zorder=5)
+    X, Y = _xmap(box, view[0])(a[:, 0]), _ymap(box, view[1])(a[:, 1])
     for i in range(robot.n):
-        ax.annotate(f"{i + 1}", a[i], textcoords="offset points", xytext=(4, 4), fontsize=fontsize)
+        page.text(X[i] + 4 / 72, Y[i] + 3 / 72, f"{i + 1}", ha="left", va="bottom", fontsize=fontsize)
     seg = [s for s in (getattr(res, "boundary_segments", None) or []) if np.all(np.isfinite(np.asarray(s, float)))]
     if seg:
         ax.add_collection(_mpl()["LineCollection"](seg, colors="tab:orange", linewidths=1.8, zorder=4))
@@ -466,7 +468,7 @@ def reachability_map(robot: Robot, res, path: Path) -> Path:
     has_boundary = bool(getattr(res, "boundary_segments", None))
     n_entries = len(groups) + 1 + has_boundary
     page, ax, box, view, _, (xs, ys, dx, dy, _) = _map_page(robot, res, None, math.ceil(n_entries / 2), 2)
-    _decorate(ax, robot, res, view)
+    _decorate(page, ax, box, robot, res, view)
     if st.ndim == 2 and st.size and st.shape == (ys.size, xs.size):
         X, Y = np.meshgrid(xs, ys)
         # marker size follows the grid spacing: about half a cell, in points
@@ -500,7 +502,7 @@ def required_lambda_map(robot: Robot, res, path: Path) -> Path:
     # a power norm spreads the colours over the many targets with Lambda* close to its minimum
     norm = _norm(*rng, power=0.35) if rng is not None else None
     page, ax, box, view, cbox, (xs, ys, dx, dy, extent) = _map_page(robot, res, norm, 1, 1)
-    _decorate(ax, robot, res, view)
+    _decorate(page, ax, box, robot, res, view)
     if norm is not None:
         _image(ax, lam, extent, "viridis", norm)
         _colorbar(page, cbox, "viridis", norm, "required sag Λ* = min over solutions of maxᵢ L₀,ᵢ / lᵢ [-]",
@@ -542,7 +544,7 @@ def cable_maps(robot: Robot, res, quantity: str, label: str, path: Path, title: 
         r, c = divmod(i, cols)
         box = (0.1 + c * cell_w + left, (rows - 1 - r) * cell_h + bottom, bw, bh)
         ax = page.axes(box)
-        _decorate(ax, robot, res, view)
+        _decorate(page, ax, box, robot, res, view)
         if norms[i] is not None:
             _image(ax, data[:, :, i], extent, "plasma", norms[i])
             _colorbar(page, (box[0] + bw + cb_gap, box[1], cb_w, bh), "plasma", norms[i], _plain(label), tfs, fs)
