@@ -144,6 +144,9 @@ def cmd_ik(args) -> int:
                   f"equilibrium error {res.verification.equilibrium_error:.2e} (of the weight)")
             for a in res.active:
                 print(f"  active bound: {a}")
+            note = res.cap_note()
+            if note:
+                print(f"  note: {note}")
         elif res.status is IKStatus.UNREACHABLE:
             req = (f"no Lambda_max reaches it ({res.reason})" if res.required_lambda is None
                    else f"the smallest Lambda_max that reaches it is {res.required_lambda:.6g}")

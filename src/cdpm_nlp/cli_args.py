@@ -140,8 +140,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="target position of the end-effector [m]")
     k.add_argument("--lambda-max", type=positive, default=None,
                    help="sag bound on every L0_i/l_i; 'inf' for none (default: the scenario's, else 1.1)")
-    k.add_argument("--objective", choices=("sum", "max"), default=None,
-                   help="minimise the sum of the Lambda_i or the largest (default: the scenario's, else sum)")
+    k.add_argument("--objective", choices=("sum", "max", "tension"), default=None,
+                   help="minimise the sum of the Lambda_i, the largest, or sum (T_i/Mg)^2 with T_i the "
+                        "largest tension along cable i (default: the scenario's, else sum)")
     k.add_argument("--fix", nargs="+", action="extend", type=fix, default=None, metavar="I=LAMBDA",
                    help="prescribe cable I's aspect ratio (I from 1); repeatable, at most n-2 cables; "
                         "replaces the scenario's inverse.fixed")
@@ -162,7 +163,7 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--jobs", type=positive_int, default=None, help="local worker processes (default: all cores)")
     w.add_argument("--lambda-max", type=positive, default=None,
                    help="sag bound (default: the scenario's inverse.lambda_max, else 1.1)")
-    w.add_argument("--objective", choices=("sum", "max"), default=None,
+    w.add_argument("--objective", choices=("sum", "max", "tension"), default=None,
                    help="objective for the cable data at Lambda_max (default: the scenario's, else sum)")
     w.add_argument("--grid", nargs=6, default=None, metavar=("X0", "X1", "NX", "Y0", "Y1", "NY"),
                    help="grid x from X0 to X1 in NX points, y likewise [m] (default: the scenario's workspace "

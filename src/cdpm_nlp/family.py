@@ -321,14 +321,18 @@ def scan(anchors, target, w, EA, weight, tmin, tmax, vertical, fixed=(), force=N
 
 
 def pick(c: Candidates, chords: np.ndarray, w: np.ndarray, score: str, lambda_max: float = np.inf,
-         count: int = 3) -> list[tuple[tuple[np.ndarray, np.ndarray, np.ndarray], float]]:
+         count: int = 3, end_higher: np.ndarray | None = None, weight: float = 1.0) -> list[tuple[tuple[np.ndarray, np.ndarray, np.ndarray], float]]:
     """Up to ``count`` starts from the candidates, each with its (approximate) score: the best by
-    ``score`` ('sum' or 'max' of the aspect ratios, among those within lambda_max) of each branch
+    ``score`` ('sum', 'max' or 'tension' of the aspect ratios, among those within lambda_max) of each branch
     (signs of the cables' vertical end forces), best first."""
     if c is None or c.size == 0:
         return []
     lam = c.L0 / chords
-    val = lam.sum(axis=1) if score == "sum" else lam.max(axis=1)
+    if score == "tension":  # sum (T_i / M g)^2, T_i at the higher end (``end_higher``)
+        eh = np.zeros(chords.size, bool) if end_higher is None else end_higher
+        val = (np.hypot(c.H, np.where(eh, w * c.L0 - c.V, c.V)) ** 2).sum(axis=1) / weight**2
+    else:
+        val = lam.sum(axis=1) if score == "sum" else lam.max(axis=1)
     ok = lam.max(axis=1) <= lambda_max * (1 + 1e-3)
     if not ok.any():
         return []

@@ -171,7 +171,7 @@ class LocalSolver:
         lbx, ubx, lbg = prob["lbx"], prob["ubx"], prob["lbg"]
         if np.any(x0 <= lbx) or np.any(x0 >= ubx):
             return None
-        if objective == "sum":
+        if objective != "max":  # 'sum', 'tension': the usual optimum has no inequality active
             return self._newton_from(objective, prob, x0, np.zeros(lbg.size, bool))
         n = self.robot.n
         lbar = prob["lbar"]

@@ -3,7 +3,8 @@ data per target (parameters, bounds) for one robot.
 
 Unknowns per cable: H_i, V_i [N] and the unstretched length L0_i [m] (the paper's eta_i).
 
-    minimise   sum_i Lambda_i         ('sum')   or   max_i Lambda_i ('max', epigraph variable t)
+    minimise   sum_i Lambda_i ('sum'),  max_i Lambda_i ('max', epigraph variable t),
+               or sum_i (T_i / M g)^2 ('tension', T_i the largest tension along cable i)
     subject to anchor_i + end_point_i(H_i, V_i, L0_i) = target      (2n: Eq. 5 plus targeting, Eq. 6)
                sum H_i = 0,  sum (V_i - w_i L0_i) = M g             (2: Eq. 4)
                Lambda_i = L0_i / l_i <= Lambda_max                   (sag bound)
@@ -114,6 +115,10 @@ def _build_nlp(n: int, objective: str, _thread: int) -> _Nlp:
     g = [eq, ca.vertcat(*ta2), ca.vertcat(*te2), v - om * ell]
     if objective == "sum":
         f = ca.sum1(lam)
+    elif objective == "tension":
+        # sum (T_i / (M g))^2 with T_i the tension at the higher end (the largest along the cable);
+        # in the scaled variables M g is W. The sag-aware minimum-2-norm tension distribution.
+        f = ca.sum1(ca.vertcat(*[h[i] ** 2 + (v[i] - eh[i] * om[i] * ell[i]) ** 2 for i in range(n)])) / W**2
     else:
         t = ca.SX.sym("t")
         xs.append(t)
@@ -202,7 +207,7 @@ class ProblemData:
             ubg[5 * n + 2:] = 0.0
         return dict(l=l, Lr=Lr, Fr=Fr, lbar=lbar, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg,
                     tmax=tmax, tmin=tmin, auto_cap=auto, lambda_max=lambda_max, fixed=fixed,
-                    vertical=vertical)
+                    vertical=vertical, target=target)
 
     def x0(self, prob: dict, objective: str, H, V, L0) -> np.ndarray:
         x = np.concatenate([H / prob["Fr"], V / prob["Fr"], L0 / prob["Lr"]])

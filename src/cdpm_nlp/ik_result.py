@@ -98,6 +98,14 @@ class InverseResult:
     def reached(self) -> bool:
         return self.status is IKStatus.REACHED
 
+    def cap_note(self) -> str:
+        """One line when a 'sum' or 'max' answer sits at the default tension cap (max_strain * EA):
+        those objectives pull cables taut, and the cap, not the task, then sets the tensions."""
+        if self.objective == "tension" or not any("default cap" in a or "max_strain" in a for a in self.active):
+            return ""
+        return (f"objective '{self.objective}' put cables at the default tension cap max_strain*EA; "
+                "objective 'tension' gives the least tensions that reach the target (--objective tension)")
+
     @property
     def aspect_ratios(self) -> np.ndarray:
         return np.array([c.aspect_ratio for c in self.cables])
@@ -129,6 +137,21 @@ class InverseResult:
         }
 
 
+def objective_value(objective: str, raw, prob: dict, robot: Robot) -> float:
+    """The objective of a solution (H, V, L0): sum or max of Lambda_i, or sum (T_i / M g)^2."""
+    H, V, L0 = raw
+    if objective == "tension":
+        return float(np.sum(largest_tension(robot, prob["target"], H, V, L0) ** 2) / robot.weight**2)
+    lam = L0 / prob["l"]
+    return float(np.sum(lam) if objective == "sum" else np.max(lam))
+
+
+def largest_tension(robot: Robot, target, H, V, L0) -> np.ndarray:
+    """The largest tension along each cable [N]: at its higher end (d(N + N^2/2EA) = w dy)."""
+    end_higher = np.asarray(target, dtype=float)[1] > robot.anchors[:, 1]
+    return np.hypot(H, np.where(end_higher, robot.weight_per_length * L0 - V, V))
+
+
 class Run:
     """The bookkeeping of one solve: iterations, the best verified answer so far, the last status."""
 
@@ -147,8 +170,7 @@ class Run:
         if not ok:
             self.status = sol.status
             return False
-        lam = sol.raw[2] / sol.prob["l"]
-        value = float(np.sum(lam) if self.base["objective"] == "sum" else np.max(lam))
+        value = objective_value(self.base["objective"], sol.raw, sol.prob, self.base["robot"])
         if self.best is None or value < self.value * (1 - 1e-12):
             self.best, self.value = (sol, ver, active, start), value
         return True

@@ -106,7 +106,7 @@ class InverseSolver:
                     run.add(self.local.verified(target, obj, lm, fx, seed))
         # (3) other landscapes: the other objective's optimum, artificial tension caps
         if run.best is None:
-            other = "sum" if obj == "max" else "max"
+            other = "max" if obj == "sum" else "sum"
             alt = self.local.verified(target, other, lm, fx, self.warm_start(target))
             run.iters += alt[0].iterations
             if alt[3]:
@@ -170,7 +170,9 @@ class InverseSolver:
 
     def _seeds(self, target, fx, score: str, lambda_max: float = math.inf):
         cand, l = self._scan(target, fx)
-        return family.pick(cand, l, self.robot.weight_per_length, score, lambda_max)
+        r = self.robot
+        return family.pick(cand, l, r.weight_per_length, score, lambda_max,
+                           end_higher=np.asarray(target, dtype=float)[1] > r.anchors[:, 1], weight=r.weight)
 
     def _bounded(self, target, obj, lm, fx, factors=(10.0, 1e3)):
         """Solve inside artificial tension caps (factor x the weight carried); when the capped

@@ -18,7 +18,9 @@ value) and then draws what exists with a note instead of failing.
 """
 from __future__ import annotations
 
+import gc
 import math
+from functools import wraps
 from pathlib import Path
 
 import numpy as np
@@ -47,6 +49,23 @@ def _mpl() -> dict:
         _MPL.update(Figure=Figure, Canvas=FigureCanvasAgg, LineCollection=LineCollection, Line2D=Line2D,
                     Normalize=Normalize, PowerNorm=PowerNorm, MaxNLocator=MaxNLocator)
     return _MPL
+
+
+def _gc_paused(fn):
+    """Run ``fn`` with the cyclic garbage collector paused: a figure allocates thousands of small
+    objects, and in a process holding a solver and a sweep's results the collections this
+    triggers cost 5-10% of the figure's time. Collection resumes afterwards as usual."""
+    @wraps(fn)
+    def run(*args, **kwargs):
+        if not gc.isenabled():
+            return fn(*args, **kwargs)
+        gc.disable()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            gc.enable()
+
+    return run
 
 
 def preload() -> None:
@@ -354,6 +373,7 @@ BOUNDARY_KW = dict(color="tab:orange", lw=1.8)
 
 
 # ---------------------------------------------------------------------------------------------- figures
+@_gc_paused
 def configuration_figure(robot: Robot, cases: list[dict], path: Path, title: str) -> Path:
     """Paper Figs. 2/4: per case, DK (blue) and IK (red) cable shapes, chords dashed grey.
 
@@ -449,6 +469,7 @@ def _frame(page, box, view, tick_fs, fs, per_in, xlabel=True, ylabel=True) -> No
     _axis_labels(page, box, tick_fs, fs, ytw, xlabel=xlabel, ylabel=ylabel)
 
 
+@_gc_paused
 def reachability_map(robot: Robot, res, path: Path) -> Path:
     """Paper Fig. 6 analogue: reached (black), needs a larger sag bound (red), no Lambda reaches
     it (grey), failed (magenta); the boundary Lambda* = Lambda_max refined along grid lines."""
@@ -494,6 +515,7 @@ def reachability_map(robot: Robot, res, path: Path) -> Path:
     return page.save(path)
 
 
+@_gc_paused
 def required_lambda_map(robot: Robot, res, path: Path) -> Path:
     """Heat map of the required sag Lambda* (power-law colour scale), with the boundary."""
     lam = np.asarray(res.required_lambda, dtype=float)
@@ -519,6 +541,7 @@ def required_lambda_map(robot: Robot, res, path: Path) -> Path:
     return page.save(path)
 
 
+@_gc_paused
 def cable_maps(robot: Robot, res, quantity: str, label: str, path: Path, title: str) -> Path:
     """One panel per cable: a per-cable quantity over the reached targets (Figs. 3/5 analogues)."""
     n = robot.n

@@ -214,6 +214,10 @@ def run_scenario(sc: Scenario, out: Path, *, jobs: int | None = None, workspace:
                 md.append(f"| ({lab}) | {name} | " + " | ".join(vals) + " |")
         pending.append(lambda: write_text(out / "cables.csv", "\n".join(ccsv) + "\n"))
         md.append("")
+    notes = [f"- ({lab}) target ({t[0]:g}, {t[1]:g}): {r.cap_note()}" for lab, t, _, r, _, _ in rows
+             if r.reached and r.cap_note()]
+    if notes:
+        md += ["## Tension caps\n"] + notes + [""]
     if cases:  # a figure of no configurations has no axes to draw (a scenario without targets)
         from .plots import configuration_figure
 

@@ -9,7 +9,7 @@ import numpy as np
 
 from .errors import ScenarioError
 
-OBJECTIVES = ("sum", "max")
+OBJECTIVES = ("sum", "max", "tension")
 
 
 def _typename(v) -> str:
@@ -206,7 +206,8 @@ class InverseSettings:
     """Settings of the sag-bounded inverse problem.
 
     lambda_max: sag bound on every aspect ratio L0_i / l_i [-].  lambda0: aspect ratio of the DK warm
-    start [-].  objective: 'sum' (minimise sum of Lambda_i) or 'max' (minimise the largest).
+    start [-].  objective: 'sum' (minimise sum of Lambda_i), 'max' (minimise the largest) or
+    'tension' (minimise sum (T_i / (M g))^2, T_i the largest tension along cable i).
     max_strain: default tension cap as a strain, max_tension = max_strain * EA [-], applied to cables
     without their own max_tension where the target lies inside the anchors' convex hull (there the
     internal forces, and so the stretch, are otherwise unbounded).

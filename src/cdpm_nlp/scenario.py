@@ -9,7 +9,7 @@ from typing import Any
 import yaml
 
 from .errors import ScenarioError
-from .robot import (Cable, InverseSettings, Robot, Scenario, WorkspaceGrid, _typename, cable_field, check_number,
+from .robot import (OBJECTIVES, Cable, InverseSettings, Robot, Scenario, WorkspaceGrid, _typename, cable_field, check_number,
                     point_reason)
 
 MAX_BYTES = 1 << 20
@@ -205,8 +205,8 @@ def _inverse(value: Any, n: int) -> InverseSettings:
     if "min_tension_ratio" in v:
         kw["min_tension_ratio"] = check_number(v["min_tension_ratio"], "inverse.min_tension_ratio", nonneg=True)
     if "objective" in v:
-        if v["objective"] not in ("sum", "max"):
-            raise ScenarioError("inverse.objective", f"must be 'sum' or 'max', got {v['objective']!r}")
+        if v["objective"] not in OBJECTIVES:
+            raise ScenarioError("inverse.objective", f"must be one of {', '.join(OBJECTIVES)}, got {v['objective']!r}")
         kw["objective"] = v["objective"]
     if "global_search" in v:
         if v["global_search"] not in ("auto", "always", "never"):
