@@ -215,7 +215,8 @@ def cmd_workspace(args) -> int:
     return EXIT_OK if result.counts.get("failed", 0) == 0 else EXIT_FAILED
 
 
-RUN_FILES = ("report.md", "run.json", "positions.csv", "cables.csv", "configurations.png", "timings.json")
+RUN_FILES = ("report.md", "run.json", "positions.csv", "cables.csv", "configurations.png", "timings.json",
+             "sag_cost.csv")
 
 
 def cmd_run(args) -> int:

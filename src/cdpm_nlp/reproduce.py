@@ -16,6 +16,7 @@ import numpy as np
 
 from .direct import DirectSolver, lengths_from_trial
 from .inverse import InverseSolver
+from .sagcost import SagCostSolver
 from .io import write_json, write_text
 from .robot import Robot, Scenario
 from .scenario import check_reference
@@ -118,10 +119,11 @@ def run_scenario(sc: Scenario, out: Path, *, jobs: int | None = None, workspace:
     ref = _reference(sc)
     dk = DirectSolver(robot)
     ik = InverseSolver(robot, sc.inverse)
+    sag = SagCostSolver(robot, sc.inverse)
     lam0, lmax = sc.inverse.lambda0, sc.inverse.lambda_max
     k_targets = len(sc.targets)
     labels = [str(v) for v in ref["cases"]] if ref and "cases" in ref else [str(k + 1) for k in range(k_targets)]
-    rows, cases, records, times = [], [], [], []
+    rows, cases, records, times, costs = [], [], [], [], []
     if k_targets:
         say(f"solving {k_targets} target{'s' if k_targets != 1 else ''} (DK, IK sum and max"
             + (", IK with the paper's member)..." if ref else ")..."))
@@ -129,6 +131,7 @@ def run_scenario(sc: Scenario, out: Path, *, jobs: int | None = None, workspace:
         d = dk.solve(lengths_from_trial(robot, t, lam0), trial=t)
         r_sum = ik.solve(t, objective="sum")
         r_max = ik.solve(t, objective="max", required=False)
+        sag_cost = sag.at(t)[0]
         fixed_res = None
         fixed = ()
         if ref:
@@ -143,11 +146,13 @@ def run_scenario(sc: Scenario, out: Path, *, jobs: int | None = None, workspace:
                       "ik": ik_draw.raw if ik_draw.reached else None, "note": note})
         rec = {"case": labels[k], "target": list(t), "dk": d.to_dict(), "ik_sum": _reproducible(r_sum.to_dict()),
                "ik_max": _reproducible(r_max.to_dict()),
-               "ik_fixed": _reproducible(fixed_res.to_dict()) if fixed_res else None}
+               "ik_fixed": _reproducible(fixed_res.to_dict()) if fixed_res else None,
+               "sag_cost": sag_cost.to_dict()}
         records.append(rec)
         times.append({"case": labels[k], "ik_sum_s": r_sum.solve_time, "ik_max_s": r_max.solve_time,
                       "ik_fixed_s": fixed_res.solve_time if fixed_res else None})
         rows.append((labels[k], t, d, r_sum, r_max, fixed_res))
+        costs.append(sag_cost)
         if not d.solved or r_sum.status.value == "failed":
             summary.ok = False
         star = lambda_star(r_max)
@@ -214,6 +219,15 @@ def run_scenario(sc: Scenario, out: Path, *, jobs: int | None = None, workspace:
                 md.append(f"| ({lab}) | {name} | " + " | ".join(vals) + " |")
         pending.append(lambda: write_text(out / "cables.csv", "\n".join(ccsv) + "\n"))
         md.append("")
+    if costs:
+        md += _sag_cost_markdown(labels, costs, n)
+        scsv = ["case,x_T_m,y_T_m," + ",".join(f"L0_straight_{i + 1}_m" for i in range(n)) + ",x_m,y_m,sag_error_m"]
+        for lab, c in zip(labels, costs):
+            L = [""] * n if c.lengths is None else [f"{v:.10g}" for v in c.lengths]
+            pos = ["", ""] if c.position is None else [f"{v:.10g}" for v in c.position]
+            scsv.append(",".join([lab, f"{c.target[0]:g}", f"{c.target[1]:g}", *L, *pos,
+                                  "" if not math.isfinite(c.error) else f"{c.error:.6e}"]))
+        pending.append(lambda: write_text(out / "sag_cost.csv", "\n".join(scsv) + "\n"))
     notes = [f"- ({lab}) target ({t[0]:g}, {t[1]:g}): {r.cap_note()}" for lab, t, _, r, _, _ in rows
              if r.reached and r.cap_note()]
     if notes:
@@ -254,3 +268,21 @@ def run_scenario(sc: Scenario, out: Path, *, jobs: int | None = None, workspace:
         written = write()
         files.extend(written if isinstance(written, list) else [written])
     return summary
+
+
+def _sag_cost_markdown(labels, costs, n: int) -> list[str]:
+    """The report's section on what ignoring sag costs, one row per target."""
+    md = ["## What ignoring sag costs\n",
+          "The lengths a straight-cable model commands (weightless elastic cables, minimum-2-norm tensions: "
+          "this tool's IK on the robot with massless cables, objective `tension`), given to the real robot's "
+          "winches: where its DK puts the end-effector, and how far that is from the target.\n",
+          "| case | target [m] | " + " | ".join(f"L0_{i + 1} straight [m]" for i in range(n))
+          + " | where it goes [m] | error [m] |",
+          "|---|---|" + "---|" * n + "---|---|"]
+    for lab, c in zip(labels, costs):
+        L = ["—"] * n if c.lengths is None else [f"{v:.5f}" for v in c.lengths]
+        pos = "—" if c.position is None else f"({c.position[0]:.5f}, {c.position[1]:.5f})"
+        err = f"{c.error:.3e}" if math.isfinite(c.error) else f"— ({c.reason})"
+        md.append(f"| ({lab}) | ({c.target[0]:g}, {c.target[1]:g}) | " + " | ".join(L) + f" | {pos} | {err} |")
+    md.append("")
+    return md
