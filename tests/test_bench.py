@@ -12,7 +12,7 @@ def test_benchmark_quick_mode_writes_report(tmp_path):
                        capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stderr[-2000:]
     d = json.loads(out.read_text())
-    for key in ("machine", "ik", "trajectory", "dk", "sweep", "baseline", "lower_bound", "targets"):
+    for key in ("machine", "ik", "trajectory", "dk", "sweep", "end_to_end", "baseline", "lower_bound", "targets"):
         assert key in d
     for study in ("csa", "csb"):
         for obj in ("sum", "max"):
@@ -22,4 +22,12 @@ def test_benchmark_quick_mode_writes_report(tmp_path):
             assert d["trajectory"][study][obj]["failed"] == 0
         for key in ("random_search_defaults", "random_search", "random_search_equal_time", "least_squares"):
             assert d["baseline"][study][key]["median_s"] > 0
-    assert "Goals" in p.stdout
+    # the workspace command end to end, beside its sweep, and its figures alone
+    (sweep_key,) = d["sweep"]
+    e2e = d["end_to_end"][sweep_key]
+    assert e2e["command"]["runs"] == len(e2e["command"]["wall_s"]) >= 1
+    assert 0 < e2e["command"]["best_s"] <= e2e["command"]["median_s"]
+    assert all(v is None or 0 < v < w for v, w in zip(e2e["command"]["sweep_wall_s"], e2e["command"]["wall_s"]))
+    f = e2e["figures"]
+    assert f["total_median_s"] > 0 and set(f["per_figure_median_s"]) == set(f["png_bytes"])
+    assert "Goals" in p.stdout and "end to end" in p.stdout

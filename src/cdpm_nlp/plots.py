@@ -313,7 +313,8 @@ def _grid_setup(robot: Robot, res):
     if fx.size and fy.size:
         x0, x1, y0, y1 = _bounds([(a[:, 0], a[:, 1]), ((fx.min(), fx.max()), (fy.min(), fy.max()))])
         dx, dy = _cells(fx, fy, max(x1 - x0, y1 - y0))
-        extent = (float(fx.min()) - dx / 2, float(fx.max()) + dx / 2, float(fy.min()) - dy / 2, float(fy.max()) + dy / 2)
+        extent = (float(fx.min()) - dx / 2, float(fx.max()) + dx / 2,
+                  float(fy.min()) - dy / 2, float(fy.max()) + dy / 2)
         bounds = _bounds([(a[:, 0], a[:, 1]), (extent[:2], extent[2:])])
     else:
         bounds = _bounds([(a[:, 0], a[:, 1])])
@@ -519,25 +520,40 @@ def reachability_map(robot: Robot, res, path: Path) -> Path:
 def required_lambda_map(robot: Robot, res, path: Path) -> Path:
     """Heat map of the required sag Lambda* (power-law colour scale), with the boundary."""
     lam = np.asarray(res.required_lambda, dtype=float)
+    return _scalar_map(robot, res, lam, path, "required sag Λ* = min over solutions of maxᵢ L₀,ᵢ / lᵢ [-]",
+                       f"{_plain(res.scenario)}: required aspect ratio Λ* (blank: no Λ reaches the target)",
+                       "no target has a finite Λ*", power=0.35, mark=res.settings.lambda_max)
+
+
+@_gc_paused
+def sag_error_map(robot: Robot, res, path: Path) -> Path:
+    """Heat map of the position error of straight-cable lengths (what ignoring sag costs) [m]."""
+    err = np.asarray(res.sag_error, dtype=float)
+    return _scalar_map(robot, res, err, path, "position error of straight-cable lengths [m]",
+                       f"{_plain(res.scenario)}: where straight-cable lengths miss the target "
+                       f"(blank: no straight-cable answer)", "no target has a straight-cable answer", power=0.5)
+
+
+def _scalar_map(robot: Robot, res, z, path: Path, label: str, title: str, empty: str, power: float,
+                mark: float | None = None) -> Path:
+    """One scalar field over the grid (power-law colour scale), with anchors and boundary."""
     xs, ys = np.asarray(res.grid.xs).ravel(), np.asarray(res.grid.ys).ravel()
-    rng = _range(lam) if _grid_shaped(lam, ys, xs) else None
-    # a power norm spreads the colours over the many targets with Lambda* close to its minimum
-    norm = _norm(*rng, power=0.35) if rng is not None else None
+    rng = _range(z) if _grid_shaped(z, ys, xs) else None
+    # a power norm spreads the colours over the many targets close to the field's minimum
+    norm = _norm(*rng, power=power) if rng is not None else None
     page, ax, box, view, cbox, (xs, ys, dx, dy, extent) = _map_page(robot, res, norm, 1, 1)
     _decorate(page, ax, box, robot, res, view)
     if norm is not None:
-        _image(ax, lam, extent, "viridis", norm)
-        _colorbar(page, cbox, "viridis", norm, "required sag Λ* = min over solutions of maxᵢ L₀,ᵢ / lᵢ [-]",
-                  TICK_FS, LABEL_FS, mark=res.settings.lambda_max)
+        _image(ax, z, extent, "viridis", norm)
+        _colorbar(page, cbox, "viridis", norm, label, TICK_FS, LABEL_FS, mark=mark)
     else:
-        _note(ax, "no target has a finite Λ*")
+        _note(ax, empty)
     _frame(page, box, view, TICK_FS, LABEL_FS, MAP_TICKS_PER_IN)
     entries = [("anchors", ANCHOR_KW)]
     if getattr(res, "boundary_segments", None):
         entries.append(("boundary Λ* = Λₘₐₓ", BOUNDARY_KW))
     _legend(page, entries)
-    page.text(page.w / 2, page.h - 0.12, f"{_plain(res.scenario)}: required aspect ratio Λ* "
-              f"(blank: no Λ reaches the target)", ha="center", va="top", fontsize=10)
+    page.text(page.w / 2, page.h - 0.12, title, ha="center", va="top", fontsize=10)
     return page.save(path)
 
 

@@ -25,6 +25,7 @@ FIGURES = {
     "tension_end": "workspace_tension_end.png",
     "tension_anchor": "workspace_tension_anchor.png",
     "length": "workspace_length.png",
+    "sag_error": "workspace_sag_error.png",
 }
 
 
@@ -38,6 +39,8 @@ def workspace_csv(res: WorkspaceResult) -> str:
     cols = ["x", "y", "status", "required_lambda"]
     for i in range(1, n + 1):
         cols += [f"lambda_{i}", f"tension_end_{i}", f"tension_anchor_{i}", f"L0_{i}", f"length_{i}"]
+    if res.sag_error is not None:
+        cols.append("sag_error_m")  # where straight-cable lengths put the end-effector, from the target
     lines = [",".join(cols)]
     xs, ys = res.grid.xs, res.grid.ys
     for iy, y in enumerate(ys):
@@ -46,6 +49,8 @@ def workspace_csv(res: WorkspaceResult) -> str:
             for i in range(n):
                 row += [_num(res.lam[iy, ix, i]), _num(res.tension_end[iy, ix, i]),
                         _num(res.tension_anchor[iy, ix, i]), _num(res.L0[iy, ix, i]), _num(res.length[iy, ix, i])]
+            if res.sag_error is not None:
+                row.append(_num(res.sag_error[iy, ix]))
             lines.append(",".join(row))
     return "\n".join(lines) + "\n"
 
@@ -119,13 +124,15 @@ def write_workspace_files(sc: Scenario, res: WorkspaceResult, out: Path) -> list
     r = sc.robot
     files.append(plots.reachability_map(r, res, out / FIGURES["reachability"]))
     files.append(plots.required_lambda_map(r, res, out / FIGURES["required_lambda"]))
+    if res.sag_error is not None:
+        files.append(plots.sag_error_map(r, res, out / FIGURES["sag_error"]))
     lm = res.settings.lambda_max
     obj = res.settings.objective
     files.append(plots.cable_maps(r, res, "tension_end", "tension at the end-effector N_i [N]",
                                   out / FIGURES["tension_end"], f"{sc.name}: axial force N_i at the end-effector "
                                   f"(objective {obj}, Λ_max = {lm:g}; paper Figs. 3/5)"))
     files.append(plots.cable_maps(r, res, "tension_anchor", "tension at the anchor [N]",
-                                  out / FIGURES["tension_anchor"], f"{sc.name}: tension at the anchor (largest along a heavy cable)"))
+                                  out / FIGURES["tension_anchor"], f"{sc.name}: tension at the anchor (the largest along a suspended heavy cable)"))
     files.append(plots.cable_maps(r, res, "length", "stretched length L_i [m]", out / FIGURES["length"],
                                   f"{sc.name}: stretched cable lengths L_i (paper Figs. 3/5)"))
     return files
@@ -156,10 +163,16 @@ def workspace_markdown(sc: Scenario, res: WorkspaceResult, heading_level: int = 
                      f"{np.nanmax(res.required_lambda[reached]):.5f} |")
         lines.append(f"| largest end-effector tension N_i | {np.nanmax(res.tension_end[reached]):.4g} N |")
         lines.append(f"| largest anchor tension | {np.nanmax(res.tension_anchor[reached]):.4g} N |")
+    if res.sag_error is not None and np.isfinite(res.sag_error).any():
+        e = res.sag_error[reached & np.isfinite(res.sag_error)] if reached.any() else res.sag_error
+        if e.size and np.isfinite(e).any():
+            lines.append(f"| position error of straight-cable lengths, reachable targets (median / largest) | "
+                         f"{np.nanmedian(e):.3g} / {np.nanmax(e):.3g} m |")
     lines.append("")
     lines += [f"![reachability]({FIGURES['reachability']})\n", f"![required lambda]({FIGURES['required_lambda']})\n",
               f"![tension at the end-effector]({FIGURES['tension_end']})\n",
               f"![tension at the anchor]({FIGURES['tension_anchor']})\n", f"![stretched lengths]({FIGURES['length']})\n",
+              *([f"![what ignoring sag costs]({FIGURES['sag_error']})\n"] if res.sag_error is not None else []),
               "Data: `workspace.csv` (one row per target), `workspace_boundary.csv`, `workspace.json` (settings, "
               f"versions, counts). Run times are printed, and kept in `{TIMINGS}` (not committed).\n"]
     return "\n".join(lines)

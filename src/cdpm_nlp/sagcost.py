@@ -50,8 +50,10 @@ class SagCostSolver:
     def __init__(self, robot: Robot, settings: InverseSettings | None = None) -> None:
         s = settings or InverseSettings()
         self.robot = robot
+        # Straight cables pull along their chords, f_i = T_i u_i with T_i >= T_min: the tension
+        # objective is then a convex QP in the T_i, with one optimum, so no global scan is needed.
         self._ik = InverseSolver(straight_robot(robot),
-                                 replace(s, lambda_max=math.inf, objective="tension", fixed=()))
+                                 replace(s, lambda_max=math.inf, objective="tension", fixed=(), global_search="never"))
         self._dk = DirectSolver(robot)
 
     def at(self, target, warm=None) -> tuple[SagCost, object]:

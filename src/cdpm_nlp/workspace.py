@@ -19,6 +19,7 @@ import numpy as np
 
 from .errors import UsageError
 from .inverse import InverseSolver
+from .sagcost import SagCostSolver
 from .robot import InverseSettings, Scenario, WorkspaceGrid
 from .status import IKStatus
 
@@ -32,6 +33,7 @@ class SweepSettings:
     lambda_max: float
     objective: str
     boundary_tol: float = 1e-9  # m, precision of the boundary points along grid lines
+    sag_cost: bool = True  # also where straight-cable lengths put the end-effector (sagcost.py)
 
 
 @dataclass
@@ -45,6 +47,7 @@ class PointData:
     length: np.ndarray
     time: float
     reason: str = ""
+    sag_error: float = math.nan  # m: how far straight-cable lengths put the end-effector from it
 
 
 @dataclass
@@ -63,6 +66,7 @@ class WorkspaceResult:
     L0: np.ndarray
     length: np.ndarray
     point_time: np.ndarray  # (ny, nx) s
+    sag_error: np.ndarray | None = None  # (ny, nx) m, see sagcost.py
     boundary: list[tuple[float, float]] = field(default_factory=list)
     boundary_segments: list[tuple[tuple[float, float], tuple[float, float]]] = field(default_factory=list)
     area: float = 0.0
@@ -143,9 +147,13 @@ def _solve_column(args) -> list[PointData]:
     """A chunk: one grid column, bottom-up with continuation (worker entry point)."""
     scenario, settings, x, ys = args
     solver = _solver_for(scenario)
-    out, warm = [], (None, None)
+    sag = _sag_for(scenario) if settings.sag_cost else None
+    out, warm, w_sag = [], (None, None), None
     for y in ys:
         pd, warm = solve_point(solver, (x, y), settings, warm)
+        if sag is not None:
+            cost, w_sag = sag.at((x, y), warm=w_sag)
+            pd.sag_error = cost.error
         out.append(pd)
     return out
 
@@ -161,6 +169,15 @@ def _solver_for(scenario: Scenario) -> InverseSolver:
     if cached is None or cached[0] != key:
         _SOLVERS.entry = (key, InverseSolver(scenario.robot, scenario.inverse))
     return _SOLVERS.entry[1]
+
+
+def _sag_for(scenario: Scenario) -> SagCostSolver:
+    """The straight-cable solver of ``sagcost``, cached like ``_solver_for``."""
+    key = (scenario.robot, scenario.inverse)
+    cached = getattr(_SOLVERS, "sag", None)
+    if cached is None or cached[0] != key:
+        _SOLVERS.sag = (key, SagCostSolver(scenario.robot, scenario.inverse))
+    return _SOLVERS.sag[1]
 
 
 # ---------------------------------------------------------------------------------------------- executors
@@ -344,14 +361,21 @@ def sweep(scenario: Scenario, grid: WorkspaceGrid | None = None, *, lambda_max: 
     t0 = time.perf_counter()
     bar = _Progress(xs.size * ys.size, progress)
     tasks = [(scenario, settings, float(x), [float(y) for y in ys]) for x in xs]
+    if executor == "local" and jobs > 1 and sys.platform.startswith("linux"):
+        # built once here, the solvers are inherited by the forked workers (0.2-0.5 s each otherwise)
+        _solver_for(scenario)
+        if settings.sag_cost:
+            _sag_for(scenario)
     cols = _map(_solve_column, tasks, jobs, executor, scheduler, bar, len)
     ny, nx = ys.size, xs.size
     status = np.empty((ny, nx), dtype=object)
     req = np.full((ny, nx), np.nan)
     arr = {k: np.full((ny, nx, n), np.nan) for k in ("lam", "tension_end", "tension_anchor", "L0", "length")}
     pt = np.zeros((ny, nx))
+    sag = np.full((ny, nx), np.nan)
     for ix, col in enumerate(cols):
         for iy, pd in enumerate(col):
+            sag[iy, ix] = pd.sag_error
             status[iy, ix] = pd.status
             req[iy, ix] = pd.required_lambda
             pt[iy, ix] = pd.time
@@ -359,7 +383,7 @@ def sweep(scenario: Scenario, grid: WorkspaceGrid | None = None, *, lambda_max: 
                 arr[k][iy, ix] = getattr(pd, k)
     status = status.astype(str)
     res = WorkspaceResult(scenario.name, grid, settings, n, status, req, point_time=pt, jobs=jobs,
-                          executor=executor, **arr)
+                          executor=executor, sag_error=sag if settings.sag_cost else None, **arr)
     res.grid_area = float((grid.x1 - grid.x0) * (grid.y1 - grid.y0))
     res.wall_time = time.perf_counter() - t0
     if boundary and nx > 1 and ny > 1:
