@@ -89,8 +89,12 @@ def cmd_dk(args) -> int:
         lam0 = sc.inverse.lambda0 if args.lambda0 is None else args.lambda0
         trial = tuple(args.trial)
         L0 = lengths_from_trial(robot, trial, lam0)
+    _check_files(args)
     _announce_compiling(args)
     res = DirectSolver(robot).solve(L0, trial=trial)
+    if res.solved:
+        _write_files(args, robot, res.cables, res.arrays(), res.position,
+                     f"{sc.name}: DK, end-effector at ({res.position[0]:.6g}, {res.position[1]:.6g}) m")
     if args.json:
         print(to_json(res.to_dict()))
     else:
@@ -104,6 +108,42 @@ def cmd_dk(args) -> int:
         print(f"  verification: max position error {res.verification.max_position_error:.2e} m, "
               f"equilibrium error {res.verification.equilibrium_error:.2e} (of the weight)")
     return EXIT_OK if res.solved else EXIT_FAILED
+
+
+def _check_files(args) -> None:
+    """--plot / --csv: the files must be writable, checked before solving (exit 2, nothing written)."""
+    from .io import folder_problem
+
+    for flag, name in (("--plot", args.plot), ("--csv", args.csv)):
+        if name is None:
+            continue
+        p = Path(name)
+        why = folder_problem(p.parent if str(p.parent) else Path("."), (p.name,))
+        if why is None and p.is_dir():
+            why = f"{p} is a folder"
+        if why is not None:
+            raise UsageError(f"{flag}: {why}")
+        if flag == "--plot" and p.suffix.lower() != ".png":
+            raise UsageError(f"--plot: the figure is a PNG file, got {name!r}")
+
+
+CABLE_CSV = ("cable,anchor_x_m,anchor_y_m,H_N,V_N,L0_m,length_m,tension_anchor_N,tension_end_N,lambda")
+
+
+def _write_files(args, robot, cables, raw, position, title: str) -> None:
+    """The --csv and --plot outputs of one solution (written atomically)."""
+    from .io import write_text
+
+    if args.csv is not None:
+        rows = [CABLE_CSV] + [",".join([str(i)] + [repr(float(v)) for v in (*robot.anchors[i - 1], c.H, c.V, c.L0,
+                                                                              c.length, c.tension_anchor,
+                                                                              c.tension_end, c.aspect_ratio)])
+                              for i, c in enumerate(cables, 1)]
+        write_text(args.csv, "\n".join(rows) + "\n")
+    if args.plot is not None:
+        from .plots import solution_figure
+
+        solution_figure(robot, raw, position, Path(args.plot), title)
 
 
 def _fixed(pairs, n: int) -> dict[int, float]:
@@ -128,9 +168,13 @@ def cmd_ik(args) -> int:
 
     sc = load_scenario(args.scenario)
     fixed = None if args.fix is None else _fixed(args.fix, sc.robot.n)
+    _check_files(args)
     _announce_compiling(args)
     res = InverseSolver(sc.robot, sc.inverse).solve(tuple(args.target), lambda_max=args.lambda_max,
                                                      objective=args.objective, fixed=fixed)
+    if res.reached:
+        _write_files(args, sc.robot, res.cables, res.raw, res.position,
+                     f"{sc.name}: IK at ({res.target[0]:g}, {res.target[1]:g}) m, objective {res.objective}")
     if args.json:
         print(to_json(res.to_dict()))
     else:

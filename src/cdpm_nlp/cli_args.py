@@ -126,6 +126,10 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--lambda0", type=positive_finite, default=None,
                    help="aspect ratio for --trial (default: the scenario's inverse.lambda0, else 1.01)")
     d.add_argument("--json", action="store_true", help="print one JSON object (SI units) instead of a table")
+    d.add_argument("--plot", default=None, metavar="FILE.png",
+                   help="also draw the solution: catenary profiles, chords, anchors, tensions labelled")
+    d.add_argument("--csv", default=None, metavar="FILE",
+                   help="also write one row per cable (anchor, H, V, L0, length, tensions, Lambda; units in the header)")
     d.add_argument("--quiet", action="store_true", help=QUIET)
 
     k = sub.add_parser("ik", help="sag-bounded inverse kinematics: lengths and tensions that reach a target",
@@ -147,6 +151,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="prescribe cable I's aspect ratio (I from 1); repeatable, at most n-2 cables; "
                         "replaces the scenario's inverse.fixed")
     k.add_argument("--json", action="store_true", help="print one JSON object (SI units) instead of a table")
+    k.add_argument("--plot", default=None, metavar="FILE.png",
+                   help="also draw the solution: catenary profiles, chords, anchors, tensions labelled")
+    k.add_argument("--csv", default=None, metavar="FILE",
+                   help="also write one row per cable (anchor, H, V, L0, length, tensions, Lambda; units in the header)")
     k.add_argument("--quiet", action="store_true", help=QUIET)
 
     w = sub.add_parser("workspace", help="reachability report over a grid of targets",

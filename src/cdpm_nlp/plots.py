@@ -593,3 +593,39 @@ def cable_maps(robot: Robot, res, quantity: str, label: str, path: Path, title: 
         page.text(box[0] + bw / 2, box[1] + bh + 0.06, f"cable {i + 1}", ha="center", va="bottom", fontsize=9)
     page.text(W / 2, H - 0.1, _plain(title), ha="center", va="top", fontsize=11)
     return page.save(path)
+
+
+@_gc_paused
+def solution_figure(robot: Robot, raw, position, path: Path, title: str) -> Path:
+    """One solution at a glance: catenary profiles, chords, anchors, end-effector, and each cable's
+    tensions labelled (anchor / end-effector end). ``raw``: (H, V, L0) [N, N, m]."""
+    from .shapes import cable_profiles
+
+    H, V, L0 = (np.asarray(v, dtype=float) for v in raw)
+    w = robot.weight_per_length
+    ta, te = np.hypot(H, V), np.hypot(H, w * L0 - V)
+    W, Hh = 6.4, 5.6
+    page = _Page(W, Hh)
+    ax = page.axes((0.8, 0.85, W - 1.1, Hh - 1.55), ticks=True)
+    a = robot.anchors
+    p = np.asarray(position, dtype=float)
+    for i, prof in enumerate(cable_profiles(robot, H, V, L0)):
+        ax.plot([a[i, 0], p[0]], [a[i, 1], p[1]], ls="--", color="0.6", lw=0.9)
+        ax.plot(prof[:, 0], prof[:, 1], color="tab:red", lw=1.6)
+        mid = prof[len(prof) // 2]
+        ax.annotate(f"{i + 1}: {ta[i]:.4g} / {te[i]:.4g} N", mid, textcoords="offset points", xytext=(4, -10),
+                    fontsize=8, color="tab:red")
+    ax.plot(a[:, 0], a[:, 1], "s", color="k", ms=6)
+    for i in range(robot.n):
+        ax.annotate(f"{i + 1}", a[i], textcoords="offset points", xytext=(4, 5), fontsize=9)
+    ax.plot(*p, "o", color="tab:red", ms=6)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(alpha=0.3)
+    entries = [("chords", dict(ls="--", color="0.6", lw=0.9)), ("cables (label: T anchor / T end)",
+               dict(color="tab:red", lw=1.6)), ("anchors", ANCHOR_KW)]
+    page.fig.legend(handles=_legend_handles(entries), loc="lower center", bbox_to_anchor=(0.5, 0.02 / Hh),
+                    ncol=len(entries), fontsize=8, frameon=False)
+    page.text(W / 2, Hh - 0.3, _plain(title), ha="center", va="center", fontsize=11)
+    return page.save(path)

@@ -1,0 +1,51 @@
+"""ik/dk --plot FILE.png and --csv FILE: one solution at a glance, one row per cable."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from cdpm_nlp.cli import main
+
+CSB = str(Path(__file__).resolve().parents[1] / "scenarios" / "csb.yaml")
+
+
+def _rows(path: Path) -> list[list[str]]:
+    return [line.split(",") for line in path.read_text().splitlines()]
+
+
+def test_ik_writes_the_cable_table_and_the_figure(tmp_path, capsys):
+    png, csv = tmp_path / "sol.png", tmp_path / "sol.csv"
+    assert main(["ik", CSB, "--target", "0.9", "-1.3", "--plot", str(png), "--csv", str(csv), "--json",
+                 "--quiet"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    rows = _rows(csv)
+    assert rows[0][:3] == ["cable", "anchor_x_m", "anchor_y_m"] and all("_" in h or h in ("cable", "lambda")
+                                                                        for h in rows[0])
+    assert len(rows) == 1 + 4
+    for row, c in zip(rows[1:], doc["cables"]):
+        assert float(row[5]) == pytest.approx(c["L0"], rel=1e-15)
+        assert float(row[9]) == pytest.approx(c["aspect_ratio"], rel=1e-15)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_dk_writes_them_too(tmp_path):
+    png, csv = tmp_path / "dk.png", tmp_path / "dk.csv"
+    assert main(["dk", CSB, "--trial", "0.9", "-1.3", "--plot", str(png), "--csv", str(csv), "--quiet"]) == 0
+    assert len(_rows(csv)) == 5 and png.stat().st_size > 1000
+
+
+@pytest.mark.parametrize("flag, name", [("--plot", "sol.jpg"), ("--plot", "adir"), ("--csv", "adir")])
+def test_bad_output_is_refused_before_solving(tmp_path, capsys, flag, name):
+    (tmp_path / "adir").mkdir()
+    before = sorted(p.name for p in tmp_path.iterdir())
+    assert main(["ik", CSB, "--target", "0.9", "-1.3", flag, str(tmp_path / name), "--quiet"]) == 2
+    assert capsys.readouterr().err.startswith(f"cdpm-nlp: error: {flag}")
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+
+
+def test_no_file_for_an_unreachable_target(tmp_path):
+    csv = tmp_path / "sol.csv"
+    assert main(["ik", CSB, "--target", "-1", "-1", "--csv", str(csv), "--quiet"]) == 3
+    assert not csv.exists()
