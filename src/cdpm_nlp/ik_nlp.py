@@ -68,6 +68,7 @@ class _Nlp:
     kkt: tuple  # newton.kkt_function: one Newton iteration's KKT matrix, right-hand side and residual
     n: int
     objective: str
+    sens: ca.Function  # (x, lam_g, p, dp) -> (d(grad L)/dp dp, dg/dp dp): the parametric sensitivity
 
 
 def build_nlp(n: int, objective: str) -> _Nlp:
@@ -131,7 +132,10 @@ def _build_nlp(n: int, objective: str, _thread: int) -> _Nlp:
     G = ca.vertcat(*g)
     g_jac = pack(f"ik_g_{n}_{objective}", [X, p], [G, ca.jacobian(G, X)])
     kkt = newton.kkt_function(f"ik_kkt_{objective}_{n}", X, p, f, G)
-    return _Nlp(solver, solver_warm, g_jac, kkt, n, objective)
+    lam, dp = ca.SX.sym("lam_g", G.shape[0]), ca.SX.sym("dp", p.shape[0])
+    grad_l = ca.gradient(f, X) + ca.mtimes(ca.jacobian(G, X).T, lam)
+    sens = ca.Function(f"ik_sens_{objective}_{n}", [X, lam, p, dp], [ca.jtimes(grad_l, p, dp), ca.jtimes(G, p, dp)])
+    return _Nlp(solver, solver_warm, g_jac, kkt, n, objective, sens)
 
 
 class ProblemData:
