@@ -16,6 +16,7 @@ GOAL_SPEEDUP = 100.0
 GOAL_ERR_RATIO = 1e6
 GOAL_COMMAND_S = 2.0  # `cdpm-nlp workspace scenarios/csa.yaml --jobs 2`, 41x41, end to end
 GOAL_FIGURES_S = 0.4  # its five figures
+GOAL_PATH_SPS = 2000.0  # samples/s of a planar path on one core (cdpm-nlp path's solve)
 
 
 def fmt(v, spec=".3g"):
@@ -49,6 +50,16 @@ def goals(res: dict, sweep_key: str, full_grid: bool) -> list[dict]:
     for st in STUDIES:
         v = res["dk"][st]["median_ms"]
         add(f"DK median {st.upper()} [ms]", v, f"<= {GOAL_DK_MS:g}", v <= GOAL_DK_MS)
+    pa = res.get("paths")
+    if pa:
+        add("Path CSB 10 s circle at 100 Hz, as `cdpm-nlp path` solves it, one core [samples/s]",
+            pa["path_command"]["median_samples_per_s"], f">= {GOAL_PATH_SPS:g}",
+            pa["path_command"]["median_samples_per_s"] >= GOAL_PATH_SPS)
+        add("Path, the same without the straight-cable comparison (--no-sag-cost) [samples/s]",
+            pa["no_sag_cost"]["median_samples_per_s"], "context", None)
+        for key, label in (("ik_only", "the warm IK alone"), ("ik_only_no_global_scan", "the warm IK alone, no global scan")):
+            if key in pa:
+                add(f"Path, {label} [samples/s]", pa[key]["median_samples_per_s"], "context", None)
     sw = res["sweep"][sweep_key]["jobs2"]
     if full_grid:
         add("CSA 41x41 sweep wall, jobs 2 [s]", sw["wall_s"], f"<= {GOAL_SWEEP_S:g}", sw["wall_s"] <= GOAL_SWEEP_S)
@@ -138,6 +149,27 @@ def report(res: dict, sweep_key: str) -> str:
              "/".join(fmt(v, ".3f") for v in d["pass_medians_ms"]), fmt(d["median_iterations"], ".0f")]
             for st, d in res["dk"].items()]
     s.append(table(["case", "n (all passes)", "solved", "median ms", "p90 ms", "pass medians ms", "med iters"], rows))
+    pa = res.get("paths")
+    if pa:
+        p = pa["path"]
+        s += ["", f"Path for winch control ({pa['scenario']}: circle r = {p['radius']} m around {tuple(p['centre'])}, "
+                  f"{p['speed']} m/s, {p['rate_hz']:g} Hz, {p['samples']} samples over {p['duration_s']:.2f} s; "
+                  "path_solve.solve_path on one core: warm chain, exact rates, branch check)"]
+        rows = []
+        for key, label in (("path_command", "as cdpm-nlp path (with sag cost)"), ("no_sag_cost", "--no-sag-cost")):
+            d = pa[key]
+            rows.append([label, fmt(d["median_samples_per_s"], ".0f"), fmt(d["best_samples_per_s"], ".0f"),
+                         fmt(d["sample_median_ms"], ".2f"), fmt(d["sample_p90_ms"], ".2f"), d["slow_samples_over_5ms"],
+                         d["reached"], d["flagged_steps"], d["newton_fast_path"]])
+        for key, label in (("ik_only", "warm IK alone"), ("ik_only_no_global_scan", "warm IK alone, no global scan")):
+            if key in pa:
+                d = pa[key]
+                rows.append([label, fmt(d["median_samples_per_s"], ".0f"), fmt(d["best_samples_per_s"], ".0f"),
+                             "", "", "", "", "", ""])
+        s.append(table(["variant", "samples/s (median)", "best", "median ms", "p90 ms", "> 5 ms", "reached",
+                        "flagged", "newton"], rows))
+        if "write_report_s" in pa:
+            s.append(f"  writing path.csv, path.json, five figures and report.md: {pa['write_report_s']:.2f} s")
     s += ["", f"Workspace sweep CSA {sweep_key[4:]} (workspace.sweep, incl. boundary refinement)"]
     rows = []
     for jk, d in res["sweep"][sweep_key].items():

@@ -1,6 +1,6 @@
 #!/usr/bin/env python
-"""Benchmarks of cdpm_nlp: IK and DK latency, workspace sweeps, the workspace command end to end
-and its figures, the paper's approach as baseline, and a lower bound (one evaluation of the
+"""Benchmarks of cdpm_nlp: IK and DK latency, paths for winch control, workspace sweeps, the
+workspace command end to end and its figures, the paper's approach as baseline, and a lower bound (one evaluation of the
 residual of the paper's Eq. 6 and its Jacobian).
 
     python benchmarks/bench.py            # full run (about two minutes on 2 cores)
@@ -13,7 +13,7 @@ cable.end_point) and, end to end, the ``cdpm-nlp workspace`` command as a subpro
 table and writes the JSON atomically (temp file + os.replace), only once every part has run.
 
 This file drives the run; each part is a module beside it: _common (settings, timers, machine),
-_targets, _ik, _dk, _workspace (sweep, figures, command), _baseline (random search, least
+_targets, _ik, _dk, _paths (samples per second of a path), _workspace (sweep, figures, command), _baseline (random search, least
 squares), _lower_bound, _report (goals and the printed table).
 """
 from __future__ import annotations
@@ -34,6 +34,7 @@ from _baseline import DE_DEFAULTS, DE_SETTINGS, bench_baselines, casadi_residual
 from _dk import bench_dk  # noqa: E402
 from _ik import bench_ik, bench_trajectory  # noqa: E402
 from _lower_bound import bench_lower_bound  # noqa: E402
+from _paths import bench_paths  # noqa: E402
 from _report import goals, report  # noqa: E402
 from _targets import nearest_neighbour_path, select_targets  # noqa: E402
 from _workspace import bench_command, bench_figures, bench_sweep  # noqa: E402
@@ -57,7 +58,7 @@ def main(argv=None) -> int:
         de_settings = {k: dict(v, maxiter=300) for k, v in de_settings.items()}
     t_start = time.perf_counter()
     res: dict = {"machine": machine_info(quick), "target_sets": {}, "ik": {}, "trajectory": {}, "dk": {}, "sweep": {},
-                 "end_to_end": {}, "baseline": {}, "lower_bound": {}, "cpu_load": {}}
+                 "end_to_end": {}, "baseline": {}, "lower_bound": {}, "paths": {}, "cpu_load": {}}
     scen = {st: load_scenario(ROOT / "scenarios" / f"{st}.yaml") for st in STUDIES}
     meter = CpuMeter()
     res["machine"]["probe_dk_ms_start"] = noise_probe(scen["csa"])
@@ -84,6 +85,11 @@ def main(argv=None) -> int:
         m = CpuMeter()
         res["dk"][st] = bench_dk(sc, pts, passes=1 if quick else IK_PASSES)
         res["cpu_load"][f"{st}_dk"] = m.read()
+    # paths for winch control: a 10 s circle at 100 Hz on CSB, one core
+    say("[csb] a 10 s path at 100 Hz (cdpm-nlp path's solve, one core) ...")
+    m = CpuMeter()
+    res["paths"] = bench_paths(scen["csb"], passes=1 if quick else 3, context=not quick)
+    res["cpu_load"]["csb_path"] = m.read()
     # workspace: the sweep, its figures, and the command end to end
     sc = scen["csa"]
     full = not quick

@@ -132,3 +132,42 @@ def test_global_search_setting_is_validated():
     with pytest.raises(ScenarioError, match="global_search"):
         InverseSettings(global_search="sometimes")
     assert math.isfinite(InverseSettings(global_search="never").lambda_max)
+
+
+def _random_robot(rng, n: int) -> Robot:
+    span = 10 ** rng.uniform(-0.3, 1.7)
+    xs = np.sort(rng.uniform(0, 1, n)) * span
+    xs[0], xs[-1] = 0.0, span
+    ys = rng.uniform(-0.3, 0.3, n) * span
+    cables = tuple(Cable((float(x), float(y)), float(10 ** rng.uniform(3, 7)), float(10 ** rng.uniform(-4, 0.3)))
+                   for x, y in zip(xs, ys))
+    return Robot(cables, float(10 ** rng.uniform(-2, 2)))
+
+
+def test_lone_cable_proof_never_excludes_a_dk_equilibrium():
+    """Soundness of reachability.lone_cable_proof: a DK equilibrium is a solution, so no proof may
+    exclude its own Lambda (with its own tensions inside the bounds). Targets near a lone cable's
+    vertical are made by giving that cable a length close to its vertical drop."""
+    from cdpm_nlp.reachability import lone_cable_proof
+
+    rng = np.random.default_rng(11)
+    checked = 0
+    for _ in range(300):
+        n = int(rng.integers(3, 6))
+        robot = _random_robot(rng, n)
+        k = int(rng.choice([0, n - 1]))
+        trial = np.array([robot.anchors[k, 0] + (1 if k == 0 else -1) * 10 ** rng.uniform(-6, -1) * robot.span,
+                          robot.anchors[:, 1].min() - rng.uniform(0.05, 1.5) * robot.span])
+        L0 = np.hypot(*(trial - robot.anchors).T) * rng.uniform(0.999, 1.3, n)
+        dk = DirectSolver(robot).solve(L0, trial=tuple(trial))
+        if not dk.solved:
+            continue
+        p = dk.position
+        d = p - robot.anchors
+        if not ((d[:, 0] < 0).sum() == 1 or (d[:, 0] > 0).sum() == 1):
+            continue
+        lam = float(np.max(L0 / np.hypot(*d.T)))
+        te = np.array([c.tension_end for c in dk.cables])
+        checked += 1
+        assert lone_cable_proof(robot, p, 0.999 * te, np.full(n, np.inf), lam * (1 + 1e-9)) is None, (robot, p)
+    assert checked >= 100

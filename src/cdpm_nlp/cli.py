@@ -1,4 +1,4 @@
-"""Command-line interface: ``cdpm-nlp validate | dk | ik | workspace | run`` (the parser is in cli_args.py).
+"""Command-line interface: ``cdpm-nlp validate | dk | ik | workspace | run | path`` (the parser is in cli_args.py).
 
 Exit codes: 0 success (solved / reached), 1 failed solve (or a result file that could not be
 written), 2 bad input (one line ``cdpm-nlp: error: FIELD: reason``, nothing written), 3 unreachable
@@ -71,7 +71,8 @@ def cmd_validate(args) -> int:
     sc = load_scenario(args.scenario)
     extra = f", {len(sc.targets)} targets" if sc.targets else ""
     ws = f", workspace {sc.workspace.nx}x{sc.workspace.ny}" if sc.workspace else ""
-    print(f"{args.scenario}: ok ({sc.name}: {sc.robot.n} cables{extra}{ws})")
+    paths = f", {len(sc.paths)} path{'s' if len(sc.paths) != 1 else ''}" if sc.paths else ""
+    print(f"{args.scenario}: ok ({sc.name}: {sc.robot.n} cables{extra}{ws}{paths})")
     return EXIT_OK
 
 
@@ -168,6 +169,11 @@ def cmd_ik(args) -> int:
 
     sc = load_scenario(args.scenario)
     fixed = None if args.fix is None else _fixed(args.fix, sc.robot.n)
+    if args.targets is not None:
+        return _ik_targets(args, sc, fixed)
+    for flag, given in (("--out", args.out is not None), ("--no-sag-cost", args.no_sag_cost)):
+        if given:
+            raise UsageError(f"{flag}: goes with --targets FILE.csv")
     _check_files(args)
     _announce_compiling(args)
     res = InverseSolver(sc.robot, sc.inverse).solve(tuple(args.target), lambda_max=args.lambda_max,
@@ -191,6 +197,9 @@ def cmd_ik(args) -> int:
             note = res.cap_note()
             if note:
                 print(f"  note: {note}")
+            if not res.optimal:
+                print("  note: every equation and bound holds (verified), but no solver certified this point "
+                      "optimal for the objective (an ill-conditioned optimum)")
         elif res.status is IKStatus.UNREACHABLE:
             req = (f"no Lambda_max reaches it ({res.reason})" if res.required_lambda is None
                    else f"the smallest Lambda_max that reaches it is {res.required_lambda:.6g}")
@@ -199,6 +208,107 @@ def cmd_ik(args) -> int:
             print(f"{sc.name}: target ({tx:g}, {ty:g}) m FAILED: {res.reason} (solver: "
                   f"{res.solver_status.value if res.solver_status else '-'})")
     return {IKStatus.REACHED: EXIT_OK, IKStatus.UNREACHABLE: EXIT_UNREACHABLE}.get(res.status, EXIT_FAILED)
+
+
+def _exit_of(counts: dict) -> int:
+    """0 every target or sample reached, 3 some unreachable (none failed), 1 some failed."""
+    from .path_solve import exit_status
+
+    return {"reached": EXIT_OK, "unreachable": EXIT_UNREACHABLE}.get(exit_status(counts), EXIT_FAILED)
+
+
+def _ik_targets(args, sc, fixed) -> int:
+    """ik --targets FILE.csv: one row per target (targets.csv in --out, else stdout)."""
+    from .io import write_text
+    from .path_report import targets_csv
+    from .path_solve import solve_targets
+    from .paths import PLANAR_AXES, read_targets_csv
+
+    for flag, given in (("--json", args.json), ("--plot", args.plot is not None), ("--csv", args.csv is not None)):
+        if given:
+            raise UsageError(f"{flag}: not with --targets (its output is one CSV row per target)")
+    points = read_targets_csv(args.targets, PLANAR_AXES)  # every row checked before anything is solved
+    out = None
+    if args.out is not None:
+        out = Path(args.out)
+        _check_out(out, ("targets.csv",))
+    say = _say(args)
+    _announce_compiling(args)
+    say(f"solving {len(points)} targets...")
+    run = solve_targets(sc.robot, sc.inverse, points, objective=args.objective, lambda_max=args.lambda_max,
+                        fixed=fixed, sag_cost=not args.no_sag_cost, say=say)
+    text = targets_csv(run, PLANAR_AXES)
+    c = run.counts
+    if out is not None:
+        write_text(out / "targets.csv", text)
+        if not args.quiet:
+            print(f"{sc.name}: {len(points)} targets: {c['reached']} reached, {c['unreachable']} unreachable, "
+                  f"{c['failed']} failed; wrote {out / 'targets.csv'}")
+    else:
+        sys.stdout.write(text)
+        say(f"{len(points)} targets: {c['reached']} reached, {c['unreachable']} unreachable, {c['failed']} failed")
+    return _exit_of(c)
+
+
+def _path_samples(args, sc):
+    """(name, source, spec, samples, rate [Hz] or None) of the PATH argument: a scenario path or a CSV file."""
+    from .paths import DEFAULT_RATE, PLANAR_AXES, check_rate, read_path_csv, sample_path
+
+    text = args.path
+    if text.lower().endswith(".csv") or "/" in text or "\\" in text:
+        if args.rate is not None:
+            raise UsageError("--rate: a CSV path is solved at its own times t (give --rate only for a scenario path)")
+        samples = read_path_csv(text, PLANAR_AXES)
+        return _slug(Path(text).stem), text, None, samples, None
+    if text not in sc.paths:
+        known = ", ".join(sc.paths) if sc.paths else "none"
+        raise UsageError(f"PATH: no path named {text!r} in the scenario (its paths: {known}); a CSV file "
+                         "needs a name ending in .csv")
+    spec = sc.paths[text]
+    rate = check_rate(DEFAULT_RATE if args.rate is None else args.rate)
+    return text, "scenario", spec, sample_path(spec, rate), rate
+
+
+def cmd_path(args) -> int:
+    from .path_report import PATH_FILES, path_metadata, write_path_report
+    from .path_solve import solve_path
+    from .report import TIMINGS
+    from .scenario import load_scenario
+
+    sc = load_scenario(args.scenario)
+    name, source, spec, samples, rate = _path_samples(args, sc)
+    out = Path(args.out) if args.out else Path("results") / f"{_slug(sc.name)}-path-{_slug(name)}"
+    _check_out(out, (*PATH_FILES, TIMINGS))
+    for other, what in (("run.json", "a reproduction written by `cdpm-nlp run`"),
+                        ("workspace.json", "a workspace report")):
+        if (out / other).exists():
+            raise UsageError(f"--out: {out} holds {what} ({other}); the path report would replace its report.md: "
+                             "choose another folder")
+    say = _say(args)
+    _announce_compiling(args)
+    T = float(samples.t[-1] - samples.t[0])
+    say(f"path {name}: {len(samples)} samples over {T:.6g} s; solving...")
+    run = solve_path(sc.robot, sc.inverse, samples, name=name, source=source, spec=spec, objective=args.objective,
+                     sag_cost=not args.no_sag_cost, rate_hz=rate, say=say)
+    say(f"writing report to {out}/...")
+    files = write_path_report(sc, run, out)  # written only once every sample is solved
+    if args.json:
+        print(to_json(path_metadata(sc, run), indent=2))
+    elif not args.quiet:
+        sm = run.summary()
+        print(f"{sc.name} path {name}: {sm['samples']} samples, {sm['reached']} reached, {sm['unreachable']} "
+              f"unreachable, {sm['failed']} failed; {len(sm['flagged_steps'])} flagged steps; "
+              f"{run.wall_time:.2f} s ({sm['samples'] / max(run.wall_time, 1e-12):.0f} samples/s)")
+        for st in sm["stretches"]:
+            print(f"  {st['status']} from t = {st['start_t_s']:.6g} s to {st['end_t_s']:.6g} s "
+                  f"({st['samples']} samples): {st['reason']}")
+        for f in sm["flagged_steps"][:10]:
+            print(f"  possible branch jump from t = {f['from_t_s']:.6g} s to {f['to_t_s']:.6g} s "
+                  f"(cables {', '.join(map(str, f['cables']))})")
+        if len(sm["flagged_steps"]) > 10:
+            print(f"  ... and {len(sm['flagged_steps']) - 10} more flagged steps (see {out / 'report.md'})")
+        print(f"wrote {len(files)} files to {out}/")
+    return _exit_of(run.counts)
 
 
 def _grid(args, sc):
@@ -281,7 +391,8 @@ def cmd_run(args) -> int:
     return EXIT_OK if summary.ok else EXIT_FAILED
 
 
-COMMANDS = {"validate": cmd_validate, "dk": cmd_dk, "ik": cmd_ik, "workspace": cmd_workspace, "run": cmd_run}
+COMMANDS = {"validate": cmd_validate, "dk": cmd_dk, "ik": cmd_ik, "workspace": cmd_workspace, "run": cmd_run,
+            "path": cmd_path}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

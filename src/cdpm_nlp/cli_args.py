@@ -15,7 +15,7 @@ exit codes:
   0    success (validated / solved / reached; every workspace point solved)
   1    a solve failed (reported as failed, never as a result), or a result file could not be written
   2    bad input: one line 'cdpm-nlp: error: FIELD: reason' on stderr, nothing written
-  3    target unreachable (ik)
+  3    target unreachable (ik; for ik --targets and path: some target or sample)
   130  interrupted (Ctrl-C); result files of an earlier run are left as they were"""
 
 CABLES = "Cables are numbered 1..n in the scenario's order, as in the paper, everywhere (flags, YAML, output)."
@@ -140,8 +140,12 @@ def build_parser() -> argparse.ArgumentParser:
                                       "cdpm-nlp ik scenarios/csb.yaml --target 0.25 -0.975 --fix 3=1.0079 "
                                       "--fix 4=1.0071 --json"))
     k.add_argument("scenario", help=SCENARIO)
-    k.add_argument("--target", nargs=2, type=finite, metavar=("X", "Y"), required=True,
-                   help="target position of the end-effector [m]")
+    kt = k.add_mutually_exclusive_group(required=True)
+    kt.add_argument("--target", nargs=2, type=finite, metavar=("X", "Y"),
+                    help="target position of the end-effector [m]")
+    kt.add_argument("--targets", default=None, metavar="FILE.csv",
+                    help="many independent targets: a CSV file with the header x,y [m], one target per row; "
+                         "writes one row per target (targets.csv in --out, else to stdout)")
     k.add_argument("--lambda-max", type=positive, default=None,
                    help="sag bound on every L0_i/l_i; 'inf' for none (default: the scenario's, else 1.1)")
     k.add_argument("--objective", choices=("sum", "max", "tension"), default=None,
@@ -155,6 +159,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also draw the solution: catenary profiles, chords, anchors, tensions labelled")
     k.add_argument("--csv", default=None, metavar="FILE",
                    help="also write one row per cable (anchor, H, V, L0, length, tensions, Lambda; units in the header)")
+    k.add_argument("--out", default=None, metavar="DIR",
+                   help="with --targets: write DIR/targets.csv (checked before solving) instead of printing it")
+    k.add_argument("--no-sag-cost", action="store_true",
+                   help="with --targets: skip the straight-cable comparison (no sag_error_m column)")
     k.add_argument("--quiet", action="store_true", help=QUIET)
 
     w = sub.add_parser("workspace", help="reachability report over a grid of targets",
@@ -180,6 +188,34 @@ def build_parser() -> argparse.ArgumentParser:
                    help="local processes (default) or a Dask cluster (needs --scheduler)")
     w.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://HOST:8786 (with --executor dask)")
     w.add_argument("--quiet", action="store_true", help=QUIET + ", no progress bar, no summary on stdout")
+
+    pa = sub.add_parser("path", help="a path for winch control: lengths, rates and tensions at every sample",
+                        description="Solve a path of the end-effector sample by sample, each warm-started from the "
+                        "previous one: unstretched lengths L0_i, exact winch rates dL0_i/dt, tensions at both ends, "
+                        "Lambda_i, and where straight-cable lengths would put the end-effector. PATH is the name of "
+                        "a path in the scenario's paths: section (line, polyline, circle with speed and "
+                        "acceleration limits: a trapezoidal speed profile sampled at --rate), or a CSV file with "
+                        "the header t,x,y [s, m]. Unreachable stretches are reported (start, end, reason) and the "
+                        "path resumes after them; steps whose length change the pose change does not explain "
+                        "(a jump between solution branches) are flagged. Writes path.csv, path.json, five figures "
+                        "and report.md into --out once every sample is solved.\n" + CABLES,
+                        epilog=_epilog("cdpm-nlp path scenarios/csb.yaml ring --rate 100",
+                                       "cdpm-nlp path scenarios/csb.yaml my_path.csv --objective tension --json"))
+    pa.add_argument("scenario", help=SCENARIO)
+    pa.add_argument("path", metavar="PATH",
+                    help="a path name of the scenario's paths: section, or a CSV file (a name ending in .csv or "
+                         "containing a '/') with the header t,x,y [s, m]")
+    pa.add_argument("--objective", choices=("sum", "max", "tension"), default=None,
+                    help="which solution of the family at every sample (default: the scenario's, else sum)")
+    pa.add_argument("--rate", type=positive_finite, default=None, metavar="HZ",
+                    help="sampling rate of a scenario path [Hz] (default 100; the last sample is exactly at the "
+                         "end); a CSV path keeps its own times")
+    pa.add_argument("--out", default=None, metavar="DIR",
+                    help="output folder (default results/<scenario name>-path-<path name>/)")
+    pa.add_argument("--no-sag-cost", action="store_true",
+                    help="skip the straight-cable comparison at each sample (no sag_error_m column; faster)")
+    pa.add_argument("--json", action="store_true", help="print path.json (settings, summary) instead of the text summary")
+    pa.add_argument("--quiet", action="store_true", help=QUIET + ", no summary on stdout (with --json: the JSON only)")
 
     r = sub.add_parser("run", help="run a scenario: paper reproduction, targets and workspace report",
                        description="Run a scenario: DK and IK at its targets, side by side with its reference "

@@ -161,6 +161,7 @@ class LocalSolver:
         """One solve from ``start`` and its independent check: (sol, verification, active bounds, ok)."""
         sol = self._solve_nlp(target, objective, lambda_max, fixed, start, trust_cap)
         ver, ok, active = self.check(target, sol.raw, sol.prob)
+        sol.feasible = ok
         return sol, ver, active, sol.status is SolverStatus.CONVERGED and ok
 
     def _cold_newton(self, objective, prob, x0, raw0):

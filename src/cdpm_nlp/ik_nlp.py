@@ -205,8 +205,13 @@ class ProblemData:
         lbg[:2 * n + 2] = ubg[:2 * n + 2] = 0.0
         ubg[2 * n + 2:3 * n + 2][capped] = 1.0  # the higher end's tension (see end_higher)
         lbg[3 * n + 2:4 * n + 2][floored] = 1.0
-        lbg[4 * n + 2:5 * n + 2][vertical & above & ~fold] = 0.0  # hanging: V - w L0 >= 0
-        ubg[4 * n + 2:5 * n + 2][fold] = 0.0  # folded: V - w L0 <= 0 (and V >= 0 above)
+        # A vertical cable's end tension is |V - w L0| (H = 0): on its branch the minimum end tension
+        # is the linear bound V - w L0 >= T_min (hanging) or <= -T_min (folded, with V >= 0), which
+        # replaces the quadratic row (the two were degenerate where a cable is barely loaded).
+        hang = vertical & above & ~fold
+        lbg[3 * n + 2:4 * n + 2][hang | fold] = -np.inf
+        lbg[4 * n + 2:5 * n + 2][hang] = tmin[hang] / Fr
+        ubg[4 * n + 2:5 * n + 2][fold] = -tmin[fold] / Fr
         if m:
             ubg[5 * n + 2:] = 0.0
         return dict(l=l, Lr=Lr, Fr=Fr, lbar=lbar, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg,

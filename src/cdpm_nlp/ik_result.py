@@ -62,6 +62,7 @@ class LocalSolution:
     lam_x: np.ndarray
     method: str
     active: newton.ActiveSet | None = None  # known when a Newton method certified it
+    feasible: bool = False  # the independent check holds (whether or not optimality was certified)
 
 
 @dataclass(frozen=True)
@@ -80,6 +81,7 @@ class InverseResult:
     cables: tuple[CableState, ...] = ()
     position: np.ndarray | None = None
     required_lambda: float | None = None
+    required_lambda_bound: float | None = None  # a proven lower bound on it, where it is not computed
     verification: Verification | None = None
     stable: bool = False
     stiffness_eigenvalues: np.ndarray | None = None
@@ -92,6 +94,7 @@ class InverseResult:
     raw: tuple[np.ndarray, np.ndarray, np.ndarray] | None = field(default=None, repr=False)
     robot: Robot | None = field(default=None, repr=False)
     method: str = ""
+    optimal: bool = True  # False: a verified solution whose optimality no solver certified
     warm: WarmStart | None = field(default=None, repr=False)
 
     @property
@@ -121,6 +124,7 @@ class InverseResult:
             "objective": self.objective,
             "fixed": {str(i): lam for i, lam in self.fixed},  # cable numbers from 1
             "required_lambda": num(self.required_lambda),
+            "required_lambda_bound": num(self.required_lambda_bound),
             "position": None if self.position is None else [float(v) for v in self.position],
             "stable": self.stable,
             "stiffness_eigenvalues": None if self.stiffness_eigenvalues is None
@@ -132,6 +136,7 @@ class InverseResult:
             "reason": self.reason,
             "solver_status": None if self.solver_status is None else self.solver_status.value,
             "method": self.method,
+            "optimal": self.optimal if self.status is IKStatus.REACHED else None,
             "iterations": self.iterations,
             "solve_time": self.solve_time,
         }
@@ -160,6 +165,7 @@ class Run:
         self.iters = 0
         self.best = None
         self.value = math.inf
+        self.feasible = None  # ((sol, ver, active, start), value) of the best uncertified verified point
         self.status: SolverStatus | None = None
 
     def add(self, out, start=None) -> bool:
@@ -169,14 +175,20 @@ class Run:
         self.iters += sol.iterations
         if not ok:
             self.status = sol.status
+            if sol.feasible:  # verified, not certified optimal: kept apart, a last resort
+                value = objective_value(self.base["objective"], sol.raw, sol.prob, self.base["robot"])
+                if self.feasible is None or value < self.feasible[1]:
+                    self.feasible = ((sol, ver, active, start), value)
             return False
         value = objective_value(self.base["objective"], sol.raw, sol.prob, self.base["robot"])
         if self.best is None or value < self.value * (1 - 1e-12):
             self.best, self.value = (sol, ver, active, start), value
         return True
 
-    def unreachable(self, reason: str, required_lambda: float | None = None, status=None) -> InverseResult:
+    def unreachable(self, reason: str, required_lambda: float | None = None, status=None,
+                    bound: float | None = None) -> InverseResult:
         return InverseResult(IKStatus.UNREACHABLE, required_lambda=required_lambda, solver_status=status,
+                             required_lambda_bound=bound,
                              iterations=self.iters, solve_time=time.perf_counter() - self.t0, reason=reason,
                              **self.base)
 

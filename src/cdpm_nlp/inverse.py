@@ -19,7 +19,7 @@ from .errors import UsageError
 from .ik_local import BOUND_TOL, CONTINUATION_DEPTH, FORCE_TOL, LocalSolver
 from .ik_nlp import POSITION_TOL, build_nlp
 from .ik_result import InverseResult, LocalSolution, Run, WarmStart
-from .reachability import reachability_precheck
+from .reachability import lone_cable_proof, proven_sag_bound, reachability_precheck
 from .robot import OBJECTIVES, InverseSettings, Robot, normalize_fixed
 from .status import IKStatus, SolverStatus
 
@@ -90,6 +90,12 @@ class InverseSolver:
             if lam > lm * (1 + BOUND_TOL):  # the sag bound excludes the prescribed length itself
                 req = self._required(target, fx, None, run)[0]
                 return run.unreachable(f"cable {i + 1} is fixed at Lambda = {lam:g} > lambda_max", req)
+        proof = self.unreachable_proof(target, lm, fx)
+        if proof is not None:  # proven; Lambda* itself where a solve finds it (it lies above the bound)
+            req, status, _ = self._required(target, fx, None, run)
+            if req is None or req > proof[1] * (1 - 1e-9):
+                reason = proof[0] if req is None else f"the smallest sag that reaches it, {req:.6g}, exceeds lambda_max"
+                return run.unreachable(reason, req, status, bound=proof[1])
 
         # (1) local solves
         for start in ([warm] if warm is not None else []) + [None]:
@@ -130,11 +136,36 @@ class InverseSolver:
         elif rq_status is SolverStatus.INFEASIBLE and rq_raw == "bounds":
             return run.unreachable("the length bounds contradict each other (prescribed lengths against the "
                                    "tension caps)", None, rq_status)
-        elif rq_status is SolverStatus.INFEASIBLE:
+        if run.feasible is not None:
+            # Every bound and equation holds (the independent check), so the target is reached;
+            # no solver certified that this point is optimal (an ill-conditioned KKT system: a cable
+            # barely loaded next to its anchor's vertical, say), and the result says so.
+            run.best, run.value = run.feasible
+            return self._reached(run, required, optimal=False)
+        if rq_status is SolverStatus.INFEASIBLE:
             # IPOPT's local infeasibility is no proof (the NLP is not convex): not 'unreachable'
             return run.failed("IPOPT reports the constraints locally infeasible from every start; that is "
                               "no proof that the target is unreachable", rq_status)
-        return run.failed("no verified solution from any start", run.status)
+        return run.failed("no verified solution from any start" + self._bound_note(target, fx), run.status)
+
+    def unreachable_proof(self, target, lambda_max: float, fixed=()) -> tuple[str, float] | None:
+        """(reason, bound) when no lengths with every Lambda_i <= lambda_max reach the target and a
+        cable alone on its side of it proves so (``reachability.lone_cable_proof``); bound: a proven
+        lower bound on the required sag Lambda*. fixed: (index from 0, Lambda) pairs."""
+        if not math.isfinite(lambda_max):
+            return None
+        prob = self.local.problem.data(np.asarray(target, dtype=float), lambda_max, "sum", tuple(fixed))
+        bound = proven_sag_bound(self.robot, target, prob["tmin"], prob["tmax"], lambda_max)
+        if bound is None:
+            return None
+        why = lone_cable_proof(self.robot, target, prob["tmin"], prob["tmax"], lambda_max)
+        return f"{why}; the smallest reaching Lambda_max exceeds {bound:.6g}", bound
+
+    def _bound_note(self, target, fx) -> str:
+        """For a failed solve: what the lone-cable proof says about the sag it needs, if anything."""
+        prob = self.local.problem.data(np.asarray(target, dtype=float), math.inf, "sum", fx)
+        b = proven_sag_bound(self.robot, target, prob["tmin"], prob["tmax"], 1.0)
+        return "" if b is None else f"; no lengths with every Lambda <= {b:.6g} reach it (proof: a lone cable)"
 
     # ------------------------------------------------------------------ the global scan
     def _risky(self, target, sol: LocalSolution, fx) -> bool:
@@ -256,7 +287,8 @@ class InverseSolver:
         proof = "bounds" if agg is SolverStatus.INFEASIBLE and all(m == "bounds" for m in methods) else None
         return None, agg, proof
 
-    def _reached(self, run: Run, required: bool = False, required_lambda: float | None = None) -> InverseResult:
+    def _reached(self, run: Run, required: bool = False, required_lambda: float | None = None,
+                 optimal: bool = True) -> InverseResult:
         """The reached result of the best verified solve, with ``required_lambda``: given, or the
         largest Lambda of a 'max' optimum, or (``required``) computed."""
         sol, ver, active, start = run.best
@@ -275,7 +307,7 @@ class InverseSolver:
                              required_lambda=req, verification=ver, stable=bool(np.all(eig > 0)),
                              stiffness_eigenvalues=eig, active=active, solver_status=sol.status,
                              iterations=run.iters, solve_time=time.perf_counter() - run.t0, raw=(H, V, L0),
-                             method=sol.method, warm=warm, **base)
+                             method=sol.method, warm=warm, optimal=optimal, **base)
 
 
 def solve_inverse(robot: Robot, target, settings: InverseSettings | None = None, **kw) -> InverseResult:

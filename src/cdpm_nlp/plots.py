@@ -629,3 +629,159 @@ def solution_figure(robot: Robot, raw, position, path: Path, title: str) -> Path
                     ncol=len(entries), fontsize=8, frameon=False)
     page.text(W / 2, Hh - 0.3, _plain(title), ha="center", va="center", fontsize=11)
     return page.save(path)
+
+
+# ---------------------------------------------------------------------------------------------- paths
+SPAN_COLORS = {"unreachable": "tab:red", "failed": "m"}
+
+
+def _cable_color(i: int) -> str:
+    return f"C{i % 10}"
+
+
+def _time_figure(t, curves, spans, path: Path, title: str, ylabel: str, hline=None, marks=(),
+                 extra_entries=()) -> Path:
+    """Quantities over time [s] in one axes: ``curves`` = (y array, line style dict) pairs (NaN
+    breaks a line), ``spans`` = (t0, t1, status) shaded (samples not reached), ``hline`` =
+    (value, label) drawn as a dashed line, ``marks`` = times drawn as thin vertical lines (flagged
+    steps). A legend below: one entry per cable (``extra_entries`` added), then the shading."""
+    t = np.asarray(t, dtype=float).ravel()
+    W, Hh = 7.6, 4.6
+    page = _Page(W, Hh)
+    ax = page.axes((0.95, 1.2, W - 1.25, Hh - 1.75), ticks=True)
+    drawn = False
+    for y, kw in curves:
+        y = np.asarray(y, dtype=float).ravel()
+        if y.size == t.size and t.size and np.isfinite(y).any():
+            ax.plot(t, y, **kw)
+            drawn = True
+    for lo, hi, status in spans:
+        ax.axvspan(lo, hi if hi > lo else lo + 1e-9, color=SPAN_COLORS.get(status, "0.5"), alpha=0.15, lw=0)
+    for x in marks:
+        ax.axvline(x, color="k", lw=0.6, ls=":")
+    if hline is not None and math.isfinite(hline[0]):
+        ax.axhline(hline[0], color="tab:orange", lw=1.4, ls="--")
+    if t.size:
+        ax.set_xlim(float(t[0]), float(t[-1]) if t[-1] > t[0] else float(t[0]) + 1.0)
+    if not drawn:
+        _note(ax, "no reached sample" if t.size else "no samples")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(_plain(ylabel))
+    ax.grid(alpha=0.3)
+    entries = list(extra_entries)
+    if hline is not None and math.isfinite(hline[0]):
+        entries.append((_plain(hline[1]), dict(color="tab:orange", lw=1.4, ls="--")))
+    for status in sorted({s for _, _, s in spans}):
+        entries.append((f"{status}", dict(color=SPAN_COLORS.get(status, "0.5"), lw=7, alpha=0.3)))
+    if len(marks):
+        entries.append(("flagged step (branch jump?)", dict(color="k", lw=0.6, ls=":")))
+    if entries:
+        page.fig.legend(handles=_legend_handles(entries), loc="lower center", bbox_to_anchor=(0.5, 0.02 / Hh),
+                        ncol=min(len(entries), 6), fontsize=8, frameon=False)
+    page.text(W / 2, Hh - 0.25, _plain(title), ha="center", va="center", fontsize=11)
+    return page.save(path)
+
+
+def _per_cable(y) -> list[np.ndarray]:
+    y = np.asarray(y, dtype=float)
+    if y.ndim != 2:
+        return []
+    return [y[:, i] for i in range(y.shape[1])]
+
+
+def _cable_entries(n: int, **kw) -> list:
+    return [(f"cable {i + 1}", dict(color=_cable_color(i), lw=1.5, **kw)) for i in range(n)]
+
+
+@_gc_paused
+def path_lengths_figure(t, L0, spans, path: Path, title: str) -> Path:
+    """Unstretched lengths L0_i(t) [m] along a path, one line per cable; stretches not reached shaded."""
+    cols = _per_cable(L0)
+    return _time_figure(t, [(y, dict(color=_cable_color(i), lw=1.5)) for i, y in enumerate(cols)], spans, path,
+                        f"{title}: unstretched lengths L0_i(t)", "L0_i [m]", extra_entries=_cable_entries(len(cols)))
+
+
+@_gc_paused
+def path_rates_figure(t, rate, spans, path: Path, title: str, flagged=()) -> Path:
+    """Winch rates dL0_i/dt(t) [m/s] (exact); flagged steps marked."""
+    cols = _per_cable(rate)
+    return _time_figure(t, [(y, dict(color=_cable_color(i), lw=1.5)) for i, y in enumerate(cols)], spans, path,
+                        f"{title}: winch rates dL0_i/dt", "dL0_i/dt [m/s]", marks=list(flagged),
+                        extra_entries=_cable_entries(len(cols)))
+
+
+@_gc_paused
+def path_tensions_figure(t, tension_end, tension_anchor, spans, path: Path, title: str) -> Path:
+    """Tensions at the end-effector (solid) and at the anchor (dashed) of each cable [N]."""
+    te, ta = _per_cable(tension_end), _per_cable(tension_anchor)
+    curves = [(y, dict(color=_cable_color(i), lw=1.5)) for i, y in enumerate(te)]
+    curves += [(y, dict(color=_cable_color(i), lw=1.2, ls="--")) for i, y in enumerate(ta)]
+    extra = _cable_entries(len(te)) + [("end-effector end", dict(color="0.3", lw=1.5)),
+                                       ("anchor end", dict(color="0.3", lw=1.2, ls="--"))]
+    return _time_figure(t, curves, spans, path, f"{title}: cable tensions", "tension [N]", extra_entries=extra)
+
+
+@_gc_paused
+def path_lambda_figure(t, lam, lambda_max: float, spans, path: Path, title: str) -> Path:
+    """Aspect ratios Lambda_i(t) = L0_i / l_i with the sag bound Lambda_max as a dashed line."""
+    cols = _per_cable(lam)
+    lm = float(lambda_max)
+    return _time_figure(t, [(y, dict(color=_cable_color(i), lw=1.5)) for i, y in enumerate(cols)], spans, path,
+                        f"{title}: aspect ratios Λ_i(t)", "Λ_i = L0_i / l_i [-]",
+                        hline=(lm, f"Λₘₐₓ = {lm:g}") if math.isfinite(lm) else None,
+                        extra_entries=_cable_entries(len(cols)))
+
+
+@_gc_paused
+def path_robot_figure(robot: Robot, positions, reached, configurations, path: Path, title: str) -> Path:
+    """The path over the robot: anchors, the sampled path (reached: solid; samples not reached:
+    red crosses), its start and end, and the cables at a few samples (``configurations``: (t [s],
+    (H, V, L0)) pairs, catenary profiles from ``shapes.cable_profiles``)."""
+    from .shapes import cable_profiles
+
+    p = np.asarray(positions, dtype=float).reshape(-1, 2) if np.size(positions) else np.empty((0, 2))
+    ok = np.asarray(reached, dtype=bool).ravel()
+    if ok.size != p.shape[0]:
+        ok = np.zeros(p.shape[0], dtype=bool)
+    W, Hh = 6.8, 6.0
+    page = _Page(W, Hh)
+    ax = page.axes((0.85, 1.05, W - 1.15, Hh - 1.6), ticks=True)
+    a = robot.anchors
+    shades = ["0.55", "0.45", "0.35", "0.25", "0.15"]
+    for j, (tk, raw) in enumerate(configurations):
+        H, V, L0 = (np.asarray(v, dtype=float) for v in raw)
+        if not (np.all(np.isfinite(H)) and np.all(np.isfinite(L0))):
+            continue
+        profs = cable_profiles(robot, H, V, L0)
+        col = shades[j % len(shades)]
+        for prof in profs:
+            ax.plot(prof[:, 0], prof[:, 1], color=col, lw=1.0)
+        end = profs[0][-1]
+        ax.plot(*end, "o", color=col, ms=4)
+        ax.annotate(f"t = {tk:.3g} s", end, textcoords="offset points", xytext=(5, -10), fontsize=7, color=col)
+    if p.shape[0]:
+        good = np.where(ok[:, None], p, np.nan)
+        ax.plot(good[:, 0], good[:, 1], color="tab:blue", lw=2.0)
+        if (~ok).any():
+            ax.plot(p[~ok, 0], p[~ok, 1], "x", color="tab:red", ms=4, mew=1.0)
+        ax.plot(*p[0], "o", color="tab:green", ms=7, mfc="none", mew=1.8)
+        ax.plot(*p[-1], "s", color="tab:green", ms=7, mfc="none", mew=1.8)
+    else:
+        _note(ax, "no samples")
+    ax.plot(a[:, 0], a[:, 1], "s", color="k", ms=6)
+    for i in range(robot.n):
+        ax.annotate(f"{i + 1}", a[i], textcoords="offset points", xytext=(4, 5), fontsize=9)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(alpha=0.3)
+    entries = [("path (reached)", dict(color="tab:blue", lw=2.0))]
+    if p.shape[0] and (~ok).any():
+        entries.append(("not reached", dict(marker="x", color="tab:red", ms=5, ls="none")))
+    entries += [("start", dict(marker="o", color="tab:green", mfc="none", ms=7, ls="none")),
+                ("end", dict(marker="s", color="tab:green", mfc="none", ms=7, ls="none")),
+                ("cables at samples", dict(color="0.4", lw=1.0)), ("anchors", ANCHOR_KW)]
+    page.fig.legend(handles=_legend_handles(entries), loc="lower center", bbox_to_anchor=(0.5, 0.02 / Hh),
+                    ncol=min(len(entries), 3), fontsize=8, frameon=False)
+    page.text(W / 2, Hh - 0.3, _plain(title), ha="center", va="center", fontsize=10)
+    return page.save(path)

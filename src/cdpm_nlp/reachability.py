@@ -1,6 +1,8 @@
 """Exact reasons why no cable lengths reach a target (proofs, not solver outcomes)."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .robot import Robot
@@ -49,3 +51,102 @@ def reachability_precheck(robot: Robot, target) -> str | None:
         return ("the upward vertical lies outside the cone of the cable chords: a sagging cable pulls "
                 "along its chord or below it, so no cable tensions carry the weight")
     return None
+
+
+def _h_floor(X: float, l: float, w: float, EA: float, lam: float) -> float:
+    """A lower bound on the horizontal tension H of a cable of horizontal span X > 0 and chord l
+    whose unstretched length is at most lam * l: the catenary's geometric span X_g = X - H L0/EA
+    and its length obey L0 >= (2H/w) sinh(w X_g/(2H)) (Eq. 3: L0^2 = Y_g^2 + (2H/w sinh(w X_g/2H))^2),
+    whose right side falls as H rises, so H >= the root h of (2h/w) sinh(w (X - h lam l/EA)/(2h)) = lam l."""
+    L = lam * l
+
+    def phi(h: float) -> float:
+        xg = X - h * L / EA
+        if xg <= 0:
+            return -math.inf
+        z = w * xg / (2 * h)
+        return math.inf if z > 700 else 2 * h / w * math.sinh(z)
+
+    lo, hi = 1e-300, max(1.0, w * X)
+    while phi(hi) > L and hi < 1e300:
+        hi *= 1e3
+    for _ in range(200):  # bisection in log h; phi(lo) > L >= phi(hi)
+        mid = math.sqrt(lo * hi)
+        if phi(mid) > L:
+            lo = mid
+        else:
+            hi = mid
+        if hi <= lo * (1 + 1e-12):
+            break
+    return lo
+
+
+def lone_cable_proof(robot: Robot, target, tmin, tmax, lam: float) -> str | None:
+    """A proof that no cable lengths with every Lambda_i <= lam reach the target, where one cable k
+    alone lies on its side of the target (near its anchor's vertical, say), or None.
+
+    Horizontal balance: |H_k| = sum_{i != k} |H_i|, and each other cable with Lambda_i <= lam has
+    |H_i| >= h_i (``_h_floor``; T_i X_i/l_i >= T_min X_i/l_i for a weightless one). Vertical
+    balance bounds cable k's pull: f_k = M g - sum_{i != k} f_i <= F = M g + sum_i B_i, with
+    f_i >= -w_i L0_i (an anchor above the target: the cable leaves it downward, V_i >= 0) or
+    f_i >= -T_max,i (an anchor below it). The slope of a catenary rises along it, so cable k's
+    start slope V_k/H_k is at least its mean geometric slope |Y_g|/X_g: V_k >= H_k |Y_g|/X_g with
+    X_g <= X_k and |Y_g| >= |dy_k| - e_k (e_k bounds the elastic stretch, from V_k <= F + w_k L0_k);
+    so H_k <= (F + w_k lam l_k) X_k / (|dy_k| - e_k). The two bounds contradict when sum h_i > that.
+    """
+    a = robot.anchors
+    t = np.asarray(target, dtype=float)
+    d = t - a
+    l = np.hypot(d[:, 0], d[:, 1])
+    tol = 1e-12 * max(robot.span, float(l.max()))
+    right, left = d[:, 0] < -tol, d[:, 0] > tol  # anchors right / left of the target
+    for lone, others in ((right, left), (left, right)):
+        if lone.sum() != 1 or not others.any():
+            continue
+        k = int(np.flatnonzero(lone)[0])
+        if d[k, 1] >= 0 or not math.isfinite(lam):
+            return None  # the lone cable's anchor must be above the target
+        w, EA = robot.weight_per_length, robot.EA
+        F = robot.weight
+        for i in range(robot.n):
+            if i == k:
+                continue
+            if d[i, 1] < 0 or abs(d[i, 0]) <= tol and d[i, 1] < 0:
+                F += w[i] * lam * l[i]
+            elif math.isfinite(tmax[i]):
+                F += tmax[i]
+            else:
+                return None
+        h = 0.0
+        for i in np.flatnonzero(others):
+            X = abs(d[i, 0])
+            h += tmin[i] * X / l[i] if w[i] == 0 else _h_floor(X, l[i], w[i], EA[i], lam)
+        Vk = F + w[k] * lam * l[k]
+        e = lam * l[k] * (Vk + 0.5 * w[k] * lam * l[k]) / EA[k]
+        if abs(d[k, 1]) - e <= 0:
+            return None
+        hk = Vk * abs(d[k, 0]) / (abs(d[k, 1]) - e)
+        if h > hk * (1 + 1e-9):
+            return (f"no lengths with every Lambda <= {lam:.6g} reach it: cable {k + 1} alone on its side "
+                    f"can pull sideways by at most {hk:.3g} N, the others by at least {h:.3g} N")
+    return None
+
+
+def proven_sag_bound(robot: Robot, target, tmin, tmax, lam: float, upper: float = 1e6) -> float | None:
+    """The largest Lambda in [lam, upper] up to which ``lone_cable_proof`` excludes every solution
+    (a lower bound on the required sag Lambda*), or None when it does not hold at ``lam``. The proof
+    weakens as Lambda grows (the others' floors h_i fall, cable k's ceiling rises): bisection."""
+    if lone_cable_proof(robot, target, tmin, tmax, lam) is None:
+        return None
+    if lone_cable_proof(robot, target, tmin, tmax, upper) is not None:
+        return upper
+    lo, hi = lam, upper
+    for _ in range(60):
+        mid = math.sqrt(lo * hi)
+        if lone_cable_proof(robot, target, tmin, tmax, mid) is not None:
+            lo = mid
+        else:
+            hi = mid
+        if hi <= lo * (1 + 1e-6):
+            break
+    return lo

@@ -288,7 +288,8 @@ class WorkspaceGrid:
 
 @dataclass(frozen=True)
 class Scenario:
-    """A robot with its inverse settings, optional targets [m] and workspace grid."""
+    """A robot with its inverse settings, optional targets [m], workspace grid and paths
+    (name -> ``paths.PathSpec``, in the file's order)."""
 
     name: str
     robot: Robot
@@ -296,3 +297,4 @@ class Scenario:
     targets: tuple[tuple[float, float], ...] = ()
     workspace: WorkspaceGrid | None = None
     paper: dict | None = None
+    paths: dict = field(default_factory=dict)

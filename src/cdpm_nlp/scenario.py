@@ -14,7 +14,7 @@ from .robot import (OBJECTIVES, Cable, InverseSettings, Robot, Scenario, Workspa
 
 MAX_BYTES = 1 << 20
 TOP_KEYS = {"name", "description", "gravity", "end_effector", "cable_defaults", "cables", "inverse",
-            "targets", "workspace", "reference"}
+            "targets", "workspace", "reference", "paths"}
 CABLE_KEYS = {"anchor", "EA", "mass_per_length", "max_tension", "min_tension", "name"}
 DEFAULT_KEYS = CABLE_KEYS - {"anchor", "name"}
 INVERSE_KEYS = {"lambda_max", "lambda0", "objective", "max_strain", "min_tension_ratio", "fixed", "global_search"}
@@ -190,7 +190,8 @@ def scenario_from_dict(doc: Any, default_name: str = "scenario") -> Scenario:
     reference = doc.get("reference")
     if reference is not None:
         reference = check_reference(reference, robot.n, len(targets))
-    return Scenario(name, robot, inverse, targets, workspace, reference)
+    paths = _paths(doc["paths"]) if "paths" in doc else {}
+    return Scenario(name, robot, inverse, targets, workspace, reference, paths)
 
 
 def _inverse(value: Any, n: int) -> InverseSettings:
@@ -228,6 +229,75 @@ def _inverse(value: Any, n: int) -> InverseSettings:
             pairs.append((k, check_number(lam, f"inverse.fixed.{k}", positive=True)))
         kw["fixed"] = tuple(sorted(pairs))
     return InverseSettings(**kw)
+
+
+PATH_COMMON = {"type", "speed", "acceleration"}
+PATH_KEYS = {"line": PATH_COMMON | {"from", "to"}, "polyline": PATH_COMMON | {"points"},
+             "circle": PATH_COMMON | {"centre", "radius", "start_angle_deg", "direction", "turns"}}
+PATH_NAME = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
+
+
+def _paths(value: Any) -> dict:
+    """The ``paths`` mapping: name -> PathSpec (see paths.py), each primitive checked in full."""
+    from .paths import DIRECTIONS, NAME_CHARS, PATH_TYPES, PathSpec
+
+    if not isinstance(value, dict):
+        raise ScenarioError("paths", f"must be a mapping name -> path, got {_typename(value)}")
+    out = {}
+    for name, spec in value.items():
+        if not isinstance(name, str) or not PATH_NAME.match(name):
+            raise ScenarioError("paths", f"path names are 1-64 {NAME_CHARS}, got {_key(name)}")
+        f = f"paths.{name}"
+        if not isinstance(spec, dict):
+            raise ScenarioError(f, f"must be a mapping {{type: {' | '.join(PATH_TYPES)}, ...}}, got {_typename(spec)}")
+        kind = spec.get("type")
+        if kind not in PATH_TYPES:
+            raise ScenarioError(f"{f}.type", f"{'missing' if kind is None else f'got {_key(kind)}'} "
+                                              f"(one of {', '.join(PATH_TYPES)})")
+        _mapping(spec, f, PATH_KEYS[kind])
+        kw: dict[str, Any] = {}
+        for key in ("speed", "acceleration"):
+            if key not in spec:
+                raise ScenarioError(f"{f}.{key}", f"missing (the {key} limit of the path, "
+                                                  f"{'m/s' if key == 'speed' else 'm/s^2'}, > 0)")
+            kw[key] = check_number(spec[key], f"{f}.{key}", positive=True)
+        if kind == "line":
+            for key in ("from", "to"):
+                if key not in spec:
+                    raise ScenarioError(f"{f}.{key}", "missing (a point [x, y] in m)")
+            a, b = _point(spec["from"], f"{f}.from"), _point(spec["to"], f"{f}.to")
+            if a == b:
+                raise ScenarioError(f"{f}.to", "coincides with from (a line needs a length > 0)")
+            kw["points"] = (a, b)
+        elif kind == "polyline":
+            pts = spec.get("points")
+            if not isinstance(pts, list) or len(pts) < 2:
+                raise ScenarioError(f"{f}.points", "missing" if pts is None else
+                                    f"must be a list of at least 2 points [x, y], got "
+                                    f"{len(pts) if isinstance(pts, list) else _typename(pts)}")
+            kw["points"] = tuple(_point(p, f"{f}.points[{j}]") for j, p in enumerate(pts))
+            for j in range(1, len(pts)):
+                if kw["points"][j] == kw["points"][j - 1]:
+                    raise ScenarioError(f"{f}.points[{j}]", f"coincides with points[{j - 1}] (a segment of length 0)")
+        else:
+            if "centre" not in spec:
+                raise ScenarioError(f"{f}.centre", "missing (a point [x, y] in m)")
+            kw["centre"] = _point(spec["centre"], f"{f}.centre")
+            if "radius" not in spec:
+                raise ScenarioError(f"{f}.radius", "missing (m, > 0)")
+            kw["radius"] = check_number(spec["radius"], f"{f}.radius", positive=True)
+            if "start_angle_deg" in spec:
+                kw["start_angle_deg"] = check_number(spec["start_angle_deg"], f"{f}.start_angle_deg")
+            if "direction" in spec:
+                if spec["direction"] not in DIRECTIONS:
+                    raise ScenarioError(f"{f}.direction", f"must be ccw or cw, got {_key(spec['direction'])}")
+                kw["direction"] = spec["direction"]
+            if "turns" in spec:
+                kw["turns"] = check_number(spec["turns"], f"{f}.turns", positive=True)
+                if kw["turns"] > 1000:
+                    raise ScenarioError(f"{f}.turns", f"at most 1000, got {kw['turns']:g}")
+        out[name] = PathSpec(name, kind, **kw)
+    return out
 
 
 def _workspace(value: Any) -> WorkspaceGrid:

@@ -124,6 +124,9 @@ def solve_point(solver: InverseSolver, target, s: SweepSettings, warm=(None, Non
     if star.status is IKStatus.UNREACHABLE:
         return _nan_point(n, "unreachable", np.nan, time.perf_counter() - t0, star.reason), (None, None)
     if not star.reached:
+        proof = solver.unreachable_proof(target, s.lambda_max)  # Lambda* not found, but above the bound?
+        if proof is not None:
+            return _nan_point(n, "unreachable", np.nan, time.perf_counter() - t0, proof[0]), (None, None)
         return _nan_point(n, "failed", np.nan, time.perf_counter() - t0, star.reason), (None, None)
     req = _required(star)
     if req > s.lambda_max * (1 + 1e-9):

@@ -1,0 +1,74 @@
+"""Paths for winch control: samples per second of ``path_solve.solve_path`` on one core, on a
+10 s path at 100 Hz (about 1,000 samples): a circle of radius 0.3 m around (1.0, -1.2) on CSB at
+0.19 m/s, as ``cdpm-nlp path`` solves it (each sample warm-started from the previous one, exact
+rates, branch check, straight-cable comparison), and without the straight-cable comparison
+(``--no-sag-cost``); for context, the IK alone along the same samples, and with the global scan
+of the solution family switched off (``inverse.global_search: never``). Also the time to write
+the report files (CSV, JSON, five figures, report.md)."""
+from __future__ import annotations
+
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from _common import Timer
+from cdpm_nlp import InverseSolver
+from cdpm_nlp.path_solve import solve_path
+from cdpm_nlp.paths import PathSpec, sample_path
+
+PATH = dict(centre=(1.0, -1.2), radius=0.3, speed=0.19, acceleration=2.0, rate_hz=100.0)
+
+
+def bench_paths(sc, passes: int, context: bool = True) -> dict:
+    """The measurements above, ``passes`` passes each; ``context``: also the IK-alone chains."""
+    spec = PathSpec("bench_circle", "circle", PATH["speed"], PATH["acceleration"], centre=PATH["centre"],
+                    radius=PATH["radius"])
+    samples = sample_path(spec, PATH["rate_hz"])
+    k = len(samples)
+    out = {"scenario": sc.name, "path": {**PATH, "type": "circle", "duration_s": float(samples.t[-1]), "samples": k},
+           "one_core": True}
+    ik = InverseSolver(sc.robot, sc.inverse)
+    ik.solve(samples.position[0], required=False)  # functions loaded, caches warm
+    variants = {"path_command": dict(sag_cost=True), "no_sag_cost": dict(sag_cost=False)}
+    for key, kw in variants.items():
+        walls, runs = [], []
+        for _ in range(passes):
+            with Timer():
+                a = time.perf_counter()
+                run = solve_path(sc.robot, sc.inverse, samples, spec=spec, rate_hz=PATH["rate_hz"], solver=ik, **kw)
+                walls.append(time.perf_counter() - a)
+            runs.append(run)
+        run = runs[-1]
+        st = run.sample_time * 1e3
+        out[key] = {"samples_per_s": [k / w for w in walls], "best_samples_per_s": k / min(walls),
+                    "median_samples_per_s": k / float(np.median(walls)), "wall_s": walls,
+                    "sample_median_ms": float(np.median(st)), "sample_p90_ms": float(np.percentile(st, 90)),
+                    "sample_max_ms": float(np.max(st)), "slow_samples_over_5ms": int(np.sum(st > 5.0)),
+                    **run.counts, "flagged_steps": len(run.flagged), "unchecked_steps": int(run.unchecked.size),
+                    "newton_fast_path": sum(m == "newton" for m in run.method)}
+        if key == "path_command":
+            with tempfile.TemporaryDirectory() as d:
+                from cdpm_nlp.path_report import write_path_report
+
+                a = time.perf_counter()
+                write_path_report(sc, run, Path(d))
+                out["write_report_s"] = time.perf_counter() - a
+    # context: the warm IK chain alone, with and without the global scan where a cable is near its
+    # anchor's vertical or its minimum end tension (the scan is the solver's, per sample)
+    for key, settings in (("ik_only", sc.inverse), ("ik_only_no_global_scan", replace(sc.inverse, global_search="never"))
+                          ) if context else ():
+        solver = InverseSolver(sc.robot, settings)
+        walls = []
+        for _ in range(passes):
+            with Timer():
+                a = time.perf_counter()
+                prev = None
+                for p in samples.position:
+                    prev = solver.solve(p, warm=None if prev is None else prev.warm, required=False)
+                walls.append(time.perf_counter() - a)
+        out[key] = {"best_samples_per_s": k / min(walls), "median_samples_per_s": k / float(np.median(walls)),
+                    "wall_s": walls}
+    return out

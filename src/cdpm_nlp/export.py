@@ -1,0 +1,951 @@
+"""Standalone C for a controller: the certified Newton step of the inverse problem on a fixed
+active set, generated from the NLP's CasADi expressions (``cdpm-nlp export``).
+
+The generated files need nothing beyond the C standard library and libm:
+
+- ``cdpm_<slug>.h``: the API, sizes as macros, the state struct, the status codes;
+- ``cdpm_<slug>.c``: the CasADi-generated functions (the NLP's parameters and bounds as functions of
+  the target, mirroring ``ik_nlp.ProblemData.data``; the gradient, constraints, Jacobian and
+  Hessian of the Lagrangian of ``ik_nlp``'s NLP, from ``newton.kkt_function``) and a hand-written
+  driver: at most K Newton iterations on the KKT system of the state's active set (dense LU with
+  partial pivoting on the free variables and active rows), then the certification of
+  ``newton.solve``: KKT residual, every inactive bound and row held within 1e-10, every active
+  multiplier with its bound's sign, the reduced Hessian positive definite;
+- ``README.txt``: how to call it.
+
+The robot, the objective, the sag bound and the prescribed cables are constants of the code, and
+so are the discrete features of the problem at the start target: on which side of each anchor's
+vertical the target lies (the sign of each H), and whether it is inside the anchors' hull (where
+the default tension caps apply). A target that changes any of them is outside the exported domain
+(status 3), as is a target on an anchor's vertical. Every other change of the problem is computed
+from the target exactly as ``ProblemData.data`` does.
+
+Status of ``cdpm_<slug>_step``: 0 certified (the state is updated), 1 the active set changed (a
+bound or row became violated, or an active multiplier changed sign: re-solve with the Python tool),
+2 not certified (no convergence within K iterations, singular or non-finite, not a strict local
+minimum), 3 outside the exported domain. On any status but 0 the state is left unchanged.
+"""
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from .errors import UsageError
+from .ik_nlp import POSITION_TOL, ProblemData, build_nlp
+from .robot import OBJECTIVES
+
+DEFAULT_ITERATIONS = 4
+TOL_PRIMAL = 1e-12  # max |g - b| on the active rows (scaled: lengths over the largest chord)
+TOL_DUAL = 1e-10  # max |grad f + J' lam| on the free variables (scaled)
+STOP_PRIMAL, STOP_DUAL = 1e-14, 1e-12  # newton.solve's convergence test: no further step needed
+ALLOWED_INCLUDES = ("math.h", "string.h", "stdio.h", "stdlib.h")
+
+
+def slug(name: str) -> str:
+    """A scenario name as a C identifier part: lower case, [a-z0-9_]."""
+    s = re.sub(r"[^a-z0-9]+", "_", name.lower()).strip("_")
+    return s or "robot"
+
+
+# --------------------------------------------------------------------------- the problem's constants
+@dataclass(frozen=True)
+class Baked:
+    """What the generated code fixes: the robot, the problem's settings, and the discrete features
+    of the NLP at the start target (from ``ProblemData.data`` there)."""
+
+    n: int
+    objective: str
+    lambda_max: float
+    fixed: tuple[tuple[int, float], ...]  # (cable index from 0, Lambda)
+    anchors: np.ndarray
+    w: np.ndarray
+    EA: np.ndarray
+    weight: float
+    tmax: np.ndarray  # inf where uncapped
+    tmin: np.ndarray
+    side: np.ndarray  # +1: target right of anchor i's vertical (H_i >= 0), -1: left (H_i <= 0)
+    hull: bool  # the start target inside the anchors' hull (default caps in force)
+    check_hull: bool  # whether the hull matters (some cable takes the default cap inside it)
+    nx: int
+    ng: int
+    lbg: np.ndarray  # the constraint rows' bounds: constants in the exported domain
+    ubg: np.ndarray
+
+    @property
+    def np_(self) -> int:
+        return 9 * self.n + 3
+
+    @property
+    def rows(self) -> np.ndarray:
+        """The rows that can be active (a finite bound); the others (tension caps of uncapped cables,
+        the vertical cables' end-force rows) hold for every x and keep a zero multiplier."""
+        return np.flatnonzero(np.isfinite(self.lbg) | np.isfinite(self.ubg))
+
+    def block(self) -> tuple[list[int], list[int]]:
+        """(order, block): the KKT unknowns (variables 0..nx-1, then the possible rows nx + k) grouped by cable:
+        H_i, V_i, L0_i and cable i's rows, then the coupling (balance rows, the epigraph variable),
+        and each one's block (the cable, or n for the coupling): the KKT matrix is block-arrowhead
+        in this order, eliminated block by block (little fill-in)."""
+        n, rows = self.n, self.rows
+        def cable_of_row(j):
+            if j < 2 * n:
+                return j // 2
+            return -1 if j < 2 * n + 2 else (j - 2 * n - 2) % n
+        order, block = [], []
+        for c in range(n):
+            mine = [c, n + c, 2 * n + c] + [self.nx + k for k, j in enumerate(rows) if cable_of_row(j) == c]
+            order += mine
+            block += [c] * len(mine)
+        border = list(range(3 * n, self.nx)) + [self.nx + k for k, j in enumerate(rows) if cable_of_row(j) < 0]
+        order += border
+        block += [n] * len(border)
+        assert sorted(order) == list(range(self.nx + rows.size))
+        return order, block
+
+
+def bake(robot, settings, objective: str, lambda_max: float, fixed, start) -> Baked:
+    """The constants of an export at ``start``; UsageError where the start is outside every
+    exportable domain (on an anchor's vertical)."""
+    pd = ProblemData(robot, settings)
+    prob = pd.data(np.asarray(start, dtype=float), lambda_max, objective, fixed)
+    if prob["vertical"].any():
+        i = int(np.flatnonzero(prob["vertical"])[0])
+        raise UsageError(f"--start: ({start[0]:g}, {start[1]:g}) lies on cable {i + 1}'s anchor vertical; "
+                         "the export needs every cable off its anchor's vertical")
+    n = robot.n
+    side = np.where(np.asarray(start)[0] - robot.anchors[:, 0] > 0, 1, -1)
+    no_max = np.array([c.max_tension is None for c in robot.cables])
+    m = objective == "max"
+    return Baked(n, objective, float(lambda_max), tuple(fixed), robot.anchors.copy(), robot.weight_per_length.copy(),
+                 robot.EA.copy(), float(robot.weight), np.array(prob["tmax"], dtype=float),
+                 np.array(prob["tmin"], dtype=float), side, bool(prob["auto_cap"]), bool(no_max.any()),
+                 3 * n + m, 5 * n + 2 + m * n, np.array(prob["lbg"], dtype=float), np.array(prob["ubg"], dtype=float))
+
+
+def prep_function(b: Baked, name: str) -> ca.Function:
+    """target -> (p, lbx, ubx, [Lr, Fr, l]): ``ProblemData.data`` in the exported domain, the same
+    operations in the same order (so the same numbers up to the libm of the C side); the rows'
+    bounds are constants there (``Baked.lbg``, ``Baked.ubg``)."""
+    n = b.n
+    T = ca.SX.sym("target", 2)
+    a, w, EA = b.anchors, b.w, b.EA
+    dx = [T[0] - float(a[i, 0]) for i in range(n)]
+    dy = [T[1] - float(a[i, 1]) for i in range(n)]
+    l = [ca.hypot(dx[i], dy[i]) for i in range(n)]
+    Lr = l[0]
+    for i in range(1, n):
+        Lr = ca.fmax(Lr, l[i])
+    s = float(w[0]) * l[0]
+    for i in range(1, n):
+        s = s + float(w[i]) * l[i]
+    Fr = b.weight + s
+    lbar = [l[i] / Lr for i in range(n)]
+    capped, floored = np.isfinite(b.tmax), b.tmin > 0
+    p = ([float(a[i, 0]) / Lr for i in range(n)] + [float(a[i, 1]) / Lr for i in range(n)]
+         + [T[0] / Lr, T[1] / Lr]
+         + [float(w[i]) * Lr / Fr for i in range(n)]
+         + [float(EA[i]) / Fr for i in range(n)]
+         + [1 / lbar[i] for i in range(n)]
+         + [b.weight / Fr]
+         + [ca.SX(0.0)] * n  # vdir: no cable on its vertical in the exported domain
+         + [(Fr / float(b.tmax[i])) ** 2 if capped[i] else ca.SX(1.0) for i in range(n)]
+         + [(Fr / float(b.tmin[i])) ** 2 if floored[i] else ca.SX(1.0) for i in range(n)]
+         + [ca.if_else(dy[i] > 0, 1.0, 0.0) for i in range(n)])
+    inf = math.inf
+    m = b.objective == "max"
+    lbx = [ca.SX(0.0) if b.side[i] > 0 else ca.SX(-inf) for i in range(n)] + [ca.SX(-inf)] * n
+    ubx = [ca.SX(0.0) if b.side[i] < 0 else ca.SX(inf) for i in range(n)] + [ca.SX(inf)] * n
+    for i in range(n):
+        if capped[i]:
+            lo = ca.fmax(lbar[i] / (1 + float(b.tmax[i]) / float(EA[i])), 1e-9 * lbar[i])
+        else:
+            lo = 1e-9 * lbar[i]  # lbar / (1 + inf) = 0
+        lbx.append(lo)
+        ubx.append(ca.SX(inf) if math.isinf(b.lambda_max) else b.lambda_max * lbar[i])
+    for i, lam in b.fixed:
+        lbx[2 * n + i] = ubx[2 * n + i] = lam * lbar[i]
+    if m:
+        lbx.append(ca.SX(-inf))
+        ubx.append(ca.SX(inf))
+    out = [ca.vertcat(*p), ca.vertcat(*lbx), ca.vertcat(*ubx), ca.vertcat(Lr, Fr, *l)]
+    return ca.Function(name, [T], [ca.densify(ca.SX(o)) for o in out], ["target"], ["p", "lbx", "ubx", "scales"])
+
+
+def eval_function(b: Baked, name: str) -> ca.Function:
+    """(x, lam_g[rows], p) -> (grad f, g[rows], J[rows, :], Hessian of the Lagrangian), dense
+    (column-major), on the rows that can be active (``Baked.rows``; the others have lam = 0), from
+    the NLP's own ``newton.kkt_function``: the same expressions as the Python Newton method, with
+    common subexpressions merged (the same values, fewer operations)."""
+    fn = build_nlp(b.n, b.objective).kkt[0]
+    nx, ng, npar, rows = b.nx, b.ng, b.np_, b.rows
+    x, lam, p = ca.SX.sym("x", nx), ca.SX.sym("lam_g", rows.size), ca.SX.sym("p", npar)
+    full = [ca.SX(0.0)] * ng
+    for k, j in enumerate(rows):
+        full[j] = lam[k]
+    out = fn(ca.vertcat(x, *full, p, ca.SX.zeros(nx + 2 * ng)))
+    N = nx + ng
+    M = ca.reshape(out[:N * N], N, N)
+    r = out[N * N:N * N + N]
+    sel = [int(j) for j in rows]
+    HL, J = M[:nx, :nx], M[nx:, :nx][sel, :]
+    outs = ca.cse([ca.densify(-r[:nx]), ca.densify(-r[nx:][sel]), ca.densify(J), ca.densify(HL)])
+    return ca.Function(name, [x, lam, p], outs, ["x", "lam_g", "p"], ["grad_f", "g", "jac_g", "hess_lag"])
+
+
+# --------------------------------------------------------------------------- states
+STATE_FIELDS = ("target", "H", "V", "L0", "lam_g", "x_at", "g_at", "has_prev", "prev_target", "prev_H", "prev_V",
+                "prev_L0", "prev_lam_g")
+
+
+def state_of(result) -> dict:
+    """The C state of a reached ``InverseResult`` (with its certified ``warm``), by field of the
+    generated struct: target, H, V, L0 [m, N], lam_g (scaled), x_at / g_at (-1 at the lower bound,
+    +1 at the upper, 0 free / inactive), and the solution before it in its chain (for the secant
+    predictor; has_prev = 0 when there is none)."""
+    if not getattr(result, "reached", False) or result.warm is None:
+        raise UsageError("state: needs a reached inverse result with its warm start")
+    ws = result.warm
+    act = ws.active
+    H, V, L0 = (np.asarray(v, dtype=float) for v in ws.raw)
+    st = {"target": np.asarray(result.target, dtype=float), "H": H, "V": V, "L0": L0,
+          "lam_g": np.asarray(ws.lam_g, dtype=float),
+          "x_at": np.where(act.x_lo, -1, np.where(act.x_hi, 1, 0)).astype(int),
+          "g_at": np.where(act.g_lo, -1, np.where(act.g_hi, 1, 0)).astype(int),
+          "has_prev": 0, "prev_target": np.zeros(2), "prev_H": np.zeros_like(H), "prev_V": np.zeros_like(H),
+          "prev_L0": np.zeros_like(H), "prev_lam_g": np.zeros_like(ws.lam_g, dtype=float)}
+    if ws.previous is not None:
+        t0, raw0, lam0 = ws.previous
+        lam0 = np.asarray(lam0, dtype=float)
+        if lam0.size == st["lam_g"].size:
+            st.update(has_prev=1, prev_target=np.asarray(t0, dtype=float), prev_H=np.asarray(raw0[0], dtype=float),
+                      prev_V=np.asarray(raw0[1], dtype=float), prev_L0=np.asarray(raw0[2], dtype=float),
+                      prev_lam_g=lam0)
+    return st
+
+
+def c_state_initializer(state: dict) -> str:
+    """A state as a C initializer of the generated struct."""
+    def one(v, ints):
+        vals = np.asarray(v).ravel()
+        if vals.ndim == 0 or np.asarray(v).ndim == 0:
+            return str(int(v)) if ints else _num(float(v))
+        return "{" + ", ".join(str(int(x)) if ints else _num(float(x)) for x in vals) + "}"
+
+    parts = [one(state[k], k in ("x_at", "g_at", "has_prev")) for k in STATE_FIELDS]
+    return "{" + ", ".join(parts + ["0.0", "0", "0"]) + "}"
+
+
+# --------------------------------------------------------------------------- the C source
+def _num(v: float) -> str:
+    if math.isinf(v):
+        return "INFINITY" if v > 0 else "-INFINITY"
+    return repr(float(v))
+
+
+def _arr(vals, fmt=_num) -> str:
+    vals = list(vals)
+    return "{" + ", ".join(fmt(v) for v in vals) + "}" if vals else "{0}"
+
+
+def header_text(b: Baked, pre: str, scenario_name: str, iterations: int, start) -> str:
+    P, M = pre, pre.upper()
+    obj = {"sum": "sum of the Lambda_i", "max": "largest Lambda_i", "tension": "sum of (T_i / M g)^2"}[b.objective]
+    lm = "none" if math.isinf(b.lambda_max) else f"{b.lambda_max:g}"
+    fixed = ", ".join(f"cable {i + 1} at Lambda {lam:g}" for i, lam in b.fixed) or "none"
+    return f"""\
+/* {P}.h: inverse kinematics of the cable robot '{scenario_name}' for a controller.
+ * Generated by `cdpm-nlp export` (cdpm_nlp); C99, needs only the C standard library and libm.
+ *
+ * Constants of the code: {b.n} cables, objective: minimise the {obj}, Lambda_max: {lm},
+ * prescribed cables: {fixed}. Exported at the start target ({start[0]:.9g}, {start[1]:.9g}) m.
+ *
+ * Call {P}_init() once, then {P}_step() for each new target. Each step predicts the solution from
+ * the last two (secant, as cdpm_nlp's warm chain), runs at most {M}_ITERATIONS Newton iterations
+ * on the KKT system of the state's active set and certifies the answer as the Python solver does
+ * (KKT residual, every bound and constraint, multiplier signs, second-order condition). On status 0
+ * the state holds the new solution; on any other status it is left unchanged: solve that target
+ * with the Python tool (InverseSolver.solve(target, warm=previous.warm)) and load its answer into
+ * the state (cdpm_nlp.export.state_of(result) gives its fields, in this struct's layout).
+ */
+#ifndef {M}_H
+#define {M}_H
+
+#define {M}_N {b.n}          /* cables */
+#define {M}_NX {b.nx}        /* NLP variables: H, V (over the weight carried), L0 (over the largest chord){", t" if b.objective == "max" else ""} */
+#define {M}_NG {b.ng}        /* NLP constraint rows (see cdpm_nlp.ik_nlp) */
+#define {M}_ITERATIONS {iterations}  /* Newton iterations at most per step */
+
+#define {M}_OK 0                 /* certified: state updated, outputs valid */
+#define {M}_ACTIVE_SET_CHANGED 1 /* a bound or constraint switched on or off: solve with the Python tool */
+#define {M}_NOT_CERTIFIED 2      /* no convergence in {M}_ITERATIONS, singular, non-finite, or not a strict minimum */
+#define {M}_OUTSIDE 3            /* outside the exported domain: an anchor's vertical reached or crossed, the anchors' hull entered or left, non-finite */
+
+typedef struct {{
+    double target[2];          /* the target of this solution [m] */
+    double H[{M}_N];           /* horizontal force of each cable [N] (> 0 when it runs to +x from its anchor) */
+    double V[{M}_N];           /* vertical reaction at each anchor [N] (> 0 up) */
+    double L0[{M}_N];          /* unstretched cable lengths [m] */
+    double lam_g[{M}_NG];      /* the NLP's constraint multipliers (scaled, as cdpm_nlp's WarmStart.lam_g) */
+    signed char x_at[{M}_NX];  /* active set: -1 variable at its lower bound, +1 at its upper bound, 0 free */
+    signed char g_at[{M}_NG];  /* -1 row at its lower bound, +1 at its upper bound, 0 inactive (equality rows: always active) */
+    int has_prev;              /* the solution before this one, for the secant predictor (0: none) */
+    double prev_target[2], prev_H[{M}_N], prev_V[{M}_N], prev_L0[{M}_N], prev_lam_g[{M}_NG];
+    double residual;           /* last step: KKT residual norm (scaled) */
+    int iterations;            /* last step: Newton iterations taken */
+    int status;                /* last step: its status */
+}} {P}_state;
+
+/* The certified solution at the start target. */
+void {P}_init({P}_state *state);
+
+/* One step to a new target [m] from the solution in *state.
+ * Outputs (any may be NULL): unstretched lengths L0 [m], tension at the end-effector end and at
+ * the anchor end of each cable [N]; written on statuses 0-2 (valid only on status 0).
+ * Returns the status ({M}_OK ... {M}_OUTSIDE). Reentrant: no global state, no allocation. */
+int {P}_step(const double target[2], {P}_state *state, double L0[{M}_N], double t_end[{M}_N],
+             double t_anchor[{M}_N]);
+
+/* A one-line description of a status. */
+const char *{P}_status_text(int status);
+
+#endif /* {M}_H */
+"""
+
+
+_DRIVER = r"""
+/* ------------------------------------------------------------------------------------------------
+ * The Newton step and its certification (the hand-written part of the export; cdpm_nlp.newton).
+ * ------------------------------------------------------------------------------------------------ */
+#define XN @M@_N
+#define XNX @M@_NX
+#define XNG @M@_NG
+#define XNR @NR@                /* the rows that can be active (a finite bound) */
+#define XNP @NP@
+#define XNK (XNX + XNR)        /* KKT unknowns at most */
+#define XPI 3.141592653589793
+
+static const double @P@_ax[XN] = @AX@;
+static const double @P@_ay[XN] = @AY@;
+static const double @P@_w[XN] = @W@;
+static const signed char @P@_side[XN] = @SIDE@;     /* +1: target right of the anchor's vertical */
+static const int @P@_row[XNR] = @ROWS@;            /* the possible rows among the NLP's XNG */
+static const double @P@_lbg[XNR] = @LBG@, @P@_ubg[XNR] = @UBG@;
+static const unsigned char @P@_fixvar[XNX] = @FIXVAR@; /* prescribed variables (lbx == ubx) */
+static const int @P@_order[XNK] = @ORDER@;         /* KKT unknowns grouped by cable (see export.Baked.block) */
+static const int @P@_block[XNK] = @BLOCK@;         /* their blocks: the cable, or XN for the border */
+static const int @P@_check_hull = @CHECK_HULL@, @P@_hull0 = @HULL0@;
+static const @P@_state @P@_start = @START@;
+
+void @P@_init(@P@_state *state) {
+  memcpy(state, &@P@_start, sizeof(@P@_state));
+}
+
+const char *@P@_status_text(int status) {
+  switch (status) {
+    case 0: return "certified";
+    case 1: return "the active set changed: solve this target with the Python tool";
+    case 2: return "not certified (no convergence, singular, non-finite or not a strict minimum): solve this target with the Python tool";
+    case 3: return "target outside the exported domain (an anchor's vertical reached or crossed, the anchors' hull entered or left, or non-finite)";
+    default: return "unknown status";
+  }
+}
+
+/* reachability.in_hull_interior: strictly inside the anchors' convex hull */
+static int @P@_in_hull(const double t[2], double tol) {
+  double ang[XN], v, gap, worst;
+  int i, j;
+  for (i = 0; i < XN; ++i) {
+    double dx = @P@_ax[i] - t[0], dy = @P@_ay[i] - t[1];
+    if (!(hypot(dx, dy) > tol)) return 0;
+    ang[i] = atan2(dy, dx);
+  }
+  for (i = 1; i < XN; ++i) { /* insertion sort */
+    v = ang[i];
+    for (j = i - 1; j >= 0 && ang[j] > v; --j) ang[j + 1] = ang[j];
+    ang[j + 1] = v;
+  }
+  worst = (ang[0] + 2 * XPI) - ang[XN - 1];
+  for (i = 1; i < XN; ++i) {
+    gap = ang[i] - ang[i - 1];
+    if (gap > worst) worst = gap;
+  }
+  return worst < XPI - 1e-12;
+}
+
+/* the discrete features of the NLP as at the start target (ProblemData.data) */
+static int @P@_in_domain(const double t[2]) {
+  double dx[XN], lr = 0.0, thr;
+  int i;
+  if (!(isfinite(t[0]) && isfinite(t[1]))) return 0;
+  for (i = 0; i < XN; ++i) {
+    dx[i] = t[0] - @P@_ax[i];
+    lr = fmax(lr, hypot(dx[i], t[1] - @P@_ay[i]));
+  }
+  thr = 0.1 * fmin(@POSTOL@, 1e-11 * lr) + 1e-12 * lr; /* ProblemData.data's 'vertical' */
+  for (i = 0; i < XN; ++i) {
+    if (fabs(dx[i]) <= thr) return 0;
+    if ((dx[i] > 0) != (@P@_side[i] > 0)) return 0;
+  }
+  if (@P@_check_hull && @P@_in_hull(t, 1e-12 * lr) != @P@_hull0) return 0;
+  return 1;
+}
+
+/* A x = b, A m x m (row-major, row stride XNK, overwritten), b holds x. Gaussian elimination with
+ * threshold partial pivoting (the first row, in the cable-grouped order, within a factor 10 of the
+ * column's largest entry: little fill in the block-arrowhead KKT matrix), skipping zeros.
+ * Returns 0, or -1 when a pivot column is zero or not finite. */
+static int @P@_lu_solve(int m, double *A, double *b) {
+  int i, j, k, q, piv, nz, cols[XNK];
+  double big, v, f, thr;
+  for (k = 0; k < m; ++k) {
+    double *Ak;
+    big = 0.0;
+    for (i = k; i < m; ++i) { v = fabs(A[i * XNK + k]); if (v > big) big = v; }
+    if (!(big > 0.0) || !isfinite(big)) return -1;
+    thr = 0.1 * big;
+    for (piv = k; fabs(A[piv * XNK + k]) < thr; ++piv) ;
+    if (piv != k) {
+      for (j = k; j < m; ++j) { v = A[k * XNK + j]; A[k * XNK + j] = A[piv * XNK + j]; A[piv * XNK + j] = v; }
+      v = b[k]; b[k] = b[piv]; b[piv] = v;
+    }
+    Ak = A + k * XNK;
+    nz = 0;
+    for (j = k + 1; j < m; ++j) if (Ak[j] != 0.0) cols[nz++] = j;
+    for (i = k + 1; i < m; ++i) {
+      double *Ai = A + i * XNK;
+      if (Ai[k] == 0.0) continue;
+      f = Ai[k] / Ak[k];
+      for (q = 0; q < nz; ++q) Ai[cols[q]] -= f * Ak[cols[q]];
+      b[i] -= f * b[k];
+    }
+  }
+  for (k = m - 1; k >= 0; --k) {
+    v = b[k];
+    for (j = k + 1; j < m; ++j) v -= A[k * XNK + j] * b[j];
+    b[k] = v / A[k * XNK + k];
+    if (!isfinite(b[k])) return -1;
+  }
+  return 0;
+}
+
+/* The same system by blocks: the KKT matrix of this NLP is block-arrowhead in the cable-grouped
+ * order (cable c's unknowns couple only with each other and with the border: the balance rows and
+ * the epigraph variable), so each cable block is eliminated within itself and only the border
+ * fills in. bs[0..nb]: the blocks' bounds in the order, the last block the border. Pivots: the
+ * largest in the block's rows, accepted when within a factor 10 of the border rows' largest
+ * (threshold partial pivoting, as the general elimination). Returns 0; 1 when a pivot is not
+ * accepted (then the general elimination runs on the matrix again); -1 singular or not finite. */
+static int @P@_lu_blocks(int m, int nb, const int *bs, double *A, double *b) {
+  int q, i, j, k, piv, e, b0 = bs[nb - 1];
+  double big, out, v, f;
+  for (q = 0; q < nb - 1; ++q) {
+    e = bs[q + 1];
+    for (k = bs[q]; k < e; ++k) {
+      double *Ak = A + k * XNK;
+      big = 0.0; out = 0.0; piv = k;
+      for (i = k; i < e; ++i) { v = fabs(A[i * XNK + k]); if (v > big) { big = v; piv = i; } }
+      for (i = b0; i < m; ++i) { v = fabs(A[i * XNK + k]); if (v > out) out = v; }
+      if (!isfinite(big) || !isfinite(out)) return -1;
+      if (!(big > 0.0) || big < 0.1 * out) return 1;
+      if (piv != k) {
+        double *Ap = A + piv * XNK;
+        for (j = k; j < e; ++j) { v = Ak[j]; Ak[j] = Ap[j]; Ap[j] = v; }
+        for (j = b0; j < m; ++j) { v = Ak[j]; Ak[j] = Ap[j]; Ap[j] = v; }
+        v = b[k]; b[k] = b[piv]; b[piv] = v;
+      }
+      for (i = k + 1; i < m; ++i) {
+        double *Ai;
+        if (i == e) i = b0; /* the block's rows, then the border's */
+        if (i >= m) break;
+        Ai = A + i * XNK;
+        if (Ai[k] == 0.0) continue;
+        f = Ai[k] / Ak[k];
+        for (j = k + 1; j < e; ++j) Ai[j] -= f * Ak[j];
+        for (j = b0; j < m; ++j) Ai[j] -= f * Ak[j];
+        b[i] -= f * b[k];
+      }
+    }
+  }
+  for (k = b0; k < m; ++k) { /* the border: dense, partial pivoting */
+    double *Ak = A + k * XNK;
+    big = 0.0; piv = k;
+    for (i = k; i < m; ++i) { v = fabs(A[i * XNK + k]); if (v > big) { big = v; piv = i; } }
+    if (!(big > 0.0) || !isfinite(big)) return -1;
+    if (piv != k) {
+      double *Ap = A + piv * XNK;
+      for (j = k; j < m; ++j) { v = Ak[j]; Ak[j] = Ap[j]; Ap[j] = v; }
+      v = b[k]; b[k] = b[piv]; b[piv] = v;
+    }
+    for (i = k + 1; i < m; ++i) {
+      double *Ai = A + i * XNK;
+      if (Ai[k] == 0.0) continue;
+      f = Ai[k] / Ak[k];
+      for (j = k + 1; j < m; ++j) Ai[j] -= f * Ak[j];
+      b[i] -= f * b[k];
+    }
+  }
+  for (q = nb - 1; q >= 0; --q) { /* back substitution, block by block */
+    e = bs[q + 1];
+    for (k = e - 1; k >= bs[q]; --k) {
+      const double *Ak = A + k * XNK;
+      v = b[k];
+      for (j = k + 1; j < e; ++j) v -= Ak[j] * b[j];
+      if (q < nb - 1) for (j = b0; j < m; ++j) v -= Ak[j] * b[j];
+      b[k] = v / Ak[k];
+      if (!isfinite(b[k])) return -1;
+    }
+  }
+  return 0;
+}
+
+/* Is HF (nf x nf, row-major) positive definite on the null space of JE (ne x nf, row-major)?
+ * Householder QR of JE' gives a null-space basis Z; then Cholesky of Z' HF Z - tau I with
+ * tau = 1e-12 max(1, |Z' HF Z|_F) (newton.solve: smallest eigenvalue > 1e-12 max(1, |largest|)).
+ * 1: yes, 0: no, -1: JE rank-deficient. */
+static int @P@_reduced_pd(int nf, int ne, const double *HF, const double *JE) {
+  double A[XNX * XNX], vs[XNX * XNX], beta[XNX], Z[XNX * XNX], HZ[XNX * XNX], R[XNX * XNX];
+  double s, nrm, alpha, r00 = 0.0, tau;
+  int i, j, k, q, nz = nf - ne;
+  if (nz <= 0) return 1;
+  for (i = 0; i < nf; ++i) for (j = 0; j < ne; ++j) A[i * ne + j] = JE[j * nf + i]; /* A = JE' (nf x ne) */
+  for (k = 0; k < ne; ++k) {
+    nrm = 0.0;
+    for (i = k; i < nf; ++i) nrm += A[i * ne + k] * A[i * ne + k];
+    nrm = sqrt(nrm);
+    if (k == 0) r00 = nrm;
+    if (!(nrm > 1e-12 * fmax(1.0, r00))) return -1;
+    alpha = A[k * ne + k] > 0 ? -nrm : nrm;
+    for (i = 0; i < nf; ++i) vs[k * nf + i] = i < k ? 0.0 : A[i * ne + k];
+    vs[k * nf + k] -= alpha;
+    s = 0.0;
+    for (i = k; i < nf; ++i) s += vs[k * nf + i] * vs[k * nf + i];
+    beta[k] = s > 0 ? 2.0 / s : 0.0;
+    for (j = k; j < ne; ++j) {
+      s = 0.0;
+      for (i = k; i < nf; ++i) s += vs[k * nf + i] * A[i * ne + j];
+      s *= beta[k];
+      for (i = k; i < nf; ++i) A[i * ne + j] -= s * vs[k * nf + i];
+    }
+  }
+  for (q = 0; q < nz; ++q) { /* Z = H_1 ... H_ne [e_ne ... e_nf-1], column q at Z + q nf */
+    for (i = 0; i < nf; ++i) Z[q * nf + i] = i == ne + q ? 1.0 : 0.0;
+    for (k = ne - 1; k >= 0; --k) {
+      s = 0.0;
+      for (i = k; i < nf; ++i) s += vs[k * nf + i] * Z[q * nf + i];
+      s *= beta[k];
+      for (i = k; i < nf; ++i) Z[q * nf + i] -= s * vs[k * nf + i];
+    }
+  }
+  for (q = 0; q < nz; ++q) /* HZ = HF Z */
+    for (i = 0; i < nf; ++i) {
+      s = 0.0;
+      for (j = 0; j < nf; ++j) s += HF[i * nf + j] * Z[q * nf + j];
+      HZ[q * nf + i] = s;
+    }
+  nrm = 0.0;
+  for (q = 0; q < nz; ++q) /* R = Z' HF Z, symmetrised */
+    for (j = 0; j <= q; ++j) {
+      double a = 0.0, c = 0.0;
+      for (i = 0; i < nf; ++i) { a += Z[q * nf + i] * HZ[j * nf + i]; c += Z[j * nf + i] * HZ[q * nf + i]; }
+      R[q * nz + j] = R[j * nz + q] = 0.5 * (a + c);
+      nrm += (j != q ? 2.0 : 1.0) * R[q * nz + j] * R[q * nz + j];
+    }
+  nrm = sqrt(nrm);
+  if (!isfinite(nrm)) return 0;
+  tau = 1e-12 * fmax(1.0, nrm);
+  for (j = 0; j < nz; ++j) { /* Cholesky of R - tau I */
+    s = R[j * nz + j] - tau;
+    for (k = 0; k < j; ++k) s -= R[j * nz + k] * R[j * nz + k];
+    if (!(s > 0.0)) return 0;
+    s = sqrt(s);
+    R[j * nz + j] = s;
+    for (i = j + 1; i < nz; ++i) {
+      double t = R[i * nz + j];
+      for (k = 0; k < j; ++k) t -= R[i * nz + k] * R[j * nz + k];
+      R[i * nz + j] = t / s;
+    }
+  }
+  return 1;
+}
+
+static void @P@_evaluate(const double *x, const double *lam, const double *p, double *gf, double *g, double *J,
+                         double *HL) {
+  const casadi_real *arg[@EVAL_ARG@];
+  casadi_real *res[@EVAL_RES@];
+  casadi_int iw[@EVAL_IW@ + 1];
+  casadi_real w[@EVAL_W@ + 1];
+  arg[0] = x; arg[1] = lam; arg[2] = p;
+  res[0] = gf; res[1] = g; res[2] = J; res[3] = HL;
+  @P@_nlp_eval(arg, res, iw, w, 0);
+}
+
+/* The KKT system of the unknowns sel[0..m-1] (variables u < XNX, rows XNX + k):
+ * [[HL_FF, J_EF'], [J_EF, 0]] (dx_F, lam_E) = (-grad f_F, b_E - g_E), row-major with stride XNK. */
+static void @P@_assemble(int m, const int *sel, const double *gf, const double *g, const double *J,
+                         const double *HL, const double *bnd, double *K, double *rhs) {
+  int i, j;
+  for (i = 0; i < m; ++i) {
+    int a = sel[i];
+    double *Ki = K + i * XNK;
+    if (a < XNX) {
+      const double *Ha = HL + a * XNX, *Ja = J + a * XNR; /* column a of HL (symmetric) and of J */
+      for (j = 0; j < m; ++j) Ki[j] = sel[j] < XNX ? Ha[sel[j]] : Ja[sel[j] - XNX];
+      rhs[i] = -gf[a];
+    } else {
+      const int r = a - XNX;
+      for (j = 0; j < m; ++j) Ki[j] = sel[j] < XNX ? J[sel[j] * XNR + r] : 0.0;
+      rhs[i] = bnd[r] - g[r];
+    }
+  }
+}
+
+int @P@_step(const double target[2], @P@_state *state, double L0_out[XN], double t_end[XN], double t_anchor[XN]) {
+  /* g, J, lam, bnd, eq: on the possible rows (k = 0..XNR-1, NLP row @P@_row[k]); J, HL column-major */
+  double p[XNP], lbx[XNX], ubx[XNX], sc[2 + XN], raw[3 * XN];
+  double x[XNX], lam[XNR], bnd[XNR], gf[XNX], g[XNR], J[XNR * XNX + 1], HL[XNX * XNX];
+  double K[XNK * XNK], rhs[XNK], HF[XNX * XNX], JE[XNX * XNX + 1], lam_x[XNX];
+  int fi[XNX], ei[XNR + 1], sel[XNK], free_[XNX], eq[XNR + 1], nf = 0, ne = 0, m = 0, i, j, k, it, status = 0;
+  int bs[XN + 2], nb = 0, last = -1;
+  double rp = 0.0, rd = 0.0, nrm2 = 0.0, v, Lr, Fr, mtol, sl = 1e-10, s = 0.0;
+  if (!@P@_in_domain(target)) { state->status = 3; return 3; }
+  {
+    const casadi_real *arg[@PREP_ARG@];
+    casadi_real *res[@PREP_RES@];
+    casadi_int iw[@PREP_IW@ + 1];
+    casadi_real w[@PREP_W@ + 1];
+    arg[0] = target;
+    res[0] = p; res[1] = lbx; res[2] = ubx; res[3] = sc;
+    @P@_nlp_prep(arg, res, iw, w, 0);
+  }
+  Lr = sc[0]; Fr = sc[1];
+  /* WarmStart.predicted: the secant through the last two solutions when the path goes straight on */
+  if (state->has_prev) {
+    double d1x = state->target[0] - state->prev_target[0], d1y = state->target[1] - state->prev_target[1];
+    double d2x = target[0] - state->target[0], d2y = target[1] - state->target[1];
+    double n1 = hypot(d1x, d1y), n2 = hypot(d2x, d2y);
+    if (!(n1 == 0 || n2 == 0 || n2 > 2 * n1 || d1x * d2x + d1y * d2y < 0.999 * n1 * n2)) s = n2 / n1;
+  }
+  for (i = 0; i < XN; ++i) {
+    raw[i] = state->H[i] + s * (state->H[i] - state->prev_H[i]);
+    raw[XN + i] = state->V[i] + s * (state->V[i] - state->prev_V[i]);
+    raw[2 * XN + i] = state->L0[i] + s * (state->L0[i] - state->prev_L0[i]);
+  }
+  /* ProblemData.x0: in the new target's scales, clipped to the bounds */
+  for (i = 0; i < XN; ++i) {
+    x[i] = raw[i] / Fr;
+    x[XN + i] = raw[XN + i] / Fr;
+    x[2 * XN + i] = raw[2 * XN + i] / Lr;
+  }
+  for (i = 0; i < 3 * XN; ++i) x[i] = fmin(fmax(x[i], lbx[i]), ubx[i]);
+  if (XNX > 3 * XN) { /* 'max': the epigraph variable starts at the largest Lambda */
+    v = -INFINITY;
+    for (i = 0; i < XN; ++i) v = fmax(v, raw[2 * XN + i] / sc[2 + i]);
+    x[XNX - 1] = v;
+  }
+  /* the active set (newton.solve): variables at their bounds, active rows with their multipliers */
+  for (i = 0; i < XNX; ++i) {
+    int fixed = @P@_fixvar[i] || state->x_at[i] != 0;
+    if (state->x_at[i] < 0 || (@P@_fixvar[i] && state->x_at[i] == 0)) x[i] = lbx[i];
+    else if (state->x_at[i] > 0) x[i] = ubx[i];
+    free_[i] = !fixed;
+    if (!fixed) fi[nf++] = i;
+  }
+  for (k = 0; k < XNR; ++k) {
+    int row = @P@_row[k], equality = @P@_lbg[k] == @P@_ubg[k];
+    eq[k] = equality || state->g_at[row] != 0;
+    bnd[k] = eq[k] ? ((state->g_at[row] > 0 && !equality) ? @P@_ubg[k] : @P@_lbg[k]) : 0.0;
+    lam[k] = eq[k] ? state->lam_g[row] + s * (state->lam_g[row] - state->prev_lam_g[row]) : 0.0;
+    if (eq[k]) ei[ne++] = k;
+  }
+  for (j = 0; j < XNG; ++j) /* an active row without a bound: a state of another problem */
+    if (state->g_at[j] != 0) {
+      for (k = 0; k < XNR && @P@_row[k] != j; ++k) ;
+      if (k == XNR) { state->status = 1; return 1; }
+    }
+  if (ne > nf) { state->status = 1; return 1; } /* overdetermined: an active row must be released */
+  for (k = 0; k < XNK; ++k) { /* the KKT unknowns of this active set, grouped by cable */
+    int u = @P@_order[k];
+    if (u < XNX ? free_[u] : eq[u - XNX]) {
+      if (m == 0 || @P@_block[k] != last) { bs[nb++] = m; last = @P@_block[k]; }
+      sel[m++] = u;
+    }
+  }
+  bs[nb] = m;
+  for (it = 0;; ++it) {
+    @P@_evaluate(x, lam, p, gf, g, J, HL);
+    rp = 0.0; rd = 0.0; nrm2 = 0.0;
+    for (k = 0; k < ne; ++k) {
+      v = g[ei[k]] - bnd[ei[k]];
+      rp = fmax(rp, fabs(v));
+      nrm2 += v * v;
+      if (!isfinite(v)) rp = INFINITY;
+    }
+    for (k = 0; k < nf; ++k) {
+      i = fi[k];
+      v = gf[i];
+      for (j = 0; j < ne; ++j) v += J[i * XNR + ei[j]] * lam[ei[j]];
+      rd = fmax(rd, fabs(v));
+      nrm2 += v * v;
+      if (!isfinite(v)) rd = INFINITY;
+    }
+    if (!isfinite(rp) || !isfinite(rd)) { status = 2; break; }
+    if (rp <= @STOP_P@ && rd <= @STOP_D@) break; /* newton.solve's convergence test */
+    if (it == @M@_ITERATIONS) break;
+    @P@_assemble(m, sel, gf, g, J, HL, bnd, K, rhs);
+#ifndef @M@_GENERAL_LU
+    k = @P@_lu_blocks(m, nb, bs, K, rhs);
+    if (k == 1) { /* a pivot outside its block: the general elimination */
+      @P@_assemble(m, sel, gf, g, J, HL, bnd, K, rhs);
+      k = @P@_lu_solve(m, K, rhs);
+    }
+#else
+    k = @P@_lu_solve(m, K, rhs);
+#endif
+    if (k != 0) { status = 2; break; }
+    for (i = 0; i < m; ++i) {
+      if (sel[i] < XNX) x[sel[i]] += rhs[i];
+      else lam[sel[i] - XNX] = rhs[i];
+    }
+  }
+  if (status == 0 && !(rp <= @TOL_P@ && rd <= @TOL_D@)) status = 2;
+  if (status == 0) {
+    /* the first-order conditions of the full problem (newton.solve's certification) */
+    for (i = 0; i < XNX; ++i) {
+      v = 0.0;
+      if (!free_[i]) {
+        v = gf[i];
+        for (k = 0; k < XNR; ++k) v += J[i * XNR + k] * lam[k];
+        v = -v;
+      }
+      lam_x[i] = v;
+    }
+    v = 0.0;
+    for (k = 0; k < XNR; ++k) v = fmax(v, fabs(lam[k]));
+    mtol = 1e-10 * fmax(1.0, v);
+    for (k = 0; k < XNR && status == 0; ++k) {
+      int row = @P@_row[k];
+      double lo = @P@_lbg[k], hi = @P@_ubg[k];
+      if (!eq[k] && (g[k] < lo - sl * fmax(1.0, fabs(lo)) || g[k] > hi + sl * fmax(1.0, fabs(hi)))) status = 1;
+      if (lo != hi && ((state->g_at[row] < 0 && lam[k] > mtol) || (state->g_at[row] > 0 && lam[k] < -mtol))) status = 1;
+    }
+    for (i = 0; i < XNX && status == 0; ++i) {
+      if (free_[i] && (x[i] < lbx[i] - sl * fmax(1.0, fabs(lbx[i])) || x[i] > ubx[i] + sl * fmax(1.0, fabs(ubx[i]))))
+        status = 1;
+      if (!@P@_fixvar[i] && ((state->x_at[i] < 0 && lam_x[i] > mtol) || (state->x_at[i] > 0 && lam_x[i] < -mtol)))
+        status = 1;
+    }
+  }
+  if (status == 0 && nf > ne) { /* the second-order condition */
+    for (k = 0; k < nf; ++k) {
+      for (j = 0; j < nf; ++j) HF[k * nf + j] = HL[fi[j] * XNX + fi[k]];
+      for (j = 0; j < ne; ++j) JE[j * nf + k] = J[fi[k] * XNR + ei[j]];
+    }
+    if (@P@_reduced_pd(nf, ne, HF, JE) != 1) status = 2;
+  }
+  for (i = 0; i < XN; ++i) {
+    double H = x[i] * Fr, V = x[XN + i] * Fr, L0 = x[2 * XN + i] * Lr;
+    if (L0_out) L0_out[i] = L0;
+    if (t_end) t_end[i] = sqrt(H * H + (@P@_w[i] * L0 - V) * (@P@_w[i] * L0 - V)); /* cable.tensions */
+    if (t_anchor) t_anchor[i] = sqrt(H * H + V * V);
+    raw[i] = H; raw[XN + i] = V; raw[2 * XN + i] = L0;
+  }
+  state->residual = sqrt(nrm2);
+  state->iterations = it;
+  state->status = status;
+  if (status == 0) { /* the new solution; the old one becomes the previous */
+    state->has_prev = 1;
+    state->prev_target[0] = state->target[0];
+    state->prev_target[1] = state->target[1];
+    state->target[0] = target[0];
+    state->target[1] = target[1];
+    for (i = 0; i < XN; ++i) {
+      state->prev_H[i] = state->H[i]; state->prev_V[i] = state->V[i]; state->prev_L0[i] = state->L0[i];
+      state->H[i] = raw[i]; state->V[i] = raw[XN + i]; state->L0[i] = raw[2 * XN + i];
+    }
+    for (j = 0; j < XNG; ++j) { state->prev_lam_g[j] = state->lam_g[j]; state->lam_g[j] = 0.0; }
+    for (k = 0; k < XNR; ++k) state->lam_g[@P@_row[k]] = lam[k];
+  }
+  return status;
+}
+"""
+
+
+def c_source(b: Baked, pre: str, start_state: dict, iterations: int) -> str:
+    prep = prep_function(b, f"{pre}_nlp_prep")
+    ev = eval_function(b, f"{pre}_nlp_eval")
+    cg = ca.CodeGenerator(f"{pre}_nlp.c", {"with_header": False})
+    cg.add(prep)
+    cg.add(ev)
+    generated = cg.dump()
+    n, rows = b.n, b.rows
+    fixvar = [0] * b.nx
+    for i, _ in b.fixed:
+        fixvar[2 * n + i] = 1
+    subs = {
+        "@P@": pre, "@M@": pre.upper(), "@NP@": str(b.np_), "@NR@": str(rows.size),
+        "@AX@": _arr(b.anchors[:, 0]), "@AY@": _arr(b.anchors[:, 1]), "@W@": _arr(b.w),
+        "@SIDE@": _arr(b.side, lambda v: str(int(v))), "@ROWS@": _arr(rows, str),
+        "@LBG@": _arr(b.lbg[rows]), "@UBG@": _arr(b.ubg[rows]), "@FIXVAR@": _arr(fixvar, str),
+        "@ORDER@": _arr(b.block()[0], str), "@BLOCK@": _arr(b.block()[1], str),
+        "@CHECK_HULL@": str(int(b.check_hull)), "@HULL0@": str(int(b.hull)),
+        "@START@": c_state_initializer(start_state), "@POSTOL@": repr(POSITION_TOL),
+        "@STOP_P@": repr(STOP_PRIMAL), "@STOP_D@": repr(STOP_DUAL), "@TOL_P@": repr(TOL_PRIMAL),
+        "@TOL_D@": repr(TOL_DUAL),
+        "@EVAL_ARG@": str(ev.sz_arg()), "@EVAL_RES@": str(ev.sz_res()), "@EVAL_IW@": str(ev.sz_iw()),
+        "@EVAL_W@": str(ev.sz_w()), "@PREP_ARG@": str(prep.sz_arg()), "@PREP_RES@": str(prep.sz_res()),
+        "@PREP_IW@": str(prep.sz_iw()), "@PREP_W@": str(prep.sz_w()),
+    }
+    driver = _DRIVER
+    for k, v in subs.items():
+        driver = driver.replace(k, v)
+    assert "@" not in driver, "unsubstituted placeholder"
+    head = (f"/* {pre}.c: generated by `cdpm-nlp export` (cdpm_nlp); C99, the C standard library and libm only.\n"
+            f" * The first part is CasADi's code generation of the NLP's functions, the second the Newton step. */\n"
+            f"#include <math.h>\n#include <string.h>\n#include \"{pre}.h\"\n\n")
+    return head + generated + driver
+
+# --------------------------------------------------------------------------- the export
+def files_of(name: str) -> tuple[str, ...]:
+    """The file names an export of the scenario ``name`` writes."""
+    pre = f"cdpm_{slug(name)}"
+    return (f"{pre}.c", f"{pre}.h", "README.txt")
+
+
+def default_start(scenario) -> tuple[float, float]:
+    """The scenario's first target off every anchor's vertical, else the centroid of the anchors'
+    x, below them by half their width."""
+    a = scenario.robot.anchors
+    for t in scenario.targets or ():
+        dx = np.abs(float(t[0]) - a[:, 0])
+        if np.all(dx > 1e-9 * max(1.0, scenario.robot.span)):
+            return (float(t[0]), float(t[1]))
+    width = float(np.ptp(a[:, 0])) or 1.0
+    return (float(a[:, 0].mean()), float(a[:, 1].min()) - 0.5 * width)
+
+
+@dataclass(frozen=True)
+class Export:
+    """What ``export_c`` produced: the files' text by name, the prefix, the start solution."""
+
+    files: dict[str, str]
+    prefix: str
+    baked: Baked
+    start: tuple[float, float]
+    state: dict
+    iterations: int
+
+
+def build_export(scenario, objective: str | None = None, iterations: int = DEFAULT_ITERATIONS,
+                 start=None, lambda_max: float | None = None) -> Export:
+    """The C export of a scenario (nothing written): the start solution by the Python solver, then
+    the generated code. UsageError on bad arguments or an unusable start."""
+    from .inverse import InverseSolver
+
+    settings = scenario.inverse
+    obj = settings.objective if objective is None else objective
+    if obj not in OBJECTIVES:
+        raise UsageError(f"--objective: must be one of {', '.join(OBJECTIVES)}, got {obj!r}")
+    if isinstance(iterations, bool) or not isinstance(iterations, int) or iterations < 1:
+        raise UsageError(f"--iterations: must be an integer >= 1, got {iterations!r}")
+    lm = settings.lambda_max if lambda_max is None else float(lambda_max)
+    if not lm > 0:
+        raise UsageError(f"--lambda-max: must be > 0, got {lm!r}")
+    st = default_start(scenario) if start is None else (float(start[0]), float(start[1]))
+    if not all(math.isfinite(v) for v in st):
+        raise UsageError("--start: must be two finite numbers X Y")
+    robot = scenario.robot
+    solver = InverseSolver(robot, settings)
+    fx = tuple((i - 1, lam) for i, lam in settings.fixed)
+    res = solver.solve(st, objective=obj, lambda_max=lm, required=False)
+    if not res.reached or res.warm is None:
+        why = res.reason or res.status.value
+        raise UsageError(f"--start: the target ({st[0]:g}, {st[1]:g}) is not reached ({why}); choose another "
+                         "start inside the workspace")
+    b = bake(robot, settings, obj, lm, fx, st)
+    state = state_of(res)
+    if state["lam_g"].size != b.ng or state["x_at"].size != b.nx:
+        raise UsageError("--start: the solution at the start has no certified active set of this problem; "
+                         "choose another start")
+    pre = f"cdpm_{slug(scenario.name)}"
+    files = {f"{pre}.c": c_source(b, pre, state, iterations),
+             f"{pre}.h": header_text(b, pre, scenario.name, iterations, st),
+             "README.txt": readme_text(b, pre, scenario.name, iterations, st)}
+    return Export(files, pre, b, st, state, iterations)
+
+
+def export_c(scenario, out, **kw) -> list[Path]:
+    """Write the export of ``build_export(scenario, **kw)`` into folder ``out`` (atomically, file by
+    file); returns the paths."""
+    from .io import folder_problem, write_text
+
+    out = Path(out)
+    why = folder_problem(out, files_of(scenario.name))
+    if why is not None:
+        raise UsageError(f"--out: {why}")
+    ex = build_export(scenario, **kw)
+    return [write_text(out / name, text) for name, text in ex.files.items()]
+
+
+def includes(source: str) -> list[str]:
+    """The headers a C source includes."""
+    return re.findall(r'^\s*#\s*include\s*[<"]([^>"]+)[>"]', source, flags=re.M)
+
+
+def readme_text(b: Baked, pre: str, scenario_name: str, iterations: int, start) -> str:
+    M = pre.upper()
+    return f"""\
+{pre}: inverse kinematics of '{scenario_name}' in C, for a controller
+{'=' * (len(pre) + 48)}
+
+Generated by `cdpm-nlp export`. Files: {pre}.h (the API), {pre}.c (the code: CasADi's code
+generation of the NLP's functions and the Newton step). C99, the C standard library and libm only.
+
+Build (together with your program):
+
+    cc -O2 -std=c99 -c {pre}.c
+    cc -O2 -std=c99 main.c {pre}.o -lm
+
+Use: {pre}_init() loads the certified solution at the export's start target
+({start[0]:.9g}, {start[1]:.9g}) m; then call {pre}_step() for each new target along the path,
+from the previous solution (targets a few millimetres apart or less). Each step runs at most
+{M}_ITERATIONS = {iterations} Newton iterations on the previous solution's active set and
+certifies the answer as cdpm_nlp does. Status 0: the state holds the new solution and the outputs
+are valid. Status 1 (active set changed), 2 (not certified), 3 (outside the exported domain): the
+state is unchanged; solve that target with the Python tool
+(`InverseSolver.solve(target, warm=previous.warm)`) and load its answer into the state
+(`cdpm_nlp.export.state_of(result)` gives every field in the struct's layout).
+
+Minimal example (main.c):
+
+    #include <stdio.h>
+    #include "{pre}.h"
+
+    int main(void) {{
+        {pre}_state s;
+        double L0[{M}_N], t_end[{M}_N], t_anchor[{M}_N];
+        int k, i;
+        {pre}_init(&s);
+        for (k = 1; k <= 100; ++k) {{
+            double target[2] = {{s.target[0] + 1e-4, s.target[1]}};  /* the next set point [m] */
+            int status = {pre}_step(target, &s, L0, t_end, t_anchor);
+            if (status != {M}_OK) {{
+                fprintf(stderr, "step %d: %s\\n", k, {pre}_status_text(status));
+                return 1;  /* fall back to the Python tool here */
+            }}
+            for (i = 0; i < {M}_N; ++i) printf("%.12f ", L0[i]);
+            printf("\\n");
+        }}
+        return 0;
+    }}
+
+Domain: the robot, objective, sag bound and prescribed cables are fixed in the code, and so is on
+which side of each anchor's vertical the target lies, and whether it is inside the anchors' hull
+(where the default tension caps max_strain*EA apply). Near an anchor's vertical or a minimum end
+tension the Python tool also scans the whole solution family for a better branch; this code follows
+the local optimum it starts from.
+"""

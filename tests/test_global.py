@@ -1,0 +1,258 @@
+"""The inverse solver's verdicts against an independent global reference (tests/reference/global_scan.py).
+
+The reference scans the whole family of exact solutions of 3-cable robots (and enumerates the
+isolated ones of 2-cable robots) with its own NumPy physics, so it knows at each target the
+smallest sag that reaches it (lam_star) and the global optima of 'sum' and 'max' within the
+bounds. The tool must then:
+  (a) not report 'failed' where a solution within the bounds exists,
+  (b) report 'unreachable' only if lam_star > lambda_max (1 - 1e-6),
+  (c) report required_lambda = lam_star within 1e-6 relative (larger is a wrong answer; smaller
+      means the reference missed something),
+  (d) reach objective values within 1e-6 relative of the global optimum, never worse,
+and every 'reached' solution must re-verify here (cable ends on the target, forces balanced,
+bounds respected). DK -> IK round trips check the same against a DK equilibrium as witness, for
+2 to 6 cables.
+
+Counts: a CI set (seconds); CDPM_HYPOTHESIS_PROFILE=long runs ten times more cases.
+"""
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cdpm_nlp import Cable, DirectSolver, InverseSettings, InverseSolver, Robot
+from cdpm_nlp.scenario import load_scenario
+from tests.reference import global_scan as gs
+
+ROOT = Path(__file__).resolve().parents[1]
+LONG = os.environ.get("CDPM_HYPOTHESIS_PROFILE", "ci") == "long"
+FACTOR = 10 if LONG else 1
+N_ROBOTS = 12 * FACTOR
+N_ROUND_TRIPS = 10 * FACTOR
+OFFSETS = (0.0, 1e-9, 1e-6, 1e-3, 1e-2)
+# the brief's criteria (a)-(d), plus re-verification of every reached solution; 'failed' where the
+# scan proves the target unreachable is reported by benchmarks/audit.py only
+CRITERIA = ("failed_feasible", "wrong_unreachable", "required_overstated", "required_understated",
+            "required_missing", "objective_worse", "objective_better_than_scan", "invalid_solution")
+
+
+def _answer(ik: InverseSolver, target, objective: str):
+    r = ik.solve(target, objective=objective)
+    return r.status.value, r.required_lambda, r.raw if r.reached else None
+
+
+def _report(robot, target, lambda_max, problems) -> str:
+    lines = [f"{gs.robot_repr(robot)}, target={tuple(map(float, target))!r}, lambda_max={lambda_max!r}:"]
+    lines += [f"  [{obj}] {cat}: {msg}" for obj, cat, msg in problems]
+    return "\n".join(lines)
+
+
+def _check_against_scan(robot, target, lambda_max, fam=None):
+    """Problems of the tool's sum and max answers at target, judged by the scan."""
+    fam = fam or gs.scan(robot, target)
+    ik = InverseSolver(robot, InverseSettings(lambda_max=lambda_max))
+    problems = []
+    for obj in ("sum", "max"):
+        status, req, raw = _answer(ik, target, obj)
+        problems += [(obj, c, m) for c, m in gs.judge(fam, lambda_max, obj, status, req, raw) if c in CRITERIA]
+    return fam, problems
+
+
+# ------------------------------------------------------------------------------ the reference
+def test_reference_closed_forms_match_quadrature_and_vertical_limit():
+    """The reference's own cable model: Eq. (3) against quadrature of Eq. (2) for either sign of
+    H, its partials against finite differences, the vertical (H = 0) limit on the hanging,
+    folded and standing branches, and the cable solve."""
+    from scipy.integrate import quad
+
+    rng = np.random.default_rng(7)
+    for _ in range(40):
+        w, EA, L0 = 10 ** rng.uniform(-3, 1.3), 10 ** rng.uniform(2, 7), 10 ** rng.uniform(-1, 1.7)
+        H = rng.choice([-1, 1]) * w * L0 * 10 ** rng.uniform(-4, 2)
+        V = w * L0 * rng.uniform(-2, 3)
+        x, y = gs.cable_eval(H, V, L0, w, EA, jac=False)
+        N = lambda S: math.hypot(H, w * S - V)
+        kink = [min(max(V / w, 0.0), L0)]
+        xq = quad(lambda S: H / N(S) + H / EA, 0, L0, points=kink, epsabs=0, epsrel=1e-12, limit=200)[0]
+        yq = quad(lambda S: (w * S - V) / N(S) + (w * S - V) / EA, 0, L0, points=kink, epsabs=0, epsrel=1e-12, limit=200)[0]
+        assert abs(x - xq) <= 1e-10 * L0 and abs(y - yq) <= 1e-10 * L0
+        J = gs.cable_eval(H, V, L0, w, EA)
+        for j, step in enumerate(((1, 0, 0), (0, 1, 0), (0, 0, 1))):
+            e = 1e-6 * (abs(H), abs(V) + abs(H), L0)[j]
+            p = np.array(gs.cable_eval(H + e * step[0], V + e * step[1], L0 + e * step[2], w, EA, jac=False))
+            m = np.array(gs.cable_eval(H - e * step[0], V - e * step[1], L0 - e * step[2], w, EA, jac=False))
+            fd = (p - m) / (2 * e)
+            an = np.array([J[2 + j], J[5 + j]])
+            scale = np.array([abs(J[2] * H) + abs(J[3] * V) + abs(J[4] * L0), abs(J[5] * H) + abs(J[6] * V) + abs(J[7] * L0)])
+            assert np.all(np.abs(fd - an) * (abs(H), abs(V) + abs(H), L0)[j] <= 1e-5 * scale)
+    # H -> 0: the vertical branches (standing V < 0, folded 0 < V < wL0, hanging V > wL0)
+    w, EA, L0 = 2.0, 1e3, 1.0
+    for V in (-3.0, 0.5, 1.5, 4.0):
+        x0, y0 = gs.cable_eval(0.0, V, L0, w, EA, jac=False)
+        x1, y1 = gs.cable_eval(1e-10, V, L0, w, EA, jac=False)
+        assert x0 == 0 and abs(x1) < 1e-8 and abs(y1 - y0) < 1e-9
+        expect = L0 * (w * L0 / 2 - V) / EA + (abs(w * L0 - V) - abs(V)) / w
+        assert abs(y0 - expect) < 1e-15
+    # the cable solve: near-vertical, folded, taut and very slack cables
+    n = 3000
+    l = 10 ** rng.uniform(-0.5, 1.7, n)
+    ang = rng.uniform(-math.pi, math.pi, n)
+    k = rng.random(n) < 0.3
+    ang[k] = -math.pi / 2 + rng.choice([-1, 1], k.sum()) * 10 ** rng.uniform(-12, -1, k.sum())
+    dx, dy = l * np.cos(ang), l * np.sin(ang)
+    w, EA = 10 ** rng.uniform(-3, 1.3, n), 10 ** rng.uniform(3, 7, n)
+    lam = np.where(rng.random(n) < 0.5, 1 / (1 + 10 ** rng.uniform(-12, 0, n)), 1 + 10 ** rng.uniform(-12, 3, n))
+    H, V, ok = gs.solve_cable(lam * l, dx, dy, w, EA)
+    x, y = gs.cable_eval(H, V, lam * l, w, EA, jac=False)
+    assert ok.all()
+    assert np.max(np.hypot(x - dx, y - dy) / l) < 1e-10
+
+
+def _dk_witness(robot, L0):
+    dk = DirectSolver(robot).solve(L0)
+    if not dk.solved:
+        return None
+    H, V, L = dk.arrays()
+    return np.asarray(dk.position, dtype=float), (H, V, L)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_reference_contains_dk_equilibria_and_agrees_with_itself(seed):
+    """A DK equilibrium is an exact solution at its position: the scan there must find lam_star
+    <= its max Lambda and a 'sum' optimum <= its sum; the scans that eliminate each cable in turn
+    must agree with the merged one (they are independent samplings of the same family)."""
+    rng = np.random.default_rng(1000 + seed)
+    robot = gs.random_robot(rng, 3, heavy=seed % 2 == 1)
+    got = _dk_witness(robot, gs.dk_lengths(rng, robot))
+    assert got is not None
+    p, (H, V, L0) = got
+    fam = gs.scan(robot, p)
+    pr = fam.pr
+    assert gs.solution_check(pr, H, V, L0) is None or gs.margins(pr, H, V, L0)[0] < 0
+    wl = L0 / pr.l
+    w = fam.lam_star_witness
+    assert w is not None and w.position_error < 1e-9 and w.force_error < 1e-9 * pr.weight
+    if gs.margins(pr, H, V, L0)[0] >= 0:
+        assert fam.lam_star <= wl.max() * (1 + 1e-9)
+        b = fam.best("sum", wl.max() * (1 + 1e-12))
+        assert b is not None and b[0] <= wl.sum() * (1 + 1e-9)
+    singles = [gs.scan(robot, p, eliminate=e).lam_star for e in range(3) if pr.d[e, 0] != 0]
+    assert min(singles) == pytest.approx(fam.lam_star, rel=1e-9)
+
+
+# ------------------------------------------------------------------------------ the issue
+AUDIT = Robot(cables=tuple(Cable(a, 3370933.7333459426, 0.5036936117307781) for a in (
+    (0.0, -0.04222905576932135), (1.2000880227346782, 0.029244605976620132),
+    (5.103326198516801, 0.09016627912433535))), end_effector_mass=0.03855769207156844, name="audit")
+AUDIT_TARGET = (1.2000880227346782, -3.4725889053424153)
+AUDIT_L0 = np.array([3.6501280818592075, 4.469242419607345, 6.744692695649661])
+
+
+def test_issue_reproducer_vertical_folded_cable_is_reached():
+    """Cable 2 hangs straight down past the end-effector and folds back up to it. DK with these
+    lengths puts the end-effector on the target with max Lambda 1.2763, so lambda_max 1.3 reaches
+    it."""
+    p, (H, V, L0) = _dk_witness(AUDIT, AUDIT_L0)
+    assert np.hypot(*(p - AUDIT_TARGET)) < 1e-9
+    pr = gs.problem(AUDIT, AUDIT_TARGET)
+    assert gs.solution_check(pr, H, V, L0, 1.3) is None
+    wl = L0 / pr.l
+    assert wl.max() == pytest.approx(1.2763, abs=1e-4)
+    assert 0 < V[1] < pr.w[1] * L0[1]  # folded: the end tension points down
+    fam, problems = _check_against_scan(AUDIT, AUDIT_TARGET, 1.3)
+    assert fam.lam_star <= wl.max() * (1 + 1e-9)
+    ik = InverseSolver(AUDIT, InverseSettings(lambda_max=1.3))
+    for obj in ("sum", "max"):
+        r = ik.solve(AUDIT_TARGET, objective=obj)
+        assert r.status.value == "reached", (obj, r.status, r.reason)
+    assert not problems, _report(AUDIT, AUDIT_TARGET, 1.3, problems)
+
+
+def test_csa_target_near_the_right_vertical_gets_a_verdict():
+    """0.2 mm left of the right anchor's vertical: the tool must say reached or unreachable (not
+    failed), in agreement with the scan (which needs Lambda ~ 450 there)."""
+    sc = load_scenario(ROOT / "scenarios" / "csa.yaml")
+    target = (1.9998020984972107, -1.0897239482819896)
+    lm = sc.inverse.lambda_max
+    fam = gs.scan(sc.robot, target)
+    ik = InverseSolver(sc.robot, sc.inverse)
+    problems = []
+    for obj in ("sum", "max"):
+        status, req, raw = _answer(ik, target, obj)
+        if status == "failed":
+            problems.append((obj, "failed", f"no verdict (scan: lam_star {fam.lam_star:.10g}, lambda_max {lm:g})"))
+        elif (status == "reached") != fam.feasible(lm):
+            problems.append((obj, "verdict", f"{status}, scan lam_star {fam.lam_star:.10g}"))
+        problems += [(obj, c, m) for c, m in gs.judge(fam, lm, obj, status, req, raw)]
+    assert not problems, _report(sc.robot, target, lm, problems)
+
+
+# ------------------------------------------------------------------------------ random robots
+def _robot_case(i: int):
+    """Robot i of the seeded set: lambda_max and three targets (random, near a vertical, DK)."""
+    rng = np.random.default_rng(20261216 + i)
+    robot = gs.random_robot(rng, 3, heavy=i % 3 == 2, name=f"global-{i}")
+    lm = float(rng.uniform(1.005, 1.3))
+    a = robot.anchors
+    span = float(np.ptp(a[:, 0]))
+    order = np.argsort(a[:, 0])
+    targets = gs.random_targets(rng, robot, n_random=1, n_vertical=0)
+    off = OFFSETS[i % len(OFFSETS)]
+    if (i // len(OFFSETS)) % 2 == 0:  # the inner side of an outer anchor
+        k = int(order[0] if rng.random() < 0.5 else order[-1])
+        side = 1.0 if k == order[0] else -1.0
+        kind = f"outer vertical {k + 1} + {off:g}"
+    else:  # either side of the middle anchor
+        k = int(order[1])
+        side = float(rng.choice([-1.0, 1.0]))
+        kind = f"middle vertical {k + 1} {'+' if side > 0 else '-'} {off:g}"
+    targets.append((kind, (float(a[k, 0] + side * off * span), float(a[:, 1].min() - rng.uniform(0.05, 1.5) * span))))
+    got = _dk_witness(robot, gs.dk_lengths(rng, robot, 0.995, lm))
+    if got is not None:
+        targets.append(("dk", tuple(map(float, got[0]))))
+    return robot, lm, targets
+
+
+@pytest.mark.parametrize("i", range(N_ROBOTS))
+def test_random_robot_verdicts_match_the_global_scan(i):
+    robot, lm, targets = _robot_case(i)
+    report = []
+    for kind, target in targets:
+        fam, problems = _check_against_scan(robot, target, lm)
+        if problems:
+            report.append(f"({kind}) " + _report(robot, target, lm, problems))
+    assert not report, "\n".join(report)
+
+
+# ------------------------------------------------------------------------------ DK -> IK
+@pytest.mark.parametrize("i", range(N_ROUND_TRIPS))
+def test_dk_ik_round_trip(i):
+    """Random lengths -> DK position p. IK at p with lambda_max just above the DK solution's max
+    Lambda must reach p (the DK solution is a witness) and state required_lambda <= that max."""
+    rng = np.random.default_rng(777 + i)
+    n = 2 + i % 5
+    robot = gs.random_robot(rng, n, heavy=i % 4 == 3, name=f"roundtrip-{i}")
+    for _ in range(20):  # a draw whose equilibrium respects the inverse problem's tension bounds
+        got = _dk_witness(robot, gs.dk_lengths(rng, robot, 0.995, 1.3))
+        if got is not None and gs.solution_check(gs.problem(robot, got[0]), *got[1]) is None:
+            break
+    else:
+        pytest.skip("no DK equilibrium within the tension bounds in 20 draws")
+    p, wit = got
+    pr = gs.problem(robot, p)
+    lm = float(np.max(wit[2] / pr.l)) * (1 + 1e-6)
+    ik = InverseSolver(robot, InverseSettings(lambda_max=lm))
+    answers = {obj: _answer(ik, p, obj) for obj in ("sum", "max")}
+    # witnesses: the DK equilibrium, and each objective's own verified solution for the other
+    witnesses = [("DK", wit)] + [(obj, a[2]) for obj, a in answers.items()
+                                 if a[0] == "reached" and gs.solution_check(pr, *a[2], lambda_max=lm) is None]
+    problems = []
+    for obj, (status, req, raw) in answers.items():
+        for src, w in witnesses:
+            if src != obj:
+                problems += [(obj, c, f"{m} [witness: {src}]") for c, m in gs.judge_witness(pr, lm, obj, status, req, raw, w)]
+    assert not problems, _report(robot, p, lm, problems)
