@@ -18,6 +18,7 @@ from _common import Timer
 from cdpm_nlp import InverseSolver
 from cdpm_nlp.path_solve import solve_path
 from cdpm_nlp.paths import PathSpec, sample_path
+from cdpm_nlp.sensitivity import length_rates
 
 PATH = dict(centre=(1.0, -1.2), radius=0.3, speed=0.19, acceleration=2.0, rate_hz=100.0)
 
@@ -61,14 +62,21 @@ def bench_paths(sc, passes: int, context: bool = True) -> dict:
     for key, settings in (("ik_only", sc.inverse), ("ik_only_no_global_scan", replace(sc.inverse, global_search="never"))
                           ) if context else ():
         solver = InverseSolver(sc.robot, settings)
-        walls = []
+        walls, solve_ms, rates_ms = [], [], []
         for _ in range(passes):
             with Timer():
                 a = time.perf_counter()
                 prev = None
-                for p in samples.position:
+                for p, v in zip(samples.position, samples.velocity):
+                    b = time.perf_counter()
                     prev = solver.solve(p, warm=None if prev is None else prev.warm, required=False)
-                walls.append(time.perf_counter() - a)
+                    c = time.perf_counter()
+                    if prev.reached:  # the exact rates, timed apart (not part of the wall time's samples/s)
+                        length_rates(solver, prev, v)
+                    solve_ms.append((c - b) * 1e3)
+                    rates_ms.append((time.perf_counter() - c) * 1e3)
+                walls.append(time.perf_counter() - a - sum(rates_ms[-k:]) / 1e3)
         out[key] = {"best_samples_per_s": k / min(walls), "median_samples_per_s": k / float(np.median(walls)),
-                    "wall_s": walls}
+                    "wall_s": walls, "solve_median_ms": float(np.median(solve_ms)),
+                    "solve_p90_ms": float(np.percentile(solve_ms, 90)), "rates_median_ms": float(np.median(rates_ms))}
     return out

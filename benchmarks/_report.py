@@ -165,9 +165,12 @@ def report(res: dict, sweep_key: str) -> str:
             if key in pa:
                 d = pa[key]
                 rows.append([label, fmt(d["median_samples_per_s"], ".0f"), fmt(d["best_samples_per_s"], ".0f"),
-                             "", "", "", "", "", ""])
+                             fmt(d["solve_median_ms"], ".2f"), fmt(d["solve_p90_ms"], ".2f"), "", "", "", ""])
         s.append(table(["variant", "samples/s (median)", "best", "median ms", "p90 ms", "> 5 ms", "reached",
                         "flagged", "newton"], rows))
+        if "ik_only" in pa:
+            s.append(f"  exact rates (sensitivity.length_rates) per sample, median: {pa['ik_only']['rates_median_ms']:.3f} ms "
+                     "(in the first two rows, not in the IK-alone rows)")
         if "write_report_s" in pa:
             s.append(f"  writing path.csv, path.json, five figures and report.md: {pa['write_report_s']:.2f} s")
     s += ["", f"Workspace sweep CSA {sweep_key[4:]} (workspace.sweep, incl. boundary refinement)"]

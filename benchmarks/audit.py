@@ -48,9 +48,10 @@ def _solve(ik, target, obj):
     """(status, required_lambda, raw or None, reason) of one tool solve; exceptions are answers."""
     try:
         res = ik.solve(target, objective=obj)
-        return res.status.value, res.required_lambda, (res.raw if res.reached else None), getattr(res, "reason", "")
+        return (res.status.value, res.required_lambda, (res.raw if res.reached else None), getattr(res, "reason", ""),
+                getattr(res, "required_lambda_bound", None))
     except Exception as e:
-        return "exception", None, None, f"{type(e).__name__}: {e}"
+        return "exception", None, None, f"{type(e).__name__}: {e}", None
 
 
 def make_cases(rng: np.random.Generator, index: int, n_targets: int):
@@ -123,7 +124,7 @@ def main(argv=None) -> int:
             witnesses = []
             if wit is not None and gs.solution_check(pr, *wit) is None:
                 witnesses.append(("DK witness", wit))
-            for obj, (status, req, raw, reason) in answers.items():
+            for obj, (status, req, raw, reason, bnd) in answers.items():
                 if status == "reached" and gs.solution_check(pr, *raw, lambda_max=lm) is None:
                     witnesses.append((f"the tool's '{obj}' solution", raw))
             if robot.n > 3 and not args.no_search and any(a[0] != "reached" for a in answers.values()):
@@ -134,17 +135,17 @@ def main(argv=None) -> int:
                     witnesses.append((f"a held-cable search witness (max Lambda {ub:.10g})", w))
                     n_searched += 1
             for obj in ("sum", "max"):
-                status, req, raw, reason = answers[obj]
+                status, req, raw, reason, bnd = answers[obj]
                 verdicts[(obj, status)] += 1
                 found = []
                 if status == "exception":
                     found.append(("exception", reason))
                 if fam is not None:
-                    found += gs.judge(fam, lm, obj, status, req, raw)
+                    found += gs.judge(fam, lm, obj, status, req, raw, bnd)
                 for src, w in witnesses:
                     if src == f"the tool's '{obj}' solution":
                         continue
-                    for c, m in gs.judge_witness(pr, lm, obj, status, req, raw, w):
+                    for c, m in gs.judge_witness(pr, lm, obj, status, req, raw, w, bnd):
                         if c == "invalid_solution" and any(x[0] == c for x in found):
                             continue
                         found.append((c, m.replace("a DK witness", src).replace("DK witness", src)))
@@ -164,7 +165,8 @@ def main(argv=None) -> int:
                         ratios.append(req / fam.lam_star)
                 if found:
                     entry = {"robot": gs.robot_data(robot), "target": list(target), "lambda_max": lm, "objective": obj,
-                             "kind": kind, "status": status, "required_lambda": _num(req), "reason": reason,
+                             "kind": kind, "status": status, "required_lambda": _num(req),
+                             "required_lambda_bound": _num(bnd), "reason": reason,
                              "problems": [{"category": c, "message": m} for c, m in found]}
                     if raw is not None:
                         entry["tool"] = {"H": np.asarray(raw[0]).tolist(), "V": np.asarray(raw[1]).tolist(),
@@ -215,6 +217,7 @@ def main(argv=None) -> int:
         "objective_better_than_scan": "objective better than the scan (scan missed?)",
         "invalid_solution": "reached solution fails re-verification",
         "exception": "exception raised",
+        "bound_unsound": "required_lambda_bound above the scan's / a witness's Lambda (unsound proof)",
         "history_dependent": "verdict differs from a new solver's (depends on earlier targets)",
         "failed_unjudged": "(info) failed where no reference applies (4-6 cables, no witness)",
     }

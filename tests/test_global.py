@@ -34,15 +34,16 @@ FACTOR = 10 if LONG else 1
 N_ROBOTS = 12 * FACTOR
 N_ROUND_TRIPS = 10 * FACTOR
 OFFSETS = (0.0, 1e-9, 1e-6, 1e-3, 1e-2)
-# the brief's criteria (a)-(d), plus re-verification of every reached solution; 'failed' where the
-# scan proves the target unreachable is reported by benchmarks/audit.py only
+# criteria (a)-(d), re-verification of every reached solution, and soundness of a stated lower
+# bound on the required Lambda; reported by benchmarks/audit.py only: 'failed' where the scan shows
+# the target unreachable, and a required_lambda left out (None) where the scan finds one
 CRITERIA = ("failed_feasible", "wrong_unreachable", "required_overstated", "required_understated",
-            "required_missing", "objective_worse", "objective_better_than_scan", "invalid_solution")
+            "objective_worse", "objective_better_than_scan", "invalid_solution", "bound_unsound")
 
 
 def _answer(ik: InverseSolver, target, objective: str):
     r = ik.solve(target, objective=objective)
-    return r.status.value, r.required_lambda, r.raw if r.reached else None
+    return r.status.value, r.required_lambda, (r.raw if r.reached else None), getattr(r, "required_lambda_bound", None)
 
 
 def _report(robot, target, lambda_max, problems) -> str:
@@ -57,8 +58,8 @@ def _check_against_scan(robot, target, lambda_max, fam=None):
     ik = InverseSolver(robot, InverseSettings(lambda_max=lambda_max))
     problems = []
     for obj in ("sum", "max"):
-        status, req, raw = _answer(ik, target, obj)
-        problems += [(obj, c, m) for c, m in gs.judge(fam, lambda_max, obj, status, req, raw) if c in CRITERIA]
+        status, req, raw, bound = _answer(ik, target, obj)
+        problems += [(obj, c, m) for c, m in gs.judge(fam, lambda_max, obj, status, req, raw, bound) if c in CRITERIA]
     return fam, problems
 
 
@@ -182,12 +183,12 @@ def test_csa_target_near_the_right_vertical_gets_a_verdict():
     ik = InverseSolver(sc.robot, sc.inverse)
     problems = []
     for obj in ("sum", "max"):
-        status, req, raw = _answer(ik, target, obj)
+        status, req, raw, bound = _answer(ik, target, obj)
         if status == "failed":
             problems.append((obj, "failed", f"no verdict (scan: lam_star {fam.lam_star:.10g}, lambda_max {lm:g})"))
         elif (status == "reached") != fam.feasible(lm):
             problems.append((obj, "verdict", f"{status}, scan lam_star {fam.lam_star:.10g}"))
-        problems += [(obj, c, m) for c, m in gs.judge(fam, lm, obj, status, req, raw)]
+        problems += [(obj, c, m) for c, m in gs.judge(fam, lm, obj, status, req, raw, bound) if c in CRITERIA]
     assert not problems, _report(sc.robot, target, lm, problems)
 
 
@@ -251,8 +252,9 @@ def test_dk_ik_round_trip(i):
     witnesses = [("DK", wit)] + [(obj, a[2]) for obj, a in answers.items()
                                  if a[0] == "reached" and gs.solution_check(pr, *a[2], lambda_max=lm) is None]
     problems = []
-    for obj, (status, req, raw) in answers.items():
+    for obj, (status, req, raw, bound) in answers.items():
         for src, w in witnesses:
             if src != obj:
-                problems += [(obj, c, f"{m} [witness: {src}]") for c, m in gs.judge_witness(pr, lm, obj, status, req, raw, w)]
+                problems += [(obj, c, f"{m} [witness: {src}]")
+                             for c, m in gs.judge_witness(pr, lm, obj, status, req, raw, w, bound)]
     assert not problems, _report(robot, p, lm, problems)

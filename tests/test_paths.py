@@ -163,6 +163,14 @@ def test_unreachable_stretch_is_reported_and_the_path_resumes(scenario_files, tm
     assert f"| unreachable | {st['start_t_s']:.6g} | {st['end_t_s']:.6g} |" in report
     for name in ("path_lengths.png", "path_rates.png", "path_tensions.png", "path_lambda.png", "path_robot.png"):
         assert (out / name).stat().st_size > 1000 and f"({name})" in report
+    # a rerun reproduces every file but timings.json byte for byte
+    again = tmp_path / "again"
+    assert cli(["path", scenario_files / "csa.yaml", "upback", "--rate", "20", "--out", again, "--quiet"], capsys)[0] == 3
+    names = sorted(p.name for p in out.iterdir())
+    assert names == sorted(p.name for p in again.iterdir()) and "timings.json" in names
+    for name in names:
+        if name != "timings.json":
+            assert (out / name).read_bytes() == (again / name).read_bytes(), name
 
 
 def _keys(obj) -> set:
@@ -431,3 +439,19 @@ def test_the_documented_path_examples_parse():
     schema = (ROOT / "docs" / "scenario-schema.md").read_text(encoding="utf-8")
     example = schema.split("## A complete example")[1].split("```yaml\n")[1].split("```")[0]
     assert list(parse_scenario(example).paths) == ["sweep"]
+
+
+def test_without_rates_every_step_is_unchecked_and_the_rate_columns_empty(csb, monkeypatch):
+    """A build without sensitivity.length_rates (a stand-in returning no rates): no step is flagged
+    or checked, the dL0dt columns are empty, the rest is solved as usual."""
+    import cdpm_nlp.path_solve as ps
+    from cdpm_nlp.path_report import path_csv
+
+    monkeypatch.setattr(ps, "_length_rates", lambda: None)
+    spec = parse_scenario(CSB_TEXT + PATHS).paths["across"]
+    run = solve_path(csb.robot, csb.inverse, sample_path(spec, 5.0), spec=spec, sag_cost=False)
+    assert run.counts["reached"] == len(run.t) and not run.checked.any() and run.flagged == []
+    assert run.unchecked.tolist() == list(range(1, len(run.t)))
+    lines = path_csv(run).splitlines()
+    j = lines[0].split(",").index("dL0dt_2_m_per_s")
+    assert all(r.split(",")[j] == "" for r in lines[1:])

@@ -1,4 +1,4 @@
-"""Command-line interface: ``cdpm-nlp validate | dk | ik | workspace | run | path`` (the parser is in cli_args.py).
+"""Command-line interface: ``cdpm-nlp validate | dk | ik | workspace | run | path | export`` (the parser is in cli_args.py).
 
 Exit codes: 0 success (solved / reached), 1 failed solve (or a result file that could not be
 written), 2 bad input (one line ``cdpm-nlp: error: FIELD: reason``, nothing written), 3 unreachable
@@ -391,8 +391,28 @@ def cmd_run(args) -> int:
     return EXIT_OK if summary.ok else EXIT_FAILED
 
 
+def cmd_export(args) -> int:
+    from .export import DEFAULT_ITERATIONS, export_c, files_of
+    from .scenario import load_scenario
+
+    sc = load_scenario(args.scenario)
+    out = Path(args.out)
+    _check_out(out, files_of(sc.name))
+    say = _say(args)
+    _announce_compiling(args)
+    say("solving the start target, generating C...")
+    ex, paths = export_c(sc, out, objective=args.objective, start=args.start, lambda_max=args.lambda_max,
+                         iterations=DEFAULT_ITERATIONS if args.iterations is None else args.iterations)
+    if not args.quiet:
+        b = ex.baked
+        print(f"{sc.name}: C export, objective {b.objective}, Lambda_max {b.lambda_max:g}, at most {ex.iterations} "
+              f"Newton iterations per step, state from the solution at ({ex.start[0]:g}, {ex.start[1]:g}) m")
+        print(f"wrote {len(paths)} files to {out}/: {', '.join(p.name for p in paths)}")
+    return EXIT_OK
+
+
 COMMANDS = {"validate": cmd_validate, "dk": cmd_dk, "ik": cmd_ik, "workspace": cmd_workspace, "run": cmd_run,
-            "path": cmd_path}
+            "path": cmd_path, "export": cmd_export}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -230,6 +230,31 @@ def build_parser() -> argparse.ArgumentParser:
                    help="local worker processes for the workspace sweep (default: all cores)")
     r.add_argument("--no-workspace", action="store_true", help="skip the workspace sweep")
     r.add_argument("--quiet", action="store_true", help=QUIET + ", no progress bar, no summary on stdout")
+
+    x = sub.add_parser("export", help="standalone C for a controller: the certified IK Newton step",
+                       description="Write standalone C (C99, the C standard library and libm only) for a "
+                       "controller: cdpm_<name>.h and .c with a function that takes a target and the previous "
+                       "solution and returns the cable lengths L0, the tensions and a status, by a few Newton "
+                       "iterations on the previous solution's active set, certified as the Python solver "
+                       "certifies its answers. The status says when to fall back to the Python tool: the active "
+                       "set changed (1), not certified (2), outside the exported domain (3). Robot, objective "
+                       "and bounds are compiled in; the state starts from the solution at --start. README.txt in "
+                       "--out shows how to call it.\n" + CABLES,
+                       epilog=_epilog("cdpm-nlp export scenarios/csb.yaml --out build/csb",
+                                      "cdpm-nlp export scenarios/csb.yaml --out build/csb --objective tension "
+                                      "--iterations 6 --start 0.8 -1.2"))
+    x.add_argument("scenario", help=SCENARIO)
+    x.add_argument("--out", required=True, metavar="DIR", help="output folder for the .c, .h and README.txt")
+    x.add_argument("--objective", choices=("sum", "max", "tension"), default=None,
+                   help="the solution of the family the code follows (default: the scenario's, else sum)")
+    x.add_argument("--iterations", type=positive_int, default=None, metavar="K",
+                   help="Newton iterations at most per step (default 4; steps of a few mm need 2-3)")
+    x.add_argument("--start", nargs=2, type=finite, default=None, metavar=("X", "Y"),
+                   help="start target [m] whose solution initialises the state (default: the scenario's first "
+                        "target off every anchor's vertical, else below the anchors' centre)")
+    x.add_argument("--lambda-max", type=positive, default=None,
+                   help="sag bound compiled into the code (default: the scenario's, else 1.1)")
+    x.add_argument("--quiet", action="store_true", help=QUIET + ", no summary on stdout")
     return p
 
 

@@ -4,21 +4,22 @@ active set, generated from the NLP's CasADi expressions (``cdpm-nlp export``).
 The generated files need nothing beyond the C standard library and libm:
 
 - ``cdpm_<slug>.h``: the API, sizes as macros, the state struct, the status codes;
-- ``cdpm_<slug>.c``: the CasADi-generated functions (the NLP's parameters and bounds as functions of
-  the target, mirroring ``ik_nlp.ProblemData.data``; the gradient, constraints, Jacobian and
-  Hessian of the Lagrangian of ``ik_nlp``'s NLP, from ``newton.kkt_function``) and a hand-written
-  driver: at most K Newton iterations on the KKT system of the state's active set (dense LU with
-  partial pivoting on the free variables and active rows), then the certification of
+- ``cdpm_<slug>.c``: CasADi's code generation of two functions, the NLP's parameters and bounds as
+  functions of the target (mirroring ``ik_nlp.ProblemData.data``) and the gradient, constraints,
+  Jacobian and Hessian of the Lagrangian of ``ik_nlp``'s NLP (from ``newton.kkt_function``), then a
+  hand-written step: the secant predictor of ``WarmStart.predicted``, at most K Newton iterations on
+  the KKT system of the state's active set (an LU factorisation by cable blocks, the KKT matrix
+  being block-arrowhead, with one step of iterative refinement), then the certification of
   ``newton.solve``: KKT residual, every inactive bound and row held within 1e-10, every active
   multiplier with its bound's sign, the reduced Hessian positive definite;
-- ``README.txt``: how to call it.
+- ``README.txt``: how to build and call it.
 
 The robot, the objective, the sag bound and the prescribed cables are constants of the code, and
 so are the discrete features of the problem at the start target: on which side of each anchor's
 vertical the target lies (the sign of each H), and whether it is inside the anchors' hull (where
 the default tension caps apply). A target that changes any of them is outside the exported domain
-(status 3), as is a target on an anchor's vertical. Every other change of the problem is computed
-from the target exactly as ``ProblemData.data`` does.
+(status 3), as is a target on an anchor's vertical. Everything else is computed from the target as
+``ProblemData.data`` does, and the rows that can never be active (no finite bound) are left out.
 
 Status of ``cdpm_<slug>_step``: 0 certified (the state is updated), 1 the active set changed (a
 bound or row became violated, or an active multiplier changed sign: re-solve with the Python tool),
@@ -37,7 +38,7 @@ import numpy as np
 
 from .errors import UsageError
 from .ik_nlp import POSITION_TOL, ProblemData, build_nlp
-from .robot import OBJECTIVES
+from .robot import OBJECTIVES, normalize_fixed
 
 DEFAULT_ITERATIONS = 4
 TOL_PRIMAL = 1e-12  # max |g - b| on the active rows (scaled: lengths over the largest chord)
@@ -395,101 +396,69 @@ static int @P@_in_domain(const double t[2]) {
   return 1;
 }
 
-/* A x = b, A m x m (row-major, row stride XNK, overwritten), b holds x. Gaussian elimination with
- * threshold partial pivoting (the first row, in the cable-grouped order, within a factor 10 of the
- * column's largest entry: little fill in the block-arrowhead KKT matrix), skipping zeros.
- * Returns 0, or -1 when a pivot column is zero or not finite. */
-static int @P@_lu_solve(int m, double *A, double *b) {
-  int i, j, k, q, piv, nz, cols[XNK];
-  double big, v, f, thr;
-  for (k = 0; k < m; ++k) {
-    double *Ak;
-    big = 0.0;
-    for (i = k; i < m; ++i) { v = fabs(A[i * XNK + k]); if (v > big) big = v; }
-    if (!(big > 0.0) || !isfinite(big)) return -1;
-    thr = 0.1 * big;
-    for (piv = k; fabs(A[piv * XNK + k]) < thr; ++piv) ;
-    if (piv != k) {
-      for (j = k; j < m; ++j) { v = A[k * XNK + j]; A[k * XNK + j] = A[piv * XNK + j]; A[piv * XNK + j] = v; }
-      v = b[k]; b[k] = b[piv]; b[piv] = v;
-    }
-    Ak = A + k * XNK;
-    nz = 0;
-    for (j = k + 1; j < m; ++j) if (Ak[j] != 0.0) cols[nz++] = j;
-    for (i = k + 1; i < m; ++i) {
-      double *Ai = A + i * XNK;
-      if (Ai[k] == 0.0) continue;
-      f = Ai[k] / Ak[k];
-      for (q = 0; q < nz; ++q) Ai[cols[q]] -= f * Ak[cols[q]];
-      b[i] -= f * b[k];
-    }
-  }
-  for (k = m - 1; k >= 0; --k) {
-    v = b[k];
-    for (j = k + 1; j < m; ++j) v -= A[k * XNK + j] * b[j];
-    b[k] = v / A[k * XNK + k];
-    if (!isfinite(b[k])) return -1;
-  }
-  return 0;
-}
-
-/* The same system by blocks: the KKT matrix of this NLP is block-arrowhead in the cable-grouped
- * order (cable c's unknowns couple only with each other and with the border: the balance rows and
- * the epigraph variable), so each cable block is eliminated within itself and only the border
- * fills in. bs[0..nb]: the blocks' bounds in the order, the last block the border. Pivots: the
- * largest in the block's rows, accepted when within a factor 10 of the border rows' largest
- * (threshold partial pivoting, as the general elimination). Returns 0; 1 when a pivot is not
- * accepted (then the general elimination runs on the matrix again); -1 singular or not finite. */
-static int @P@_lu_blocks(int m, int nb, const int *bs, double *A, double *b) {
-  int q, i, j, k, piv, e, b0 = bs[nb - 1];
+/* LU factorisation of the KKT matrix A (m x m, row-major, row stride XNK; L's multipliers stored
+ * below the diagonal, perm[k] the row swapped into k), by blocks: in the cable-grouped order the
+ * KKT matrix of this NLP is block-arrowhead (cable c's unknowns couple only with each other and
+ * with the border: the balance rows and the epigraph variable), so each cable block is eliminated
+ * within itself and only the border fills in. bs[0..nb]: the blocks' bounds, the last block the
+ * border (nb = 1, bs = {0, m}: the whole matrix as one block, i.e. plain partial pivoting).
+ * A block's pivot is its column's largest entry in the block's rows, accepted when within a
+ * factor @P@_BLOCK_U of the border rows' largest (the growth this allows is removed by the
+ * refinement step in @P@_kkt_solve). Returns 0; 1 when a pivot is not accepted; -1 singular. */
+#define @P@_BLOCK_U 1e-4
+static int @P@_lu_factor(int m, int nb, const int *bs, double *A, int *perm) {
+  int q, i, j, k, piv, e, b0 = bs[nb - 1], cols[XNK], nz;
   double big, out, v, f;
-  for (q = 0; q < nb - 1; ++q) {
+  for (q = 0; q < nb; ++q) {
     e = bs[q + 1];
     for (k = bs[q]; k < e; ++k) {
       double *Ak = A + k * XNK;
       big = 0.0; out = 0.0; piv = k;
       for (i = k; i < e; ++i) { v = fabs(A[i * XNK + k]); if (v > big) { big = v; piv = i; } }
-      for (i = b0; i < m; ++i) { v = fabs(A[i * XNK + k]); if (v > out) out = v; }
-      if (!isfinite(big) || !isfinite(out)) return -1;
-      if (!(big > 0.0) || big < 0.1 * out) return 1;
+      if (q < nb - 1) for (i = b0; i < m; ++i) { v = fabs(A[i * XNK + k]); if (v > out) out = v; }
+      if (!isfinite(big) || !isfinite(out) || !(big > 0.0)) return -1;
+      if (big < @P@_BLOCK_U * out) return 1;
+      perm[k] = piv;
       if (piv != k) {
         double *Ap = A + piv * XNK;
-        for (j = k; j < e; ++j) { v = Ak[j]; Ak[j] = Ap[j]; Ap[j] = v; }
-        for (j = b0; j < m; ++j) { v = Ak[j]; Ak[j] = Ap[j]; Ap[j] = v; }
-        v = b[k]; b[k] = b[piv]; b[piv] = v;
+        for (j = 0; j < m; ++j) { v = Ak[j]; Ak[j] = Ap[j]; Ap[j] = v; }
       }
+      nz = 0; /* the pivot row's nonzeros right of the diagonal: its block's, then the border's */
+      for (j = k + 1; j < e; ++j) if (Ak[j] != 0.0) cols[nz++] = j;
+      if (q < nb - 1) for (j = b0; j < m; ++j) if (Ak[j] != 0.0) cols[nz++] = j;
       for (i = k + 1; i < m; ++i) {
         double *Ai;
-        if (i == e) i = b0; /* the block's rows, then the border's */
+        int c;
+        if (i == e && q < nb - 1) i = b0; /* the block's rows, then the border's */
         if (i >= m) break;
         Ai = A + i * XNK;
         if (Ai[k] == 0.0) continue;
         f = Ai[k] / Ak[k];
-        for (j = k + 1; j < e; ++j) Ai[j] -= f * Ak[j];
-        for (j = b0; j < m; ++j) Ai[j] -= f * Ak[j];
-        b[i] -= f * b[k];
+        Ai[k] = f;
+        for (c = 0; c < nz; ++c) Ai[cols[c]] -= f * Ak[cols[c]];
       }
     }
   }
-  for (k = b0; k < m; ++k) { /* the border: dense, partial pivoting */
-    double *Ak = A + k * XNK;
-    big = 0.0; piv = k;
-    for (i = k; i < m; ++i) { v = fabs(A[i * XNK + k]); if (v > big) { big = v; piv = i; } }
-    if (!(big > 0.0) || !isfinite(big)) return -1;
-    if (piv != k) {
-      double *Ap = A + piv * XNK;
-      for (j = k; j < m; ++j) { v = Ak[j]; Ak[j] = Ap[j]; Ap[j] = v; }
-      v = b[k]; b[k] = b[piv]; b[piv] = v;
-    }
-    for (i = k + 1; i < m; ++i) {
-      double *Ai = A + i * XNK;
-      if (Ai[k] == 0.0) continue;
-      f = Ai[k] / Ak[k];
-      for (j = k + 1; j < m; ++j) Ai[j] -= f * Ak[j];
-      b[i] -= f * b[k];
+  return 0;
+}
+
+/* Solves with the factors of @P@_lu_factor: b holds x. */
+static void @P@_lu_apply(int m, int nb, const int *bs, const double *A, const int *perm, double *b) {
+  int q, i, j, k, e, b0 = bs[nb - 1];
+  double v;
+  for (k = 0; k < m; ++k) /* P b: the rows were swapped whole, multipliers with them (as LAPACK) */
+    if (perm[k] != k) { v = b[k]; b[k] = b[perm[k]]; b[perm[k]] = v; }
+  for (q = 0; q < nb; ++q) {
+    e = bs[q + 1];
+    for (k = bs[q]; k < e; ++k) {
+      for (i = k + 1; i < m; ++i) {
+        if (i == e && q < nb - 1) i = b0;
+        if (i >= m) break;
+        b[i] -= A[i * XNK + k] * b[k];
+      }
     }
   }
-  for (q = nb - 1; q >= 0; --q) { /* back substitution, block by block */
+  for (q = nb - 1; q >= 0; --q) {
     e = bs[q + 1];
     for (k = e - 1; k >= bs[q]; --k) {
       const double *Ak = A + k * XNK;
@@ -497,8 +466,40 @@ static int @P@_lu_blocks(int m, int nb, const int *bs, double *A, double *b) {
       for (j = k + 1; j < e; ++j) v -= Ak[j] * b[j];
       if (q < nb - 1) for (j = b0; j < m; ++j) v -= Ak[j] * b[j];
       b[k] = v / Ak[k];
-      if (!isfinite(b[k])) return -1;
     }
+  }
+}
+
+/* K x = rhs (K m x m, stride XNK, overwritten; rhs holds x): factorised by blocks, else (a pivot
+ * outside its block) as one block, then one step of iterative refinement. Returns 0, or -1 when K is
+ * singular or the solution not finite. */
+static int @P@_kkt_solve(int m, int nb, const int *bs, double *K, double *rhs) {
+  double K0[XNK * XNK], r[XNK];
+  int perm[XNK], one[2], i, j, k;
+  memcpy(K0, K, sizeof(double) * (size_t)(m * XNK));
+  memcpy(r, rhs, sizeof(double) * (size_t)m);
+#ifdef @M@_GENERAL_LU
+  k = 1;
+#else
+  k = @P@_lu_factor(m, nb, bs, K, perm);
+#endif
+  if (k == 1) {
+    memcpy(K, K0, sizeof(double) * (size_t)(m * XNK));
+    one[0] = 0; one[1] = m; nb = 1; bs = one;
+    k = @P@_lu_factor(m, nb, bs, K, perm);
+  }
+  if (k != 0) return -1;
+  @P@_lu_apply(m, nb, bs, K, perm, rhs);
+  for (i = 0; i < m; ++i) { /* r = rhs - K0 x */
+    const double *Ki = K0 + i * XNK;
+    double v = r[i];
+    for (j = 0; j < m; ++j) v -= Ki[j] * rhs[j];
+    r[i] = v;
+  }
+  @P@_lu_apply(m, nb, bs, K, perm, r);
+  for (i = 0; i < m; ++i) {
+    rhs[i] += r[i];
+    if (!isfinite(rhs[i])) return -1;
   }
   return 0;
 }
@@ -512,39 +513,44 @@ static int @P@_reduced_pd(int nf, int ne, const double *HF, const double *JE) {
   double s, nrm, alpha, r00 = 0.0, tau;
   int i, j, k, q, nz = nf - ne;
   if (nz <= 0) return 1;
-  for (i = 0; i < nf; ++i) for (j = 0; j < ne; ++j) A[i * ne + j] = JE[j * nf + i]; /* A = JE' (nf x ne) */
+  memcpy(A, JE, sizeof(double) * (size_t)(ne * nf)); /* A = JE' (nf x ne), column-major: column j at A + j nf */
   for (k = 0; k < ne; ++k) {
+    double *Ak = A + k * nf, *v = vs + k * nf;
     nrm = 0.0;
-    for (i = k; i < nf; ++i) nrm += A[i * ne + k] * A[i * ne + k];
+    for (i = k; i < nf; ++i) nrm += Ak[i] * Ak[i];
     nrm = sqrt(nrm);
     if (k == 0) r00 = nrm;
     if (!(nrm > 1e-12 * fmax(1.0, r00))) return -1;
-    alpha = A[k * ne + k] > 0 ? -nrm : nrm;
-    for (i = 0; i < nf; ++i) vs[k * nf + i] = i < k ? 0.0 : A[i * ne + k];
-    vs[k * nf + k] -= alpha;
+    alpha = Ak[k] > 0 ? -nrm : nrm;
+    for (i = k; i < nf; ++i) v[i] = Ak[i];
+    v[k] -= alpha;
     s = 0.0;
-    for (i = k; i < nf; ++i) s += vs[k * nf + i] * vs[k * nf + i];
+    for (i = k; i < nf; ++i) s += v[i] * v[i];
     beta[k] = s > 0 ? 2.0 / s : 0.0;
     for (j = k; j < ne; ++j) {
+      double *Aj = A + j * nf;
       s = 0.0;
-      for (i = k; i < nf; ++i) s += vs[k * nf + i] * A[i * ne + j];
+      for (i = k; i < nf; ++i) s += v[i] * Aj[i];
       s *= beta[k];
-      for (i = k; i < nf; ++i) A[i * ne + j] -= s * vs[k * nf + i];
+      for (i = k; i < nf; ++i) Aj[i] -= s * v[i];
     }
   }
   for (q = 0; q < nz; ++q) { /* Z = H_1 ... H_ne [e_ne ... e_nf-1], column q at Z + q nf */
-    for (i = 0; i < nf; ++i) Z[q * nf + i] = i == ne + q ? 1.0 : 0.0;
+    double *Zq = Z + q * nf;
+    for (i = 0; i < nf; ++i) Zq[i] = i == ne + q ? 1.0 : 0.0;
     for (k = ne - 1; k >= 0; --k) {
+      const double *v = vs + k * nf;
       s = 0.0;
-      for (i = k; i < nf; ++i) s += vs[k * nf + i] * Z[q * nf + i];
+      for (i = k; i < nf; ++i) s += v[i] * Zq[i];
       s *= beta[k];
-      for (i = k; i < nf; ++i) Z[q * nf + i] -= s * vs[k * nf + i];
+      for (i = k; i < nf; ++i) Zq[i] -= s * v[i];
     }
   }
   for (q = 0; q < nz; ++q) /* HZ = HF Z */
     for (i = 0; i < nf; ++i) {
+      const double *Hi = HF + i * nf, *Zq = Z + q * nf;
       s = 0.0;
-      for (j = 0; j < nf; ++j) s += HF[i * nf + j] * Z[q * nf + j];
+      for (j = 0; j < nf; ++j) s += Hi[j] * Zq[j];
       HZ[q * nf + i] = s;
     }
   nrm = 0.0;
@@ -697,16 +703,7 @@ int @P@_step(const double target[2], @P@_state *state, double L0_out[XN], double
     if (rp <= @STOP_P@ && rd <= @STOP_D@) break; /* newton.solve's convergence test */
     if (it == @M@_ITERATIONS) break;
     @P@_assemble(m, sel, gf, g, J, HL, bnd, K, rhs);
-#ifndef @M@_GENERAL_LU
-    k = @P@_lu_blocks(m, nb, bs, K, rhs);
-    if (k == 1) { /* a pivot outside its block: the general elimination */
-      @P@_assemble(m, sel, gf, g, J, HL, bnd, K, rhs);
-      k = @P@_lu_solve(m, K, rhs);
-    }
-#else
-    k = @P@_lu_solve(m, K, rhs);
-#endif
-    if (k != 0) { status = 2; break; }
+    if (@P@_kkt_solve(m, nb, bs, K, rhs) != 0) { status = 2; break; }
     for (i = 0; i < m; ++i) {
       if (sel[i] < XNX) x[sel[i]] += rhs[i];
       else lam[sel[i] - XNX] = rhs[i];
@@ -859,14 +856,16 @@ def build_export(scenario, objective: str | None = None, iterations: int = DEFAU
     if not all(math.isfinite(v) for v in st):
         raise UsageError("--start: must be two finite numbers X Y")
     robot = scenario.robot
-    solver = InverseSolver(robot, settings)
-    fx = tuple((i - 1, lam) for i, lam in settings.fixed)
-    res = solver.solve(st, objective=obj, lambda_max=lm, required=False)
+    fx = tuple((i - 1, lam) for i, lam in normalize_fixed(settings.fixed, robot.n))
+    b = bake(robot, settings, obj, lm, fx, st)  # refuses a start on an anchor's vertical before solving
+    res = InverseSolver(robot, settings).solve(st, objective=obj, lambda_max=lm, required=False)
     if not res.reached or res.warm is None:
         why = res.reason or res.status.value
         raise UsageError(f"--start: the target ({st[0]:g}, {st[1]:g}) is not reached ({why}); choose another "
                          "start inside the workspace")
-    b = bake(robot, settings, obj, lm, fx, st)
+    if not getattr(res, "optimal", True):
+        raise UsageError(f"--start: the solution at ({st[0]:g}, {st[1]:g}) is not certified optimal; choose "
+                         "another start")
     state = state_of(res)
     if state["lam_g"].size != b.ng or state["x_at"].size != b.nx:
         raise UsageError("--start: the solution at the start has no certified active set of this problem; "
@@ -878,9 +877,9 @@ def build_export(scenario, objective: str | None = None, iterations: int = DEFAU
     return Export(files, pre, b, st, state, iterations)
 
 
-def export_c(scenario, out, **kw) -> list[Path]:
-    """Write the export of ``build_export(scenario, **kw)`` into folder ``out`` (atomically, file by
-    file); returns the paths."""
+def export_c(scenario, out, **kw) -> tuple[Export, list[Path]]:
+    """Write the export of ``build_export(scenario, **kw)`` into folder ``out`` (each file
+    atomically, once all are generated); returns it and the paths written."""
     from .io import folder_problem, write_text
 
     out = Path(out)
@@ -888,7 +887,7 @@ def export_c(scenario, out, **kw) -> list[Path]:
     if why is not None:
         raise UsageError(f"--out: {why}")
     ex = build_export(scenario, **kw)
-    return [write_text(out / name, text) for name, text in ex.files.items()]
+    return ex, [write_text(out / name, text) for name, text in ex.files.items()]
 
 
 def includes(source: str) -> list[str]:

@@ -28,6 +28,7 @@ __all__ = ["InverseResult", "InverseSolver", "WarmStart", "build_nlp", "reachabi
 
 RESTART_LAMBDA0 = (1.0, 1.05, 1.2, 1.5, 2.0)
 RISK_VERTICAL = 0.02  # |dx|/l below which a cable counts as near its anchor's vertical (see _risky)
+SEED_BETTER = 1e-4  # ... and one on the answer's own branch when it promises this much better
 SEED_MARGIN = 5e-2  # a scanned member is polished unless its estimated objective is this much worse
 RISK_TENSION = 1.5  # an end tension on (or near) its minimum: the local solve may have stopped at a split of the family
 
@@ -92,7 +93,7 @@ class InverseSolver:
                 return run.unreachable(f"cable {i + 1} is fixed at Lambda = {lam:g} > lambda_max", req)
         proof = self.unreachable_proof(target, lm, fx)
         if proof is not None:  # proven; Lambda* itself where a solve finds it (it lies above the bound)
-            req, status, _ = self._required(target, fx, None, run)
+            req, status, _ = self._required(target, fx, None, run, thorough=True)
             if req is None or req > proof[1] * (1 - 1e-9):
                 reason = proof[0] if req is None else f"the smallest sag that reaches it, {req:.6g}, exceeds lambda_max"
                 return run.unreachable(reason, req, status, bound=proof[1])
@@ -108,7 +109,9 @@ class InverseSolver:
             for seed, estimate in self._seeds(target, fx, obj, lm):
                 if estimate > run.value * (1 + SEED_MARGIN):
                     break  # this branch (and every later one) cannot beat the answer in hand
-                if self._branch(seed) != known:  # the answer's own branch is where it came from
+                # a member on the answer's own branch is polished only when it promises better: the
+                # answer came from that branch, but a branch can hold more than one local optimum
+                if self._branch(seed) != known or estimate < run.value * (1 - SEED_BETTER):
                     run.add(self.local.verified(target, obj, lm, fx, seed))
         # (3) other landscapes: the other objective's optimum, artificial tension caps
         if run.best is None:
@@ -125,8 +128,9 @@ class InverseSolver:
         if run.best is not None:
             return self._reached(run, required)
 
-        # (4) not reached within the bound: the smallest Lambda_max that reaches it
-        req, rq_status, rq_raw = self._required(target, fx, None, run)
+        # (4) not reached within the bound: the smallest Lambda_max that reaches it (the verdict's
+        # number: every branch of the scanned family is tried)
+        req, rq_status, rq_raw = self._required(target, fx, None, run, thorough=True)
         if req is not None and req > lm * (1 + BOUND_TOL):
             return run.unreachable(f"the smallest sag that reaches it, {req:.6g}, exceeds lambda_max", req,
                                    rq_status)
@@ -235,7 +239,7 @@ class InverseSolver:
                 return (replace(sol, prob=orig), ver, active, True), iters
         return None, iters
 
-    def _required(self, target, fx, start, run: Run):
+    def _required(self, target, fx, start, run: Run, thorough: bool = False):
         """Smallest Lambda_max reaching the target: the 'max' NLP without the sag bound.
 
         Local solves from ``start`` (a solution, whose largest Lambda it can only improve on), or
@@ -258,19 +262,21 @@ class InverseSolver:
                     best = (req, sol)
 
         if start is not None:
-            attempt(start)
+            attempt(start)  # a solution's largest Lambda can only improve; the DK start is another basin
+            if best is None or self._risky(target, best[1], fx):
+                attempt(self.warm_start(target))
         else:
             attempt(self.warm_start(target))
             alt, _, _, alt_ok = self.local.verified(target, "sum", math.inf, fx, self.warm_start(target))
             run.iters += alt.iterations
             if alt_ok:
                 attempt(alt.raw)
-        if best is None or self._risky(target, best[1], fx):
+        if best is None or thorough or self._risky(target, best[1], fx):
             known = self._branch(best[1].raw) if best is not None else None
             for seed, estimate in self._seeds(target, fx, "max"):
                 if best is not None and estimate > best[0] * (1 + SEED_MARGIN):
                     break
-                if self._branch(seed) != known:
+                if self._branch(seed) != known or (best is not None and estimate < best[0] * (1 - SEED_BETTER)):
                     attempt(seed)
         for lam0 in RESTART_LAMBDA0:
             if best is not None:

@@ -205,6 +205,7 @@ def path_markdown(sc: Scenario, run: PathRun) -> str:
              "| quantity | value |", "|---|---|",
              f"| samples | {sm['samples']} |", f"| reached | {sm['reached']} |",
              f"| unreachable | {sm['unreachable']} |", f"| failed | {sm['failed']} |",
+             f"| reached, verified but optimality not certified | {sm['reached_not_certified_optimal']} |",
              f"| stretches not reached | {len(sm['stretches'])} |",
              f"| steps checked for a branch jump (unchecked: no rate defined) | {sm['checked_steps']} "
              f"({sm['unchecked_steps']}) |",

@@ -84,6 +84,7 @@ class PointsRun:
     sag_error: np.ndarray | None  # (k,) m, None without the sag cost
     method: list[str]
     sample_time: np.ndarray  # (k,) s: solve, rates and sag cost of each sample
+    optimal: np.ndarray | None = None  # (k,) False: reached (verified) but its optimality not certified
     wall_time: float = 0.0
 
     @property
@@ -135,8 +136,11 @@ class PathRun(PointsRun):
         rate = rate[np.isfinite(rate)]
         tmax = np.fmax(self.tension_end, self.tension_anchor)[ok]
         un = self.unchecked
+        uncertified = np.flatnonzero(ok & ~self.optimal) if self.optimal is not None else np.empty(0, dtype=int)
         return {
             "samples": int(self.status.size), **c,
+            "reached_not_certified_optimal": int(uncertified.size),
+            "not_certified_optimal_at_t_s": [float(self.t[k]) for k in uncertified[:50]],
             "stretches": self.stretches(),
             "flagged_steps": self.flagged,
             "checked_steps": int(np.sum(self.checked)),
@@ -182,7 +186,7 @@ def _empty(k: int, n: int, dim: int, sag: bool) -> dict:
     return dict(n=n, position=nan(k, dim), status=np.array(["failed"] * k, dtype=object), reason=[""] * k,
                 required_lambda=nan(k), L0=nan(k, n), H=nan(k, n), V=nan(k, n), tension_end=nan(k, n),
                 tension_anchor=nan(k, n), lam=nan(k, n), sag_error=nan(k) if sag else None, method=[""] * k,
-                sample_time=np.zeros(k))
+                sample_time=np.zeros(k), optimal=np.ones(k, dtype=bool))
 
 
 def _record(arr: dict, k: int, res) -> None:
@@ -192,6 +196,7 @@ def _record(arr: dict, k: int, res) -> None:
     if res.required_lambda is not None and not res.reached:
         arr["required_lambda"][k] = res.required_lambda
     if res.reached:
+        arr["optimal"][k] = bool(getattr(res, "optimal", True))
         c = res.cables
         arr["L0"][k] = [x.L0 for x in c]
         arr["H"][k] = [x.H for x in c]

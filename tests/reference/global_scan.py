@@ -16,28 +16,58 @@ standing). The force of the cable on the end-effector is f = (-H, V - w L0).
 How the scan works (3 cables)
 -----------------------------
 At a fixed target each cable's (H, V) is a unique function of L0 (strictly convex complementary
-energy), so each cable traces a "force curve" f_i(L0). Every curve is sampled on a dense,
-adaptively refined grid of L0 (from the shortest length its tension cap allows, or a very short
-one when there is no cap, to Lambda = LAMBDA_HI), solved by a vectorised damped Newton method.
-The exact solutions form a 1-D family {(L0_1, L0_2, L0_3): f_1 + f_2 + f_3 = (0, M g)}. One cable,
-t, the most horizontal one, is eliminated through the horizontal balance: on each monotone piece
-of H_t(L0_t), H_t = -H_u - H_s gives L0_t by interpolation, for every grid pair (L0_u, L0_s). The
-vertical residual r(u, s) then vanishes on the family; its zero contour on the (u, s) index grid
-(contourpy, masked where no L0_t exists) gives ordered polylines. Every vertex is projected onto the
-exact family (Newton on the 9 equations + a hyperplane normal to the polyline), so the branches are
-sampled by exact solutions. Objectives (max Lambda, sum Lambda) and bounds (tension bounds, sag
-bound) are evaluated on these samples, and each candidate optimum (best sample, and every sample
-whose violation is locally smallest) is refined along its branch by golden-section search in a
-local chart (each trial point projected onto the family), with bisection for the bound crossings.
-Witnesses are re-verified with the closed forms (position error, force balance).
+energy), so each cable traces a "force curve" f_i(L0). Every curve is sampled (``force_curve``) on
+a grid of Lambda = L0/l: log-spaced strains from 1e-15 to the shortest length its tension cap
+allows (or a tension of 1e4 times the loads where there is none), log-spaced Lambda - 1 from 1e-15
+to LAMBDA_HI = 1e3, log-spaced around the length where a cable hanging straight down loses its
+end tension (the fold of near-vertical cables), then bisected wherever the force turns or changes
+by more than 5 %; ~1000 points per cable, each solved by a vectorised damped Newton method (with
+nested monotone 1-D solves as the fallback, which always converge).
 
-Two cables: the solutions are isolated; H_2 = -H_1 eliminates cable 2, and the sign changes of
-the vertical residual along cable 1's grid, refined by Newton, enumerate them.
+The exact solutions form a 1-D family {(L0_1, L0_2, L0_3): f_1 + f_2 + f_3 = (0, M g)}. One cable
+t is eliminated through the horizontal balance: on each monotone piece of H_t(L0_t) (one piece on
+every curve seen), H_t = -H_u - H_s gives L0_t by interpolation for every grid pair (L0_u, L0_s);
+the vertical residual r(u, s) vanishes on the family, and its zero contour on the (u, s) index grid
+(contourpy, masked where no L0_t exists) gives ordered polylines. Every vertex is projected onto the
+exact family (batched Newton on the 8 equations plus a hyperplane normal to the polyline), so the
+branches are sampled by exact solutions. The scans that eliminate each non-vertical cable in turn
+are merged: where one elimination under-resolves a stretch of the family (e.g. eliminating a
+very light, taut cable), another resolves it.
+
+Queries: the objective (max or sum of Lambda) and the bounds (end tension >= tmin, largest tension
+<= tmax, Lambda <= lambda_max) are evaluated on all samples; the candidates are the feasible local
+minima within 1e-3 of the best one, and the infeasible samples whose violation is locally smallest
+(a feasible pocket may lie between samples). Each is refined along its branch by zooming: 17 points
+of a chart between its neighbours, each projected onto the family, the best (feasible first, then
+the objective) gives the next, 8 times narrower, interval, to 1e-13 of a sample spacing. This
+finds kinks (max at a crossing of two Lambdas), bound crossings and smooth minima alike. The
+optimum's witness (H, V, L0) is re-evaluated (cable-end position error, force imbalance).
+
+Two cables: the solutions are isolated; H_t = -H_u eliminates one cable, and the sign changes of
+the vertical residual along the other's grid, refined by Newton, enumerate them. Four to six
+cables: ``witness_search`` holds all but three cables at given aspect ratios and scans the rest
+(an upper bound on lam_star with a witness, not a proof).
+
+Validation (tests/test_global.py and during development): closed forms against quadrature of the
+cable ODE for either sign of H (1e-12 relative), partials against finite differences, the H -> 0
+limit on the hanging, folded and standing branches; 20000 random cable solves (near-vertical,
+folded, taut to strain 1, slack to Lambda 1e3) all converge to 1e-12 relative; every DK
+equilibrium (tool's DirectSolver, re-verified here) within the bounds lies in the scanned family
+(lam_star <= its max Lambda, sum optimum <= its sum) for 70 random robots; a merged scan on a
+2.5x finer grid gives the same lam_star and sum optimum to 1e-9 on 110 random targets (single
+eliminations alone were worse on ~1/3 of them: hence the merge); and the tool's certified optima, where it reaches, agree to
+1e-12 (CSA, the issue's robot at offsets 0 .. 1e-2 from the vertical). mpmath is not installed, so
+there is no multi-precision check.
+
+Public API: ``scan(robot, target) -> Family`` (``lam_star``, ``lam_star_witness``,
+``best(objective, lambda_max)``, ``feasible(lambda_max)``), ``judge`` / ``judge_witness`` (what is
+wrong with a tool answer), ``solution_check``, ``witness_search``, and the random robots and
+targets shared by the tests and benchmarks/audit.py.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -686,21 +716,21 @@ def _family3(pr: Problem, curves: list[Curve], t: int):
     u, s = [k for k in range(3) if k != t]
     cu, cs_, ct = curves[u], curves[s], curves[t]
     sx = np.sign(pr.d[t, 0])
-    Hsum = cu.H[:, None] + cs_.H[None, :]
-    need = -sx * (Hsum + pr.gx)  # sx * H_t required
+    # grids of shape (s, u): contourpy's z[y, x] with x = u index, y = s index
+    need = -sx * (cs_.H[:, None] + cu.H[None, :] + pr.gx)  # sx * H_t required
+    with np.errstate(all="ignore"):
+        lneed = -np.log(need)  # NaN where H_t would need the wrong sign
+    base = cs_.fy[:, None] + cu.fy[None, :] - pr.gy
+    kt = np.arange(ct.lam.size, dtype=float)
     branches, pending = [], []
     for h, idx in _monotone_pieces(ct, sx):
         q = _inverse_interp(h)
         valid = (need > h[-1]) & (need < h[0])
-        with np.errstate(all="ignore"):
-            tau = np.interp(-np.log(np.where(valid, need, 1.0)), q, idx)
-        fyt = np.interp(tau, np.arange(ct.lam.size, dtype=float), ct.fy)
-        r = cu.fy[:, None] + cs_.fy[None, :] + fyt - pr.gy
-        scale = pr.fscale + np.abs(cu.fy)[:, None] + np.abs(cs_.fy)[None, :] + np.abs(fyt)
-        z = np.where(valid, r / scale, np.nan)
         if not np.any(valid):
             continue
-        gen = contourpy.contour_generator(z=np.ma.masked_invalid(z.T), line_type="Separate", corner_mask=True)
+        z = base + np.interp(np.interp(lneed, q, idx), kt, ct.fy)
+        z[~valid] = np.nan
+        gen = contourpy.contour_generator(z=z, line_type="Separate", corner_mask=True)
         for line in gen.lines(0.0):
             if len(line) < 2:
                 continue
@@ -1162,13 +1192,14 @@ def tool_value(objective: str, raw, pr: Problem) -> float:
     return float(lam.max() if objective == "max" else lam.sum())
 
 
-def judge(fam: Family, lambda_max: float, objective: str, status: str, required, raw) -> list[tuple[str, str]]:
+def judge(fam: Family, lambda_max: float, objective: str, status: str, required, raw, bound=None) -> list[tuple[str, str]]:
     """What is wrong with a tool answer (status 'reached'/'unreachable'/'failed', its
     required_lambda and raw (H, V, L0)) at the family's target, by the global scan. A list of
     (category, message); categories: failed_feasible, failed_infeasible (no verdict where the
     scan shows the target unreachable: reported, not one of the brief's criteria), wrong_unreachable, required_overstated,
     required_understated, required_missing, objective_worse, objective_better_than_scan,
-    invalid_solution."""
+    invalid_solution, bound_unsound (a stated lower bound ``bound`` on the required Lambda above
+    the scan's lam_star)."""
     pr = fam.pr
     ls = fam.lam_star
     feas = ls <= lambda_max * (1 + BOUND_TOL)
@@ -1186,6 +1217,8 @@ def judge(fam: Family, lambda_max: float, objective: str, status: str, required,
             out.append(("required_understated", f"required_lambda {required:.10g} < scan {ls:.10g}: scan missed it?"))
     elif status in ("unreachable", "reached") and math.isfinite(ls):
         out.append(("required_missing", f"{status} with no required_lambda, but the scan reaches it at {ls:.10g}"))
+    if bound is not None and math.isfinite(bound) and bound > ls * (1 + 1e-9):
+        out.append(("bound_unsound", f"required_lambda_bound {bound:.10g} > scan lam_star {ls:.10g}: the proof is wrong"))
     if status == "reached":
         bad = solution_check(pr, *raw, lambda_max=lambda_max) if raw is not None else "no raw solution"
         if bad:
@@ -1202,10 +1235,11 @@ def judge(fam: Family, lambda_max: float, objective: str, status: str, required,
     return out
 
 
-def judge_witness(pr: Problem, lambda_max: float, objective: str, status: str, required, raw, witness) -> list[tuple[str, str]]:
+def judge_witness(pr: Problem, lambda_max: float, objective: str, status: str, required, raw, witness,
+                  bound=None) -> list[tuple[str, str]]:
     """What is wrong with a tool answer given one known exact solution (H, V, L0) at the target
     (e.g. a DK equilibrium). Categories: failed_with_witness, unreachable_with_witness,
-    required_above_witness, objective_worse_than_witness, invalid_solution."""
+    required_above_witness, objective_worse_than_witness, invalid_solution, bound_unsound."""
     H, V, L0 = (np.asarray(q, dtype=float) for q in witness)
     if solution_check(pr, H, V, L0) is not None:
         return []  # not a valid witness here (e.g. a tension bound is violated)
@@ -1218,6 +1252,8 @@ def judge_witness(pr: Problem, lambda_max: float, objective: str, status: str, r
         out.append(("unreachable_with_witness", f"unreachable, but a DK witness has max Lambda {wl.max():.10g} <= {lambda_max:g}"))
     if required is not None and math.isfinite(required) and required > wl.max() * (1 + 1e-9):
         out.append(("required_above_witness", f"required_lambda {required:.10g} > DK witness max Lambda {wl.max():.10g}"))
+    if bound is not None and math.isfinite(bound) and bound > wl.max() * (1 + 1e-9):
+        out.append(("bound_unsound", f"required_lambda_bound {bound:.10g} > DK witness max Lambda {wl.max():.10g}"))
     if status == "reached" and raw is not None:
         bad = solution_check(pr, *raw, lambda_max=lambda_max)
         if bad:
