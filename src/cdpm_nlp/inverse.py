@@ -28,6 +28,7 @@ __all__ = ["InverseResult", "InverseSolver", "WarmStart", "build_nlp", "reachabi
 
 RESTART_LAMBDA0 = (1.0, 1.05, 1.2, 1.5, 2.0)
 RISK_VERTICAL = 0.02  # |dx|/l below which a cable counts as near its anchor's vertical (see _risky)
+LONE_SCREEN = 0.05  # |dx|/l of the lone cable below which the lone-cable proof is tried
 SEED_BETTER = 1e-4  # ... and one on the answer's own branch when it promises this much better
 SEED_MARGIN = 5e-2  # a scanned member is polished unless its estimated objective is this much worse
 RISK_TENSION = 1.5  # an end tension on (or near) its minimum: the local solve may have stopped at a split of the family
@@ -158,11 +159,18 @@ class InverseSolver:
         lower bound on the required sag Lambda*. fixed: (index from 0, Lambda) pairs."""
         if not math.isfinite(lambda_max):
             return None
-        prob = self.local.problem.data(np.asarray(target, dtype=float), lambda_max, "sum", tuple(fixed))
-        bound = proven_sag_bound(self.robot, target, prob["tmin"], prob["tmax"], lambda_max)
-        if bound is None:
+        d = np.asarray(target, dtype=float) - self.robot.anchors
+        left, right = d[:, 0] > 0, d[:, 0] < 0
+        # the proof needs a cable alone on its side, and bites only near its vertical (a screen:
+        # skipping the proof loses no answer, the solves below still decide)
+        near = [abs(d[s][0, 0]) <= LONE_SCREEN * np.hypot(*d[s][0]) for s in (left, right) if s.sum() == 1]
+        if not any(near):
             return None
+        prob = self.local.problem.data(np.asarray(target, dtype=float), lambda_max, "sum", tuple(fixed))
         why = lone_cable_proof(self.robot, target, prob["tmin"], prob["tmax"], lambda_max)
+        if why is None:
+            return None
+        bound = proven_sag_bound(self.robot, target, prob["tmin"], prob["tmax"], lambda_max)
         return f"{why}; the smallest reaching Lambda_max exceeds {bound:.6g}", bound
 
     def _bound_note(self, target, fx) -> str:

@@ -56,14 +56,30 @@ class SagCostSolver:
                                  replace(s, lambda_max=math.inf, objective="tension", fixed=(), global_search="never"))
         self._dk = DirectSolver(robot)
 
+    def _start(self, t):
+        """(H, V, L0) of straight cables at t with the least-norm tensions (held to the minimum):
+        a cold start near the straight model's answer, instead of a DK of weightless cables (which
+        is degenerate for its slack cables)."""
+        r = self.robot
+        d = np.asarray(t) - r.anchors
+        l = np.hypot(*d.T)
+        e = -d / l[:, None]  # unit vectors toward the anchors
+        T = np.linalg.pinv(e.T) @ np.array([0.0, r.weight])
+        T = np.maximum(T, 2 * self._ik.settings.min_tension_ratio * r.weight)
+        return T * d[:, 0] / l, T * (-d[:, 1]) / l, l / (1 + T / r.EA)
+
     def at(self, target, warm=None) -> tuple[SagCost, object]:
         """The sag cost at ``target`` and a warm start for the next target (a neighbour's)."""
         t = (float(target[0]), float(target[1]))
-        r = self._ik.solve(t, required=False, warm=warm)
+        r = self._ik.solve(t, required=False, warm=warm if warm is not None else self._start(t))
         if not r.reached:
             return SagCost(t, None, None, math.nan, f"straight-cable IK {r.status.value}: {r.reason}"), None
         L0 = r.raw[2]
-        d = self._dk.solve(L0, trial=t)
+        # the heavy cables' forces, seeded with the straight cables' (the same lengths, a nearby point)
+        H, V = r.raw[0], r.raw[1] + self.robot.weight_per_length * L0
+        d = self._dk.solve(L0, trial=t, guess=(H, V))
+        if not d.solved:
+            d = self._dk.solve(L0, trial=t)
         if not d.solved:
             return SagCost(t, L0, None, math.nan, f"DK of the straight-cable lengths failed: {d.message}"), r.warm
         return SagCost(t, L0, d.position, float(np.hypot(*(d.position - np.asarray(t))))), r.warm
