@@ -360,7 +360,8 @@ def cmd_workspace(args) -> int:
     _announce_compiling(args)
     say(f"workspace sweep: {grid.nx} x {grid.ny} = {grid.nx * grid.ny} targets...")
     result = sweep(sc, grid, lambda_max=args.lambda_max, objective=args.objective, jobs=args.jobs,
-                   executor=args.executor, scheduler=args.scheduler, progress=not args.quiet)
+                   executor=args.executor, scheduler=args.scheduler, progress=not args.quiet,
+                   sag_cost=args.sag_cost)
     say(f"writing report to {out}/...")
     files = write_workspace_report(sc, result, out)  # written only once the sweep is complete
     if not args.quiet:

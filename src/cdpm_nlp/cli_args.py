@@ -184,6 +184,9 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--grid", nargs=6, default=None, metavar=("X0", "X1", "NX", "Y0", "Y1", "NY"),
                    help="grid x from X0 to X1 in NX points, y likewise [m] (default: the scenario's workspace "
                         "block); an axis of one point has X0 = X1 and NX = 1")
+    w.add_argument("--sag-cost", action="store_true",
+                   help="also map where straight-cable lengths put the end-effector (sag_error_m in workspace.csv, "
+                        "workspace_sag_error.png); about doubles the sweep's time (`run` always maps it)")
     w.add_argument("--executor", choices=("local", "dask"), default="local",
                    help="local processes (default) or a Dask cluster (needs --scheduler)")
     w.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://HOST:8786 (with --executor dask)")

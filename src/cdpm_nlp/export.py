@@ -233,10 +233,9 @@ def state_of(result) -> dict:
 def c_state_initializer(state: dict) -> str:
     """A state as a C initializer of the generated struct."""
     def one(v, ints):
-        vals = np.asarray(v).ravel()
-        if vals.ndim == 0 or np.asarray(v).ndim == 0:
+        if np.ndim(v) == 0:
             return str(int(v)) if ints else _num(float(v))
-        return "{" + ", ".join(str(int(x)) if ints else _num(float(x)) for x in vals) + "}"
+        return "{" + ", ".join(str(int(x)) if ints else _num(float(x)) for x in np.ravel(v)) + "}"
 
     parts = [one(state[k], k in ("x_at", "g_at", "has_prev")) for k in STATE_FIELDS]
     return "{" + ", ".join(parts + ["0.0", "0", "0"]) + "}"
@@ -244,6 +243,9 @@ def c_state_initializer(state: dict) -> str:
 
 # --------------------------------------------------------------------------- the C source
 def _num(v: float) -> str:
+    """A double as a C literal (repr round-trips; INFINITY and NAN from math.h)."""
+    if math.isnan(v):
+        return "NAN"
     if math.isinf(v):
         return "INFINITY" if v > 0 else "-INFINITY"
     return repr(float(v))

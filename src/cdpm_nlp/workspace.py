@@ -33,7 +33,7 @@ class SweepSettings:
     lambda_max: float
     objective: str
     boundary_tol: float = 1e-9  # m, precision of the boundary points along grid lines
-    sag_cost: bool = True  # also where straight-cable lengths put the end-effector (sagcost.py)
+    sag_cost: bool = False  # also where straight-cable lengths put the end-effector (sagcost.py)
 
 
 @dataclass
@@ -343,9 +343,10 @@ def _cell_area(corners, inside, cross) -> float:
 # ---------------------------------------------------------------------------------------------- sweep
 def sweep(scenario: Scenario, grid: WorkspaceGrid | None = None, *, lambda_max: float | None = None,
           objective: str | None = None, jobs: int | None = None, executor: str = "local",
-          scheduler=None, progress: bool = False, boundary: bool = True) -> WorkspaceResult:
+          scheduler=None, progress: bool = False, boundary: bool = True, sag_cost: bool = False) -> WorkspaceResult:
     """Solve every grid target; ``jobs`` local processes (default: all cores) or a Dask scheduler
-    (address or distributed.Client) with ``executor='dask'``."""
+    (address or distributed.Client) with ``executor='dask'``. ``sag_cost``: also the position error
+    of straight-cable lengths at every target (``sagcost``; about doubles the sweep's time)."""
     grid = grid or scenario.workspace
     if grid is None:
         raise UsageError("no workspace grid: the scenario has no workspace block and none was given")
@@ -358,7 +359,7 @@ def sweep(scenario: Scenario, grid: WorkspaceGrid | None = None, *, lambda_max: 
     jobs = (os.cpu_count() or 1) if jobs is None else int(jobs)
     if jobs < 1:
         raise UsageError(f"jobs: must be >= 1, got {jobs}")
-    settings = SweepSettings(lm, obj)
+    settings = SweepSettings(lm, obj, sag_cost=sag_cost)
     xs, ys = grid.xs, grid.ys
     n = scenario.robot.n
     t0 = time.perf_counter()
