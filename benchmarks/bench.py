@@ -13,7 +13,7 @@ cable.end_point) and, end to end, the ``cdpm-nlp workspace`` command as a subpro
 table and writes the JSON atomically (temp file + os.replace), only once every part has run.
 
 This file drives the run; each part is a module beside it: _common (settings, timers, machine),
-_targets, _ik, _dk, _paths (samples per second of a path), _workspace (sweep, figures, command), _baseline (random search, least
+_targets, _ik, _dk, _paths (samples per second of a path), _export (the C export's step), _workspace (sweep, figures, command), _baseline (random search, least
 squares), _lower_bound, _report (goals and the printed table).
 """
 from __future__ import annotations
@@ -35,6 +35,7 @@ from _dk import bench_dk  # noqa: E402
 from _ik import bench_ik, bench_trajectory  # noqa: E402
 from _lower_bound import bench_lower_bound  # noqa: E402
 from _paths import bench_paths  # noqa: E402
+from _export import bench_export  # noqa: E402
 from _report import goals, report  # noqa: E402
 from _targets import nearest_neighbour_path, select_targets  # noqa: E402
 from _workspace import bench_command, bench_figures, bench_sweep  # noqa: E402
@@ -58,7 +59,7 @@ def main(argv=None) -> int:
         de_settings = {k: dict(v, maxiter=300) for k, v in de_settings.items()}
     t_start = time.perf_counter()
     res: dict = {"machine": machine_info(quick), "target_sets": {}, "ik": {}, "trajectory": {}, "dk": {}, "sweep": {},
-                 "end_to_end": {}, "baseline": {}, "lower_bound": {}, "paths": {}, "cpu_load": {}}
+                 "end_to_end": {}, "baseline": {}, "lower_bound": {}, "paths": {}, "export": {}, "cpu_load": {}}
     scen = {st: load_scenario(ROOT / "scenarios" / f"{st}.yaml") for st in STUDIES}
     meter = CpuMeter()
     res["machine"]["probe_dk_ms_start"] = noise_probe(scen["csa"])
@@ -90,6 +91,11 @@ def main(argv=None) -> int:
     m = CpuMeter()
     res["paths"] = bench_paths(scen["csb"], passes=1 if quick else 3, context=not quick)
     res["cpu_load"]["csb_path"] = m.read()
+    # the C export for a controller: the compiled step per sample on CSB (a C loop, no Python)
+    say("[csb] C export: the compiled step per sample (cc -O2), 3 runs ...")
+    m = CpuMeter()
+    res["export"] = bench_export(scen["csb"], runs=1 if quick else 3)
+    res["cpu_load"]["csb_export"] = m.read()
     # workspace: the sweep, its figures, and the command end to end
     sc = scen["csa"]
     full = not quick

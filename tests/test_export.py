@@ -7,6 +7,7 @@ import math
 import os
 import shutil
 import subprocess
+import textwrap
 
 import numpy as np
 import pytest
@@ -27,16 +28,26 @@ DRIVER = r"""
 #include <stdlib.h>
 #include <string.h>
 #include "@P@.h"
-/* reads "x y" lines ("init": back to the start state); per target line: status iterations L0[N]
- * t_end[N] t_anchor[N] state.target state.L0[N] */
+/* reads "x y" lines ("init": back to the start state; "load" and the state's fields in
+ * export.STATE_FIELDS order: that state); per target line: status iterations L0[N] t_end[N]
+ * t_anchor[N] state.target state.L0[N] */
+static void rd(double *v, int n) { int i; for (i = 0; i < n; ++i) if (scanf("%lf", &v[i]) != 1) exit(3); }
+static void rdc(signed char *v, int n) { int i; double d; for (i = 0; i < n; ++i) { rd(&d, 1); v[i] = (signed char)d; } }
 int main(void) {
   @P@_state s;
-  double t[2], L0[@M@_N], te[@M@_N], ta[@M@_N];
+  double t[2], L0[@M@_N], te[@M@_N], ta[@M@_N], d;
   char a[64], b[64];
   int i, st;
   @P@_init(&s);
   while (scanf("%63s", a) == 1) {
     if (strcmp(a, "init") == 0) { @P@_init(&s); continue; }
+    if (strcmp(a, "load") == 0) {
+      rd(s.target, 2); rd(s.H, @M@_N); rd(s.V, @M@_N); rd(s.L0, @M@_N); rd(s.lam_g, @M@_NG);
+      rdc(s.x_at, @M@_NX); rdc(s.g_at, @M@_NG); rd(&d, 1); s.has_prev = (int)d;
+      rd(s.prev_target, 2); rd(s.prev_H, @M@_N); rd(s.prev_V, @M@_N); rd(s.prev_L0, @M@_N);
+      rd(s.prev_lam_g, @M@_NG);
+      continue;
+    }
     if (scanf("%63s", b) != 1) return 1;
     t[0] = strtod(a, NULL);
     t[1] = strtod(b, NULL);
@@ -58,18 +69,35 @@ class Compiled:
     """An export compiled with a driver that steps along the targets given on stdin."""
 
     def __init__(self, ex: export.Export, folder):
-        self.ex, self.n = ex, ex.baked.n
+        self.ex, self.n, self.folder = ex, ex.baked.n, folder
         for name, text in ex.files.items():
             (folder / name).write_text(text)
-        (folder / "driver.c").write_text(DRIVER.replace("@P@", ex.prefix).replace("@M@", ex.prefix.upper()))
-        self.exe = folder / "driver"
-        run = subprocess.run([CC, "-O2", "-std=c99", "-Wall", str(folder / "driver.c"), str(folder / f"{ex.prefix}.c"),
-                              "-o", str(self.exe), "-lm"], capture_output=True, text=True, timeout=300)
+        self.obj = folder / f"{ex.prefix}.o"
+        self._cc("-c", str(folder / f"{ex.prefix}.c"), "-o", str(self.obj))
+        self.exe = self.link("driver", DRIVER.replace("@P@", ex.prefix).replace("@M@", ex.prefix.upper()))
+
+    def _cc(self, *args):
+        run = subprocess.run([CC, "-O2", "-std=c99", "-Wall", *args], capture_output=True, text=True, timeout=300)
         assert run.returncode == 0, run.stderr[-2000:]
+        return run
+
+    def link(self, name: str, source: str):
+        """An executable of a C program ``source`` linked with the export."""
+        (self.folder / f"{name}.c").write_text(source)
+        self._cc(str(self.folder / f"{name}.c"), str(self.obj), "-o", str(self.folder / name), "-lm")
+        return self.folder / name
 
     def run(self, targets):
-        """One row per target; a target None re-initialises the state (no row)."""
-        text = "\n".join("init" if t is None else f"{float(t[0])!r} {float(t[1])!r}" for t in targets) + "\n"
+        """One row per target; a target None re-initialises the state, a dict (``export.state_of``)
+        loads that state (no row)."""
+        def line(t):
+            if t is None:
+                return "init"
+            if isinstance(t, dict):
+                return "load " + " ".join(repr(float(v)) for k in export.STATE_FIELDS for v in np.ravel(t[k]))
+            return f"{float(t[0])!r} {float(t[1])!r}"
+
+        text = "\n".join(line(t) for t in targets) + "\n"
         out = subprocess.run([str(self.exe)], input=text, capture_output=True, text=True, timeout=60, check=True)
         rows = []
         n = self.n
@@ -78,7 +106,7 @@ class Compiled:
             v = np.array([float(x) for x in f[2:]])
             rows.append({"status": int(f[0]), "iterations": int(f[1]), "L0": v[:n], "t_end": v[n:2 * n],
                          "t_anchor": v[2 * n:3 * n], "state_target": v[3 * n:3 * n + 2], "state_L0": v[3 * n + 2:]})
-        assert len(rows) == sum(t is not None for t in targets)
+        assert len(rows) == sum(t is not None and not isinstance(t, dict) for t in targets)
         return rows
 
 
@@ -145,7 +173,7 @@ def test_parameters_with_default_caps_inside_the_hull():
     np.testing.assert_array_equal(b.ubg, prob["ubg"])
 
 
-@pytest.mark.parametrize("objective", ["sum", "max"])
+@pytest.mark.parametrize("objective", ["sum", "max", "tension"])
 def test_kkt_pieces_are_those_of_the_newton_method(csb, objective):
     """The exported function (rows that can be active, common subexpressions merged) gives the
     gradient, constraints, Jacobian and Hessian of the Python Newton method's KKT function."""
@@ -225,8 +253,27 @@ def test_outside_the_domain_is_status_3_and_leaves_the_state(csb_sum):
 
 
 @needs_cc
-@pytest.mark.parametrize("objective", ["max"])
-def test_c_step_other_objective(csb, objective, tmp_path):
+@pytest.mark.parametrize("where", ["README.txt", "README.md"])
+def test_the_readme_example_compiles_and_runs(csb_sum, where):
+    """The minimal example of the export's README.txt and of the project's README, as written,
+    with the export: 100 certified steps."""
+    if where == "README.txt":
+        text = csb_sum.ex.files["README.txt"]
+        body = textwrap.dedent(text.split("Minimal example (main.c):", 1)[1].split("\nDomain:", 1)[0])
+    else:
+        text = (SCENARIOS.parent / "README.md").read_text()
+        section = text.split("## C code for the controller", 1)[1]
+        body = section.split("```c\n", 1)[1].split("```", 1)[0]
+    exe = csb_sum.link(f"example_{where.replace('.', '_')}", body)
+    run = subprocess.run([str(exe)], capture_output=True, text=True, timeout=60)
+    assert run.returncode == 0, run.stderr
+    lines = run.stdout.splitlines()
+    assert len(lines) == 100 and all(len(line.split()) == csb_sum.n for line in lines)
+
+
+@needs_cc
+@pytest.mark.parametrize("objective", ["max"])  # 'tension': its KKT pieces are compared above
+def test_c_step_agrees_for_the_other_objectives(csb, objective, tmp_path):
     c = Compiled(export.build_export(csb, objective=objective, start=PATH[0]), tmp_path)
     pts = PATH[:60]
     rows = c.run(pts[1:])
@@ -239,20 +286,32 @@ def test_c_step_other_objective(csb, objective, tmp_path):
 @needs_cc
 def test_active_set_change_is_status_1(csb, tmp_path):
     """With Lambda_max = 1 the sag bound becomes active on the way to x = 0.6: the C step reports it
-    (status 1) at the first target where the Python answer has the bound active, and keeps its state."""
+    (status 1) at the first target where the Python answer has the bound active, and keeps its state;
+    loaded with the Python answer there (the fallback), it follows the new active set (a length at
+    its upper bound, moving with the chord) until the next change."""
     pts = np.column_stack([np.linspace(0.8, 0.6, 101), np.full(101, -1.2)])  # 2 mm steps
     c = Compiled(export.build_export(csb, objective="sum", start=pts[0], lambda_max=1.0), tmp_path)
     rows = c.run(pts[1:])
     status = [r["status"] for r in rows]
     assert 1 in status
     k = status.index(1)
-    py = _chain(csb, pts[:k + 2], "sum", lambda_max=1.0)
+    py = _chain(csb, pts[:k + 6], "sum", lambda_max=1.0)
     assert set(status[:k]) == {0} and k > 5
     assert not any("lambda_max" in a for res in py[:k] for a in res.active)
     assert any("Lambda at lambda_max" in a for a in py[k].active)
     for r, res in zip(rows[:k], py[:k]):
         assert np.max(np.abs(r["L0"] - res.raw[2])) <= 1e-9
     np.testing.assert_array_equal(rows[k]["state_target"], pts[k])  # the last certified target
+    st = export.state_of(py[k])
+    assert st["x_at"].max() == 1 and st["has_prev"] == 1  # a length at Lambda_max
+    after = c.run([st, *pts[k + 2:k + 6]])
+    same = [res.active == py[k].active for res in py[k + 1:k + 5]]
+    assert same[0]
+    for r, res, ok in zip(after, py[k + 1:], same):
+        if not ok:  # the next change (another cable's length reaches its bound)
+            assert r["status"] == 1
+            break
+        assert r["status"] == 0 and np.max(np.abs(r["L0"] - res.raw[2])) <= 1e-9
 
 
 @needs_cc

@@ -841,6 +841,7 @@ def c_source(b: Baked, pre: str, start_state: dict, iterations: int, functions=N
             f"#include <math.h>\n#include <string.h>\n#include \"{pre}.h\"\n\n")
     return head + generated + driver
 
+
 # --------------------------------------------------------------------------- the export
 def files_of(name: str) -> tuple[str, ...]:
     """The file names an export of the scenario ``name`` writes."""
