@@ -10,10 +10,12 @@ bounds. The tool must then:
       means the reference missed something),
   (d) reach objective values within 1e-6 relative of the global optimum, never worse,
 and every 'reached' solution must re-verify here (cable ends on the target, forces balanced,
-bounds respected). DK -> IK round trips check the same against a DK equilibrium as witness, for
-2 to 6 cables.
+bounds respected). DK -> IK round trips check the same against witnesses (the DK equilibrium,
+and each objective's verified solution for the other), for 2 to 6 cables. The last tests are
+concrete wrong answers found by benchmarks/audit.py.
 
-Counts: a CI set (seconds); CDPM_HYPOTHESIS_PROFILE=long runs ten times more cases.
+Counts: a CI set (under a minute); CDPM_HYPOTHESIS_PROFILE=long runs ten times more robots and
+round trips.
 """
 from __future__ import annotations
 
@@ -258,3 +260,51 @@ def test_dk_ik_round_trip(i):
                 problems += [(obj, c, f"{m} [witness: {src}]")
                              for c, m in gs.judge_witness(pr, lm, obj, status, req, raw, w, bound)]
     assert not problems, _report(robot, p, lm, problems)
+
+
+# ------------------------------------------------------------------------------ audit findings
+# Concrete wrong answers found by benchmarks/audit.py, kept as regression tests.
+SIX = Robot(cables=(
+    Cable((0.0, -2.8820673481655024), 1168994.8237632646, 0.7258974561771354),
+    Cable((0.8546061796960177, -1.9424666575526304), 3790.3110014855465, 0.3287739319938395),
+    Cable((2.3774601415754493, -2.9999830168695922), 10789.037606174346, 0.4235434380694457),
+    Cable((5.994220267280409, 2.8851268032917567), 31101.535207599827, 0.25985960304761707),
+    Cable((8.637588495484904, -1.292213248045046), 1614415.151859737, 1.1237040702197527),
+    Cable((15.33150655630558, 0.4295423721152914), 1089.7166225816627, 0.6471025164764911)),
+    end_effector_mass=0.20472915751971457, name="audit-2 (seed 3)")
+
+
+def test_audit_required_lambda_of_sum_not_above_the_max_solution():
+    """6 cables (audit seed 3, robot 2, a random target): the 'max' solve reaches the target with
+    a verified max Lambda 1.20315, so the smallest sag that reaches it is at most that; the 'sum'
+    solve must not state a larger required_lambda (it said 1.22031)."""
+    target, lm = (3.584534694703515, -19.588018575376932), 1.241096082335706
+    ik = InverseSolver(SIX, InverseSettings(lambda_max=lm))
+    pr = gs.problem(SIX, target)
+    rmax = ik.solve(target, objective="max")
+    assert rmax.reached and gs.solution_check(pr, *rmax.raw, lambda_max=lm) is None
+    bound = float(np.max(rmax.raw[2] / pr.l))
+    rsum = ik.solve(target, objective="sum")
+    assert rsum.required_lambda is not None
+    assert rsum.required_lambda <= bound * (1 + 1e-9), (rsum.required_lambda, bound)
+    assert rmax.required_lambda == pytest.approx(rsum.required_lambda, rel=1e-6)
+
+
+@pytest.mark.xfail(strict=True, reason="known gap: for 2 cables 'unreachable' needs a proof that the isolated "
+                                       "exact solutions violate the minimum end tension; the tool says 'failed'")
+def test_audit_two_cables_whose_only_solution_is_below_min_tension_are_unreachable():
+    """2 cables (audit seed 0, robot 25, a DK position): the only exact solution has cable 2's end
+    tension 2.5e-3 N, below the default minimum 1e-3 M g = 1.93e-2 N; no lengths satisfy the bounds,
+    so the answer is 'unreachable' (required_lambda None), not 'failed'."""
+    robot = Robot(cables=(Cable((0.0, -0.33925127971580743), 2989276.4692059457, 0.015979164063200272),
+                          Cable((2.416208007448993, 0.39040073298513195), 229512.10745567278, 0.00027088309169327003)),
+                  end_effector_mass=1.963512651311815)
+    target, lm = (0.0003028524143807635, -3.341141122878034), 1.2947382258215545
+    fam = gs.scan(robot, target)
+    H, V, L0 = fam.points
+    assert H.shape[0] == 1 and math.isinf(fam.lam_star)
+    assert np.hypot(H[0, 1], fam.pr.w[1] * L0[0, 1] - V[0, 1]) < fam.pr.tmin[1]
+    ik = InverseSolver(robot, InverseSettings(lambda_max=lm))
+    for obj in ("sum", "max"):
+        r = ik.solve(target, objective=obj)
+        assert r.status.value == "unreachable", (obj, r.status.value, r.reason)

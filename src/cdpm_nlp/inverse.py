@@ -247,7 +247,7 @@ class InverseSolver:
                 return (replace(sol, prob=orig), ver, active, True), iters
         return None, iters
 
-    def _required(self, target, fx, start, run: Run, thorough: bool = False):
+    def _required(self, target, fx, start, run: Run, thorough: bool = False, within: float = math.inf):
         """Smallest Lambda_max reaching the target: the 'max' NLP without the sag bound.
 
         Local solves from ``start`` (a solution, whose largest Lambda it can only improve on), or
@@ -271,8 +271,12 @@ class InverseSolver:
 
         if start is not None:
             attempt(start)  # a solution's largest Lambda can only improve; the DK start is another basin
-            if best is None or self._risky(target, best[1], fx):
-                attempt(self.warm_start(target))
+            attempt(self.warm_start(target))
+            if math.isfinite(within):  # the min-max NLP within the bound the answer met: another landscape
+                sol, _, _, ok = self.local.verified(target, "max", within, fx, self.warm_start(target))
+                run.iters += sol.iterations
+                if ok and (best is None or float(np.max(sol.raw[2] / sol.prob["l"])) < best[0]):
+                    best = (float(np.max(sol.raw[2] / sol.prob["l"])), sol)
         else:
             attempt(self.warm_start(target))
             alt, _, _, alt_ok = self.local.verified(target, "sum", math.inf, fx, self.warm_start(target))
@@ -314,7 +318,7 @@ class InverseSolver:
         if req is None and base["objective"] == "max":
             req = float(np.max(L0 / sol.prob["l"]))  # the min-max optimum within the bound is Lambda*
         elif req is None and required:
-            req = self._required(target, fx, sol.raw, run)[0]
+            req = self._required(target, fx, sol.raw, run, within=base["lambda_max"])[0]
         cables, eig = self.direct.describe(H, V, L0, base["target"])  # verified in _check
         warm = self.local.warm_of(sol, base["objective"], fx, base["lambda_max"], base["target"], start)
         return InverseResult(IKStatus.REACHED, cables=cables, position=target,
