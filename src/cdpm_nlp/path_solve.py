@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -234,6 +234,10 @@ def solve_path(robot: Robot, settings: InverseSettings | None, samples: PathSamp
     settings = settings or InverseSettings()
     obj = settings.objective if objective is None else objective
     solver = solver or InverseSolver(robot, settings)
+    # Along a path the redundancy must follow its branch, not jump to another one: a sample
+    # warm-started from a reached neighbour keeps the branch it converges to (no global scan of the
+    # family there); a first sample, or one after an unreachable stretch, gets the full strategy.
+    follow = InverseSolver(robot, replace(solver.settings, global_search="never"))
     sag = None
     if sag_cost:
         from .sagcost import SagCostSolver
@@ -250,11 +254,13 @@ def solve_path(robot: Robot, settings: InverseSettings | None, samples: PathSamp
     for k in range(k_all):
         t0 = time.perf_counter()
         target = samples.position[k]
-        res = solver.solve(target, objective=obj, warm=None if prev is None else prev.warm, required=False)
+        chained = prev is not None and prev.reached
+        used = follow if chained else solver
+        res = used.solve(target, objective=obj, warm=prev.warm if chained else None, required=False)
         _record(arr, k, res)
         if res.reached:
             if rates_fn is not None:
-                r = rates_fn(solver, res, samples.velocity[k])
+                r = rates_fn(used, res, samples.velocity[k])
                 if r is not None:
                     rate[k] = r
             if sag is not None:
