@@ -374,6 +374,19 @@ BOUNDARY_KW = dict(color="tab:orange", lw=1.8)
 
 
 # ---------------------------------------------------------------------------------------------- figures
+def _robot_axes(ax, robot: Robot) -> None:
+    """Anchors numbered from 1, metre axes at equal scale, a light grid: the frame of every
+    configuration drawing."""
+    a = robot.anchors
+    ax.plot(a[:, 0], a[:, 1], "s", color="k", ms=6)
+    for i in range(robot.n):
+        ax.annotate(f"{i + 1}", a[i], textcoords="offset points", xytext=(4, 5), fontsize=9)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(alpha=0.3)
+
+
 @_gc_paused
 def configuration_figure(robot: Robot, cases: list[dict], path: Path, title: str) -> Path:
     """Paper Figs. 2/4: per case, DK (blue) and IK (red) cable shapes, chords dashed grey.
@@ -421,13 +434,7 @@ def configuration_figure(robot: Robot, cases: list[dict], path: Path, title: str
                          + (f"\n{_plain(note)}" if note else ""), fontsize=10)
         else:
             _note(ax, "no targets in the scenario")
-        ax.plot(a[:, 0], a[:, 1], "s", color="k", ms=6)
-        for i in range(robot.n):
-            ax.annotate(f"{i + 1}", a[i], textcoords="offset points", xytext=(4, 5), fontsize=9)
-        ax.set_xlabel("x [m]")
-        ax.set_ylabel("y [m]")
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.grid(alpha=0.3)
+        _robot_axes(ax, robot)
     entries = [(lab, kw) for key, lab, kw in (
         ("chords", "chords lᵢ", dict(ls="--", color="0.6", lw=0.9)),
         ("dk", "direct (DK)", dict(color="tab:blue", lw=1.6)),
@@ -615,14 +622,8 @@ def solution_figure(robot: Robot, raw, position, path: Path, title: str) -> Path
         mid = prof[len(prof) // 2]
         ax.annotate(f"{i + 1}: {ta[i]:.4g} / {te[i]:.4g} N", mid, textcoords="offset points", xytext=(4, -10),
                     fontsize=8, color="tab:red")
-    ax.plot(a[:, 0], a[:, 1], "s", color="k", ms=6)
-    for i in range(robot.n):
-        ax.annotate(f"{i + 1}", a[i], textcoords="offset points", xytext=(4, 5), fontsize=9)
     ax.plot(*p, "o", color="tab:red", ms=6)
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.grid(alpha=0.3)
+    _robot_axes(ax, robot)
     entries = [("chords", dict(ls="--", color="0.6", lw=0.9)), ("cables (label: T anchor / T end)",
                dict(color="tab:red", lw=1.6)), ("anchors", ANCHOR_KW)]
     page.fig.legend(handles=_legend_handles(entries), loc="lower center", bbox_to_anchor=(0.5, 0.02 / Hh),
@@ -746,7 +747,6 @@ def path_robot_figure(robot: Robot, positions, reached, configurations, path: Pa
     W, Hh = 6.8, 6.0
     page = _Page(W, Hh)
     ax = page.axes((0.85, 1.05, W - 1.15, Hh - 1.6), ticks=True)
-    a = robot.anchors
     shades = ["0.55", "0.45", "0.35", "0.25", "0.15"]
     for j, (tk, raw) in enumerate(configurations):
         H, V, L0 = (np.asarray(v, dtype=float) for v in raw)
@@ -768,13 +768,7 @@ def path_robot_figure(robot: Robot, positions, reached, configurations, path: Pa
         ax.plot(*p[-1], "s", color="tab:green", ms=7, mfc="none", mew=1.8)
     else:
         _note(ax, "no samples")
-    ax.plot(a[:, 0], a[:, 1], "s", color="k", ms=6)
-    for i in range(robot.n):
-        ax.annotate(f"{i + 1}", a[i], textcoords="offset points", xytext=(4, 5), fontsize=9)
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.grid(alpha=0.3)
+    _robot_axes(ax, robot)
     entries = [("path (reached)", dict(color="tab:blue", lw=2.0))]
     if p.shape[0] and (~ok).any():
         entries.append(("not reached", dict(marker="x", color="tab:red", ms=5, ls="none")))

@@ -67,16 +67,22 @@ def _h_floor(X: float, l: float, w: float, EA: float, lam: float) -> float:
         z = w * xg / (2 * h)
         return math.inf if z > 700 else 2 * h / w * math.sinh(z)
 
-    lo, hi = 1e-300, max(1.0, w * X)
+    hi = max(1.0, w * X)
     while phi(hi) > L and hi < 1e300:
         hi *= 1e3
-    for _ in range(200):  # bisection in log h; phi(lo) > L >= phi(hi)
+    return _last_true(lambda h: phi(h) > L, 1e-300, hi, 1e-12, 200)  # phi(lo) > L >= phi(hi)
+
+
+def _last_true(holds, lo: float, hi: float, rel: float, iterations: int) -> float:
+    """Bisection in log x for a predicate that holds at ``lo`` and not at ``hi`` (and switches once
+    between them): the largest x found where it holds, to the relative precision ``rel``."""
+    for _ in range(iterations):
         mid = math.sqrt(lo * hi)
-        if phi(mid) > L:
+        if holds(mid):
             lo = mid
         else:
             hi = mid
-        if hi <= lo * (1 + 1e-12):
+        if hi <= lo * (1 + rel):
             break
     return lo
 
@@ -140,13 +146,4 @@ def proven_sag_bound(robot: Robot, target, tmin, tmax, lam: float, upper: float 
         return None
     if lone_cable_proof(robot, target, tmin, tmax, upper) is not None:
         return upper
-    lo, hi = lam, upper
-    for _ in range(60):
-        mid = math.sqrt(lo * hi)
-        if lone_cable_proof(robot, target, tmin, tmax, mid) is not None:
-            lo = mid
-        else:
-            hi = mid
-        if hi <= lo * (1 + 1e-6):
-            break
-    return lo
+    return _last_true(lambda x: lone_cable_proof(robot, target, tmin, tmax, x) is not None, lam, upper, 1e-6, 60)
