@@ -130,3 +130,49 @@ def test_written_files_have_the_usual_mode(tmp_path):
     finally:
         os.umask(mask)
     assert path.stat().st_mode & 0o777 == 0o644
+
+
+def test_output_batch_is_all_or_nothing(tmp_path):
+    """The CLI runs each command in one batch: a failure after some files were written changes none."""
+    from cdpm_nlp.io import output_batch
+
+    (tmp_path / "a.txt").write_text("old a\n")
+    with pytest.raises(RuntimeError):
+        with output_batch():
+            write_text(tmp_path / "a.txt", "new a\n")
+            write_text(tmp_path / "new" / "deeper" / "b.txt", "new b\n")
+            assert (tmp_path / "a.txt").read_text() == "old a\n"  # held back until the batch ends
+            raise RuntimeError("the third file failed")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.txt"]  # no temporary file, no new folder
+    assert (tmp_path / "a.txt").read_text() == "old a\n"
+    with output_batch():
+        write_text(tmp_path / "a.txt", "new a\n")
+        write_text(tmp_path / "new" / "b.txt", "new b\n")
+    assert (tmp_path / "a.txt").read_text() == "new a\n" and (tmp_path / "new" / "b.txt").read_text() == "new b\n"
+
+
+def _fails(i):
+    if i == 3:
+        raise OutputError(f"task {i} failed")
+    return i * i
+
+
+def _dies(i):
+    if i == 2:
+        os._exit(7)
+    time.sleep(0.01)
+    return i
+
+
+def test_process_map_keeps_order_and_stops_on_errors():
+    from cdpm_nlp.pool import WorkerError, pmap
+
+    seen = []
+    assert pmap(abs, range(-20, 0), 2, on_result=seen.append) == list(range(20, 0, -1))
+    assert sorted(seen) == list(range(1, 21))
+    with pytest.raises(OutputError, match="task 3 failed"):  # the task's own exception
+        pmap(_fails, range(8), 2)
+    t0 = time.monotonic()
+    with pytest.raises(WorkerError, match="died"):  # a dead worker stops the map, it does not hang
+        pmap(_dies, range(3), 3)
+    assert time.monotonic() - t0 < 30

@@ -1,13 +1,33 @@
 """cdpm_nlp: exact positioning of planar cable-driven parallel manipulators with heavy, elastic,
 sagging cables (Irvine's elastic catenary), direct kinematics and sag-bounded inverse kinematics
 as a CasADi/IPOPT NLP."""
-from . import jit
-from .direct import CableState, DirectResult, DirectSolver, lengths_from_trial, solve_direct
-from .errors import CdpmError, OutputError, ScenarioError, UsageError
-from .inverse import InverseResult, InverseSolver, reachability_precheck, solve_inverse
-from .robot import Cable, InverseSettings, Robot, Scenario, WorkspaceGrid
-from .scenario import load_scenario, parse_scenario
-from .status import IKStatus, SolverStatus
+from importlib import import_module
+
+# Lazy attributes (PEP 562): ``import cdpm_nlp`` stays light, so the CLI takes over Ctrl-C before
+# CasADi loads; ``cdpm_nlp.InverseSolver`` etc. import their module on first use.
+_LAZY = {
+    "CableState": "direct", "DirectResult": "direct", "DirectSolver": "direct", "lengths_from_trial": "direct",
+    "solve_direct": "direct", "CdpmError": "errors", "OutputError": "errors", "ScenarioError": "errors",
+    "UsageError": "errors", "InverseResult": "inverse", "InverseSolver": "inverse",
+    "reachability_precheck": "inverse", "solve_inverse": "inverse", "Cable": "robot", "InverseSettings": "robot",
+    "Robot": "robot", "Scenario": "robot", "WorkspaceGrid": "robot", "load_scenario": "scenario",
+    "parse_scenario": "scenario", "IKStatus": "status", "SolverStatus": "status",
+}
+
+
+def __getattr__(name: str):
+    if name == "jit":
+        return import_module(f"{__name__}.jit")
+    if name in _LAZY:
+        value = getattr(import_module(f"{__name__}.{_LAZY[name]}"), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY) | {"jit"})
+
 
 __version__ = "0.1.0"
 

@@ -417,12 +417,15 @@ COMMANDS = {"validate": cmd_validate, "dk": cmd_dk, "ik": cmd_ik, "workspace": c
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from .status import install_interrupt_handler
+    from .io import output_batch
+    from .status import ignore_late_interrupts, install_interrupt_handler
 
+    program = argv is None  # the process is ours (not a call from Python code)
     install_interrupt_handler()
     try:
         args = build_parser().parse_args(argv)
-        return COMMANDS[args.command](args)
+        with output_batch(then=ignore_late_interrupts if program else None):  # all of the files, or none
+            return COMMANDS[args.command](args)
     except CdpmError as exc:
         msg = " ".join(str(exc).split())  # one line, whatever the message holds
         print(f"cdpm-nlp: error: {msg}", file=sys.stderr)
@@ -434,6 +437,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:
         return EXIT_OK
     finally:
+        if program:
+            ignore_late_interrupts()
         jit = sys.modules.get(f"{__package__}.jit")
         if jit is not None:  # the notice belongs to this command only (main can be called in-process)
             jit.on_first_compile(None)

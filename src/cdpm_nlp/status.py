@@ -57,6 +57,13 @@ def install_interrupt_handler() -> None:
         signal.signal(signal.SIGINT, _on_sigint)
 
 
+def ignore_late_interrupts() -> None:
+    """After a command's results are written: a Ctrl-C can no longer interrupt anything, so it
+    must not turn the exit into a traceback either (call from the main thread)."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def check_interrupted() -> None:
     """Raise KeyboardInterrupt if SIGINT arrived while a solver held the thread."""
     if INTERRUPTED.is_set():

@@ -19,6 +19,7 @@ import numpy as np
 
 from .errors import UsageError
 from .inverse import InverseSolver
+from .pool import pmap
 from .sagcost import SagCostSolver
 from .robot import InverseSettings, Scenario, WorkspaceGrid
 from .status import IKStatus
@@ -231,40 +232,7 @@ def _map(fn, tasks, jobs: int, executor: str, scheduler: str | None, progress: _
         finally:
             if isinstance(scheduler, str):
                 client.close()
-    if jobs <= 1:
-        out = []
-        for t in tasks:
-            out.append(fn(t))
-            progress.update(weight(out[-1]))
-        return out
-    import concurrent.futures as cf
-    import multiprocessing as mp
-
-    ctx = mp.get_context("fork") if sys.platform.startswith("linux") else mp.get_context("spawn")
-    with cf.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_watch_parent,
-                                initargs=(os.getpid(),)) as pool:
-        futs = {pool.submit(fn, t): i for i, t in enumerate(tasks)}
-        out = [None] * len(tasks)
-        try:
-            for f in cf.as_completed(futs):
-                out[futs[f]] = f.result()
-                progress.update(weight(out[futs[f]]))
-        except BaseException:
-            for f in futs:
-                f.cancel()
-            raise
-        return out
-
-
-def _watch_parent(parent: int) -> None:
-    """In a worker process: exit when the parent is gone (killed without a chance to stop the pool,
-    e.g. by SIGKILL), instead of waiting on its queue forever."""
-    def watch():
-        while os.getppid() == parent:
-            time.sleep(0.5)
-        os._exit(1)
-
-    threading.Thread(target=watch, daemon=True, name="cdpm-parent-watch").start()
+    return pmap(fn, tasks, jobs, on_result=lambda r: progress.update(weight(r)))
 
 
 # ---------------------------------------------------------------------------------------------- boundary
