@@ -310,22 +310,33 @@ def test_audit_two_cables_whose_only_solution_is_below_min_tension_are_unreachab
         assert r.status.value == "unreachable", (obj, r.status.value, r.reason)
 
 
-# Robots of the long profile's set (CDPM_HYPOTHESIS_PROFILE=long) where the tool's answer is beaten
+# Robots of the long profile's set (CDPM_HYPOTHESIS_PROFILE=long) where the tool's answer was beaten
 # by the scan; each scan witness was also put through the tool's DK, which lands on the target
 # (within 3e-14 m) with the same tensions.
-#   20, 24 (DK targets): 'max' stops at a crossing of two Lambdas, 1.10977 / 1.128971, scan 1.106826 / 1.128809
+#   20, 24 (DK targets): 'max' stopped at a crossing of two Lambdas, 1.10977 / 1.128971, scan
+#     1.106826 / 1.128809 (a fold of the family beyond a hill of max Lambda): a one-off solve now
+#     scans always
 #   43, 103 (1e-3 of the span inside the outer vertical): unreachable, right, but required_lambda
-#     12.43 / 26.11 where the scan reaches with 2.6148 / 6.2867
-#   46 (1e-9 from a middle vertical): 'max' 1.0010462, scan 1.0010272
-#   66 (1e-9 from a middle vertical): 'sum' 3.0061347 (the 'max' member), scan 3.0061290, with
-#     cable 2 at its minimum end tension
-LONG_FINDINGS = [(20, "dk"), (24, "dk"), (43, "outer vertical 1 + 0.001"), (46, "middle vertical 2 + 1e-09"),
-                 (66, "middle vertical 2 + 1e-09"), (103, "outer vertical 1 + 0.001")]
+#     12.43 / 26.11 where the scan reaches with 2.6148 / 6.2867: the polish of the right scanned
+#     member wandered off; now within a trust region, with a patient Newton
+#   46 (1e-9 from a middle vertical, open): 'max' 1.0010462, scan 1.0010272
+#   66 (1e-9 from a middle vertical, open): 'sum' 3.0061347 (the 'max' member), scan 3.0061290,
+#     with cable 2 at its minimum end tension
+FIXED_FINDINGS = [(20, "dk"), (24, "dk"), (43, "outer vertical 1 + 0.001"), (103, "outer vertical 1 + 0.001")]
+LONG_FINDINGS = [(46, "middle vertical 2 + 1e-09"), (66, "middle vertical 2 + 1e-09")]
+
+
+@pytest.mark.parametrize("i,kind", FIXED_FINDINGS)
+def test_long_profile_findings_fixed(i, kind):
+    robot, lm, targets = _robot_case(i)
+    target = dict(targets)[kind]
+    fam, problems = _check_against_scan(robot, target, lm)
+    assert not problems, f"({kind}) " + _report(robot, target, lm, problems)
 
 
 @pytest.mark.parametrize("i,kind", [pytest.param(
-    i, kind, marks=pytest.mark.xfail(strict=True, reason="open finding: the scan's starts miss this branch's optimum "
-                                                        "(a crossing of two Lambdas, or a lone cable's Lambda*)"))
+    i, kind, marks=pytest.mark.xfail(strict=True, reason="open finding: 2e-5 / 1.9e-6 relative above the scan's "
+                                                        "optimum one nanometre off a middle vertical"))
     for i, kind in LONG_FINDINGS])
 def test_long_profile_findings(i, kind):
     robot, lm, targets = _robot_case(i)

@@ -27,6 +27,13 @@ BOUND_TOL = 1e-9  # relative slack allowed on Lambda_max and tension bounds in v
 CONTINUATION_DEPTH = 2  # a failed warm Newton solve retries via the midpoint, up to quarter jumps
 
 
+RISK_FLOOR = 1.5  # an end tension below this times its minimum: the floor may be active at the optimum
+# Newton iterations from a scanned member of the family (``patient`` solves): where light, slack
+# cables make the KKT system strongly nonlinear the line search takes short steps (measured: 223
+# iterations to the optimum from a member 15 % away); elsewhere newton.solve's default
+COLD_ITERATIONS = 300
+
+
 class LocalSolver:
     """Local solves of the IK NLP for one robot (NLPs built once per cable count and reused)."""
 
@@ -58,7 +65,8 @@ class LocalSolver:
         return H, V, L0
 
     # ------------------------------------------------------------------ one NLP solve
-    def _solve_nlp(self, target, objective, lambda_max, fixed, start, trust_cap=None) -> LocalSolution:
+    def _solve_nlp(self, target, objective, lambda_max, fixed, start, trust_cap=None,
+                   patient: bool = False) -> LocalSolution:
         """One solve: the active-set Newton fast path when ``start`` is a compatible WarmStart,
         else (or when it is not accepted) IPOPT."""
         nlp = self._nlp[objective]
@@ -79,7 +87,7 @@ class LocalSolver:
         else:
             # cold start: Newton from a guessed active set, corrected by the certification's
             # findings; accepted only when certified (first and second order), else IPOPT
-            r = self._cold_newton(objective, prob, x0, raw0)
+            r = self._cold_newton(objective, prob, x0, raw0, COLD_ITERATIONS if patient else None)
             if r is not None and r.ok:
                 return self.finish(SolverStatus.CONVERGED, prob, r.x, r.lam_g, r.lam_x, r.iterations, "newton",
                                     r.active)
@@ -157,14 +165,14 @@ class LocalSolver:
         r2.iterations += r.iterations + rm.iterations
         return r2 if r2.ok else r
 
-    def verified(self, target, objective, lambda_max, fixed, start, trust_cap=None):
+    def verified(self, target, objective, lambda_max, fixed, start, trust_cap=None, patient: bool = False):
         """One solve from ``start`` and its independent check: (sol, verification, active bounds, ok)."""
-        sol = self._solve_nlp(target, objective, lambda_max, fixed, start, trust_cap)
+        sol = self._solve_nlp(target, objective, lambda_max, fixed, start, trust_cap, patient)
         ver, ok, active = self.check(target, sol.raw, sol.prob)
         sol.feasible = ok
         return sol, ver, active, sol.status is SolverStatus.CONVERGED and ok
 
-    def _cold_newton(self, objective, prob, x0, raw0):
+    def _cold_newton(self, objective, prob, x0, raw0, max_iter=None):
         """Newton from a cold start with a guessed active set: for 'sum' no inequality (its usual
         optimum); for 'max' the epigraph rows of n - 1 cables (the min-max optimum typically ties
         n - 1 aspect ratios): those of the start itself when its aspect ratios differ (a given
@@ -173,7 +181,7 @@ class LocalSolver:
         if np.any(x0 <= lbx) or np.any(x0 >= ubx):
             return None
         if objective != "max":  # 'sum', 'tension': the usual optimum has no inequality active
-            return self._newton_from(objective, prob, x0, np.zeros(lbg.size, bool))
+            return self._newton_from(objective, prob, x0, np.zeros(lbg.size, bool), max_iter=max_iter)
         n = self.robot.n
         lbar = prob["lbar"]
         starts = []
@@ -181,34 +189,68 @@ class LocalSolver:
         if np.ptp(lam0) > 1e-9 * np.max(lam0):
             starts.append((x0, int(np.argmin(lam0))))
         ps = self.problem.like(prob, "sum")
-        rs = self._cold_newton("sum", ps, x0[:-1], raw0)
+        rs = self._cold_newton("sum", ps, x0[:-1], raw0, max_iter)
         if rs is not None and rs.ok and np.all(rs.x > lbx[:-1]) and np.all(rs.x < ubx[:-1]):
             lam_i = rs.x[2 * n:3 * n] / lbar
             starts.append((np.append(rs.x, np.max(lam_i)), int(np.argmin(lam_i))))
         if not starts:
             H, V, L0 = raw0
             starts.append((x0, int(np.argmax(np.hypot(H, self.robot.weight_per_length * L0 - V)))))
-        r = None
+        guesses = []
         for xs, loose in starts:
             g_hi = np.zeros(lbg.size, bool)
             g_hi[-n:] = True
             g_hi[lbg.size - n + loose] = False
-            r = self._newton_from(objective, prob, xs, g_hi)
-            if r.ok:
-                break
-        return r
+            guesses.append((xs, g_hi, None))
+        if max_iter is not None:  # patient (a scanned member): the other shapes of a min-max optimum
+            guesses += self._other_minmax_sets(prob, x0, raw0)
+        r, best = None, None
+        for xs, g_hi, g_lo in guesses:
+            r = self._newton_from(objective, prob, xs, g_hi, g_lo, max_iter)
+            if r.ok and max_iter is None:
+                return r
+            if r.ok and (best is None or r.x[3 * n] < best.x[3 * n]):
+                best = r
+        return best if best is not None else r
 
-    def _newton_from(self, objective, prob, x0, g_hi):
-        """Active-set Newton from x0 with the rows ``g_hi`` at their upper bounds and least-squares
-        multipliers."""
+    def _other_minmax_sets(self, prob, x0, raw0) -> list:
+        """Active sets of min-max optima that tie fewer than n - 1 aspect ratios: the end of a
+        branch (f cables at their minimum end tension, n - 1 - f ties), or a fold of the family
+        where the k largest Lambdas have a common minimum (k < n - 1 ties, no other bound)."""
+        n, lbg, ubg = self.robot.n, prob["lbg"], prob["ubg"]
+        H, V, L0 = raw0
+        te = np.hypot(H, self.robot.weight_per_length * L0 - V)
+        floor_rows = []
+        for i in np.flatnonzero(te < RISK_FLOOR * prob["tmin"]):
+            rows = [q for q in (3 * n + 2 + i, 4 * n + 2 + i) if np.isfinite(lbg[q]) or np.isfinite(ubg[q])]
+            floor_rows += rows[:1]
+        order = np.argsort(-x0[2 * n:3 * n] / prob["lbar"])  # largest Lambda first
+        out = []
+        for f in range(min(len(floor_rows), n - 2), 0, -1):
+            g_lo, g_hi = np.zeros(lbg.size, bool), np.zeros(lbg.size, bool)
+            for q in floor_rows[:f]:
+                (g_lo if np.isfinite(lbg[q]) else g_hi)[q] = True
+            g_hi[lbg.size - n + order[:n - 1 - f]] = True
+            out.append((x0, g_hi, g_lo))
+        for k in range(n - 2, 0, -1):
+            g_hi = np.zeros(lbg.size, bool)
+            g_hi[lbg.size - n + order[:k]] = True
+            out.append((x0, g_hi, None))
+        return out
+
+    def _newton_from(self, objective, prob, x0, g_hi, g_lo=None, max_iter=None):
+        """Active-set Newton from x0 with the rows ``g_hi`` at their upper bounds (``g_lo`` at their
+        lower ones) and least-squares multipliers."""
         lbx, ubx, lbg, ubg = prob["lbx"], prob["ubx"], prob["lbg"], prob["ubg"]
         none = np.zeros(x0.size, bool)
-        act = newton.ActiveSet(none, none.copy(), np.zeros(lbg.size, bool), g_hi)
+        g_lo = np.zeros(lbg.size, bool) if g_lo is None else g_lo
+        act = newton.ActiveSet(none, none.copy(), g_lo, g_hi)
         gf, _, J, _ = self._kkt[objective](x0, prob["p"], np.zeros(lbg.size))
-        rows = (lbg == ubg) | g_hi
+        rows = (lbg == ubg) | g_hi | g_lo
         lam = np.zeros(lbg.size)
         lam[rows] = -np.linalg.lstsq(J[rows].T, gf, rcond=None)[0]
-        return newton.solve_active_set(self._kkt[objective], prob["p"], x0, lam, lbx, ubx, lbg, ubg, act)
+        kw = {} if max_iter is None else {"max_iter": max_iter}
+        return newton.solve_active_set(self._kkt[objective], prob["p"], x0, lam, lbx, ubx, lbg, ubg, act, **kw)
 
     def finish(self, status, prob, x, lam_g, lam_x, iters, method, active=None) -> LocalSolution:
         n = self.robot.n

@@ -30,6 +30,7 @@ RESTART_LAMBDA0 = (1.0, 1.05, 1.2, 1.5, 2.0)
 RISK_VERTICAL = 0.02  # |dx|/l below which a cable counts as near its anchor's vertical (see _risky)
 LONE_SCREEN = 0.05  # |dx|/l of the lone cable below which the lone-cable proof is tried
 SEED_BETTER = 1e-4  # ... and one on the answer's own branch when it promises this much better
+SEED_TRUST = 5e-2  # a scanned member is first polished within its own largest Lambda times 1 + this
 SEED_MARGIN = 5e-2  # a scanned member is polished unless its estimated objective is this much worse
 RISK_TENSION = 1.5  # an end tension on (or near) its minimum: the local solve may have stopped at a split of the family
 
@@ -68,7 +69,8 @@ class InverseSolver:
         mapping {cable number from 1: Lambda} or (number, Lambda) pairs. warm: a nearby solution to
         start from, either (H, V, L0) or the ``warm`` of a previous result (enables the active-set
         Newton fast path); else the DK solution at lambda0. required: also compute the smallest
-        Lambda_max that reaches the target (one more solve).
+        Lambda_max that reaches the target (one more solve); with ``global_search: auto`` such a
+        one-off solve also scans the family whatever the target (see ``_scans``).
 
         The strategy: (1) local solves from the given start and the DK start; (2) where the answer
         may not be the global one (a cable near its anchor's vertical, or near its minimum end
@@ -105,7 +107,7 @@ class InverseSolver:
                        start if isinstance(start, WarmStart) else None):
                 break
         # (2) the global scan where the local answer may not be the best one, or none was found
-        if run.best is None or self._risky(target, run.best[0], fx):
+        if run.best is None or self._risky(target, run.best[0], fx) or (required and self._scans()):
             known = self._branch(run.best[0].raw) if run.best is not None else None
             for seed, estimate in self._seeds(target, fx, obj, lm):
                 if estimate > run.value * (1 + SEED_MARGIN):
@@ -113,7 +115,7 @@ class InverseSolver:
                 # a member on the answer's own branch is polished only when it promises better: the
                 # answer came from that branch, but a branch can hold more than one local optimum
                 if self._branch(seed) != known or estimate < run.value * (1 - SEED_BETTER):
-                    run.add(self.local.verified(target, obj, lm, fx, seed))
+                    run.add(self._polish(target, obj, lm, fx, seed))
         # (3) other landscapes: the other objective's optimum, artificial tension caps
         if run.best is None:
             other = "max" if obj == "sum" else "sum"
@@ -180,6 +182,11 @@ class InverseSolver:
         return "" if b is None else f"; no lengths with every Lambda <= {b:.6g} reach it (proof: a lone cable)"
 
     # ------------------------------------------------------------------ the global scan
+    def _scans(self) -> bool:
+        """Does a one-off solve (``required=True``: the API's and the CLI's default) scan the
+        family whatever the target? Only ``global_search: never`` turns that off."""
+        return self.settings.global_search != "never"
+
     def _risky(self, target, sol: LocalSolution, fx) -> bool:
         """May a verified local answer not be the global one? Where a cable is near its anchor's
         vertical the family has a folded branch, and near a cable's minimum end tension the
@@ -216,6 +223,24 @@ class InverseSolver:
         r = self.robot
         return family.pick(cand, l, r.weight_per_length, score, lambda_max,
                            end_higher=np.asarray(target, dtype=float)[1] > r.anchors[:, 1], weight=r.weight)
+
+    def _polish(self, target, obj, lm, fx, seed):
+        """A scanned member to the exact optimum of its own part of the family: first within a sag
+        bound just above the member's own largest Lambda (a trust region that keeps the NLP from
+        wandering to a worse part of the family), kept when that bound is inactive at the optimum
+        (then it is a KKT point of the problem itself); otherwise polished without it.
+        Returns (sol, ver, active, ok) like ``LocalSolver.verified``."""
+        H, V, L0 = seed
+        l = np.hypot(*(np.asarray(target, dtype=float) - self.robot.anchors).T)
+        trust = float(np.max(np.asarray(L0) / l)) * (1 + SEED_TRUST)
+        if trust < lm * (1 - SEED_TRUST):
+            sol, _, _, ok = self.local.verified(target, obj, trust, fx, seed, patient=True)
+            if ok and float(np.max(sol.raw[2] / sol.prob["l"])) < trust * (1 - 1e-6):
+                orig = self.local.problem.data(np.asarray(target, dtype=float), lm, obj, fx)
+                ver, ok2, active = self.local.check(target, sol.raw, orig)
+                if ok2:
+                    return replace(sol, prob=orig), ver, active, True
+        return self.local.verified(target, obj, lm, fx, seed, patient=True)
 
     def _bounded(self, target, obj, lm, fx, factors=(10.0, 1e3)):
         """Solve inside artificial tension caps (factor x the weight carried); when the capped
@@ -258,9 +283,9 @@ class InverseSolver:
         """
         statuses, methods, best = [], [], None
 
-        def attempt(st):
+        def attempt(st, seed=False):
             nonlocal best
-            sol, _, _, ok = self.local.verified(target, "max", math.inf, fx, st)
+            sol, _, _, ok = (self._polish if seed else self.local.verified)(target, "max", math.inf, fx, st)
             run.iters += sol.iterations
             statuses.append(sol.status)
             methods.append(sol.method)
@@ -289,7 +314,7 @@ class InverseSolver:
                 if best is not None and estimate > best[0] * (1 + SEED_MARGIN):
                     break
                 if self._branch(seed) != known or (best is not None and estimate < best[0] * (1 - SEED_BETTER)):
-                    attempt(seed)
+                    attempt(seed, seed=True)
         for lam0 in RESTART_LAMBDA0:
             if best is not None:
                 break
@@ -318,7 +343,7 @@ class InverseSolver:
         if req is None and base["objective"] == "max":
             req = float(np.max(L0 / sol.prob["l"]))  # the min-max optimum within the bound is Lambda*
         elif req is None and required:
-            req = self._required(target, fx, sol.raw, run, within=base["lambda_max"])[0]
+            req = self._required(target, fx, sol.raw, run, thorough=self._scans(), within=base["lambda_max"])[0]
         cables, eig = self.direct.describe(H, V, L0, base["target"])  # verified in _check
         warm = self.local.warm_of(sol, base["objective"], fx, base["lambda_max"], base["target"], start)
         return InverseResult(IKStatus.REACHED, cables=cables, position=target,

@@ -130,7 +130,7 @@ def run_scenario(sc: Scenario, out: Path, *, jobs: int | None = None, workspace:
     for k, t in enumerate(sc.targets):
         d = dk.solve(lengths_from_trial(robot, t, lam0), trial=t)
         r_sum = ik.solve(t, objective="sum")
-        r_max = ik.solve(t, objective="max", required=False)
+        r_max = ik.solve(t, objective="max")  # a one-off solve: scanned (global)
         sag_cost = sag.at(t)[0]
         fixed_res = None
         fixed = ()

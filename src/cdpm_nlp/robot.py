@@ -212,8 +212,9 @@ class InverseSettings:
     without their own max_tension where the target lies inside the anchors' convex hull (there the
     internal forces, and so the stretch, are otherwise unbounded).
     fixed: prescribed aspect ratios, (cable number from 1, Lambda) pairs [-] (a mapping is accepted).
-    global_search: 'auto' (scan the solution family where a local answer may not be the global one,
-    or none was found), 'always', or 'never' (local solves only: faster, no global guarantee).
+    global_search: 'auto' (a one-off solve scans the solution family always; solves in loops, with
+    ``required=False``, where a local answer may not be the global one, or none was found),
+    'always', or 'never' (local solves only: faster, no global guarantee).
     min_tension_ratio: default lower bound on each cable's tension at the end-effector, as a fraction
     of the end-effector weight, for cables without their own min_tension [-]. A cable with zero end
     tension is slack and useless, and there the catenary is singular (its free end has infinite
