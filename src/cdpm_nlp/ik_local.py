@@ -319,22 +319,28 @@ class LocalSolver:
         tm = np.maximum(ta, te)  # the largest tension along the cable (N(S) is convex in S)
         ok = ok and bool(np.all(tm <= prob["tmax"] * (1 + BOUND_TOL)))
         ok = ok and bool(np.all(te >= prob["tmin"] * (1 - BOUND_TOL)))
-        lo = prob["lbx"][2 * r.n:3 * r.n] * prob["Lr"]
         active = []
-        for i in range(r.n):
-            if math.isfinite(lm) and lam[i] >= lm * (1 - 1e-7):
-                active.append(f"cable {i + 1}: Lambda at lambda_max")
-            default = prob["auto_cap"] and r.cables[i].max_tension is None
-            kind = "default cap max_strain*EA" if default else "max_tension"
-            if math.isfinite(prob["tmax"][i]) and tm[i] >= prob["tmax"][i] * (1 - 1e-7):
-                end = "anchor" if ta[i] >= te[i] else "end-effector"
-                active.append(f"cable {i + 1}: {end} tension at {kind}")
-            elif math.isfinite(prob["tmax"][i]) and L0[i] <= lo[i] * (1 + 1e-7) and not any(
-                    i == j for j, _ in prob["fixed"]):
-                active.append(f"cable {i + 1}: L0 at its shortest, l/(1 + {kind}/EA)")
-            if prob["tmin"][i] > 0 and te[i] <= prob["tmin"][i] * (1 + 1e-7):
-                kind = "default min_tension_ratio*M*g" if r.cables[i].min_tension is None else "min_tension"
-                active.append(f"cable {i + 1}: end tension at {kind}")
+        tmax, tmin = prob["tmax"], prob["tmin"]
+        at_lam = lam >= lm * (1 - 1e-7) if math.isfinite(lm) else np.zeros(r.n, bool)
+        capped = np.isfinite(tmax)
+        at_cap = capped & (tm >= tmax * (1 - 1e-7))
+        at_short = capped & ~at_cap & (L0 <= prob["lbx"][2 * r.n:3 * r.n] * prob["Lr"] * (1 + 1e-7))
+        at_floor = (tmin > 0) & (te <= tmin * (1 + 1e-7))
+        if at_lam.any() or at_cap.any() or at_short.any() or at_floor.any():
+            fixed = {j for j, _ in prob["fixed"]}
+            for i in range(r.n):
+                if at_lam[i]:
+                    active.append(f"cable {i + 1}: Lambda at lambda_max")
+                default = prob["auto_cap"] and r.cables[i].max_tension is None
+                kind = "default cap max_strain*EA" if default else "max_tension"
+                if at_cap[i]:
+                    end = "anchor" if ta[i] >= te[i] else "end-effector"
+                    active.append(f"cable {i + 1}: {end} tension at {kind}")
+                elif at_short[i] and i not in fixed:
+                    active.append(f"cable {i + 1}: L0 at its shortest, l/(1 + {kind}/EA)")
+                if at_floor[i]:
+                    kind = "default min_tension_ratio*M*g" if r.cables[i].min_tension is None else "min_tension"
+                    active.append(f"cable {i + 1}: end tension at {kind}")
         return ver, ok, tuple(active)
 
     # ------------------------------------------------------------------ public API

@@ -148,6 +148,9 @@ class ProblemData:
         self._no_max = np.array([c.max_tension is None for c in cab])
         self._tmin = np.array([settings.min_tension_ratio * robot.weight if c.min_tension is None
                                else c.min_tension for c in cab])
+        self._floored = self._tmin > 0
+        self._anchors_cm = robot.anchors.T.ravel()  # column-major, as the parameter vector holds them
+        self._tmax_strain = np.where(self._no_max, settings.max_strain * robot.EA, self._tmax_given)
 
     def data(self, target: np.ndarray, lambda_max: float, objective: str,
                  fixed: tuple[tuple[int, float], ...], trust_cap: float | None = None,
@@ -155,36 +158,39 @@ class ProblemData:
         r, n = self.robot, self.robot.n
         a, w, EA = r.anchors, r.weight_per_length, r.EA
         d = target - a
-        dx = d[:, 0]
-        l = np.hypot(dx, d[:, 1])
+        dx, dy = d[:, 0], d[:, 1]
+        l = np.hypot(dx, dy)
         Lr = float(l.max())
         Fr = r.weight + float(np.sum(w * l))
         lbar = l / Lr
         # within a tenth of the position tolerance of the anchor's vertical, H = 0 is exact enough
         vertical = np.abs(dx) <= 0.1 * min(POSITION_TOL, 1e-11 * Lr) + 1e-12 * Lr
-        above = d[:, 1] < 0  # the anchor is above the target
+        above = dy < 0  # the anchor is above the target
+        any_vertical = bool(vertical.any())
         # a vertical cable on its folded branch (pulling down) when its start says so
-        fold = vertical & above & (w > 0) & (np.zeros(n, bool) if folded is None else folded)
-        tmax = self._tmax_given
+        fold = vertical & above & (w > 0) & folded if any_vertical and folded is not None else np.zeros(n, bool)
         auto = in_hull_interior(a, target, 1e-12 * Lr)
-        if auto:
-            tmax = np.where(self._no_max, self.settings.max_strain * EA, tmax)
+        tmax = self._tmax_strain if auto else self._tmax_given
         if trust_cap is not None:  # an artificial cap (a multiple of the weight carried), see _bounded
             tmax = np.minimum(tmax, trust_cap * Fr)
         tmin = self._tmin
-        capped, floored = np.isfinite(tmax), tmin > 0
+        capped, floored = np.isfinite(tmax), self._floored
         # p = [anchors (column-major), target, w, EA, 1/lbar, W, vdir, (Fr/tmax)^2, (Fr/tmin)^2]
         p = np.empty(9 * n + 3)
-        p[:2 * n] = a.T.ravel() / Lr
+        p[:2 * n] = self._anchors_cm / Lr
         p[2 * n:2 * n + 2] = target / Lr
         p[2 * n + 2:3 * n + 2] = w * Lr / Fr
         p[3 * n + 2:4 * n + 2] = EA / Fr
         p[4 * n + 2:5 * n + 2] = 1 / lbar
         p[5 * n + 2] = r.weight / Fr
-        p[5 * n + 3:6 * n + 3] = np.where(vertical, np.where(fold, 2.0, np.where(above, -1.0, 1.0)), 0.0)
-        p[6 * n + 3:7 * n + 3] = np.where(capped, (Fr / np.where(capped, tmax, 1.0)) ** 2, 1.0)
-        p[7 * n + 3:8 * n + 3] = np.where(floored, (Fr / np.where(floored, tmin, 1.0)) ** 2, 1.0)
-        p[8 * n + 3:9 * n + 3] = d[:, 1] > 0  # the end-effector above the anchor: its end is capped
+        if any_vertical:
+            p[5 * n + 3:6 * n + 3] = np.where(vertical, np.where(fold, 2.0, np.where(above, -1.0, 1.0)), 0.0)
+        else:
+            p[5 * n + 3:6 * n + 3] = 0.0
+        with np.errstate(divide="ignore"):
+            p[6 * n + 3:7 * n + 3] = np.where(capped, (Fr / tmax) ** 2, 1.0)
+            p[7 * n + 3:8 * n + 3] = np.where(floored, (Fr / tmin) ** 2, 1.0)
+        p[8 * n + 3:9 * n + 3] = dy > 0  # the end-effector above the anchor: its end is capped
         # bounds on x = [h, v, L0, (t)]
         # A vertical cable's H is left free: its x equation pins H = 0, and the sign of its end
         # force (below) keeps it on the smooth branch (no tension zero inside the span).
@@ -192,10 +198,10 @@ class ProblemData:
         lbx, ubx = np.full(3 * n + m, -np.inf), np.full(3 * n + m, np.inf)
         lbx[:n][~vertical & (dx >= 0)] = 0.0
         ubx[:n][~vertical & (dx <= 0)] = 0.0
-        ubx[n:2 * n][vertical & ~above] = 0.0  # standing: V <= 0
-        lbx[n:2 * n][fold] = 0.0
-        ell_lo = np.maximum(lbar / (1 + tmax / EA), 1e-9 * lbar)
-        lbx[2 * n:3 * n] = ell_lo
+        if any_vertical:
+            ubx[n:2 * n][vertical & ~above] = 0.0  # standing: V <= 0
+            lbx[n:2 * n][fold] = 0.0
+        lbx[2 * n:3 * n] = np.maximum(lbar / (1 + tmax / EA), 1e-9 * lbar)
         if not math.isinf(lambda_max):
             ubx[2 * n:3 * n] = lambda_max * lbar
         for i, lam in fixed:
@@ -205,13 +211,15 @@ class ProblemData:
         lbg[:2 * n + 2] = ubg[:2 * n + 2] = 0.0
         ubg[2 * n + 2:3 * n + 2][capped] = 1.0  # the higher end's tension (see end_higher)
         lbg[3 * n + 2:4 * n + 2][floored] = 1.0
-        # A vertical cable's end tension is |V - w L0| (H = 0): on its branch the minimum end tension
-        # is the linear bound V - w L0 >= T_min (hanging) or <= -T_min (folded, with V >= 0), which
-        # replaces the quadratic row (the two were degenerate where a cable is barely loaded).
-        hang = vertical & above & ~fold
-        lbg[3 * n + 2:4 * n + 2][hang | fold] = -np.inf
-        lbg[4 * n + 2:5 * n + 2][hang] = tmin[hang] / Fr
-        ubg[4 * n + 2:5 * n + 2][fold] = -tmin[fold] / Fr
+        if any_vertical:
+            # A vertical cable's end tension is |V - w L0| (H = 0): on its branch the minimum end
+            # tension is the linear bound V - w L0 >= T_min (hanging) or <= -T_min (folded, with
+            # V >= 0), which replaces the quadratic row (the two were degenerate where a cable is
+            # barely loaded).
+            hang = vertical & above & ~fold
+            lbg[3 * n + 2:4 * n + 2][hang | fold] = -np.inf
+            lbg[4 * n + 2:5 * n + 2][hang] = tmin[hang] / Fr
+            ubg[4 * n + 2:5 * n + 2][fold] = -tmin[fold] / Fr
         if m:
             ubg[5 * n + 2:] = 0.0
         return dict(l=l, Lr=Lr, Fr=Fr, lbar=lbar, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg,

@@ -94,18 +94,17 @@ class InverseSolver:
             if lam > lm * (1 + BOUND_TOL):  # the sag bound excludes the prescribed length itself
                 req = self._required(target, fx, None, run)[0]
                 return run.unreachable(f"cable {i + 1} is fixed at Lambda = {lam:g} > lambda_max", req)
-        proof = self.unreachable_proof(target, lm, fx)
+        # (1) local solves; where none is reached, the lone-cable proof (a reached target has none)
+        for start in ([warm] if warm is not None else []) + [None]:
+            if run.add(self.local.verified(target, obj, lm, fx, self.warm_start(target) if start is None else start),
+                       start if isinstance(start, WarmStart) else None):
+                break
+        proof = self.unreachable_proof(target, lm, fx) if run.best is None else None
         if proof is not None:  # proven; Lambda* itself where a solve finds it (it lies above the bound)
             req, status, _ = self._required(target, fx, None, run, thorough=True)
             if req is None or req > proof[1] * (1 - 1e-9):
                 reason = proof[0] if req is None else f"the smallest sag that reaches it, {req:.6g}, exceeds lambda_max"
                 return run.unreachable(reason, req, status, bound=proof[1])
-
-        # (1) local solves
-        for start in ([warm] if warm is not None else []) + [None]:
-            if run.add(self.local.verified(target, obj, lm, fx, self.warm_start(target) if start is None else start),
-                       start if isinstance(start, WarmStart) else None):
-                break
         # (2) the global scan where the local answer may not be the best one, or none was found
         if run.best is None or self._risky(target, run.best[0], fx) or (required and self._scans()):
             known = self._branch(run.best[0].raw) if run.best is not None else None
