@@ -338,3 +338,40 @@ def test_tiny_H_with_lowest_point_inside_the_span(H, V):
     robot = Robot((Cable((0.0, 0.0), EA, w / 9.81), Cable((1.0, 0.0), EA, w / 9.81)), 1.0)
     xn = cable_ends(robot, [H, H], [V, V], [L0, L0])[0, 0]
     assert xn == pytest.approx(x_ref, rel=1e-12)
+
+
+# ------------------------------------------------------------------ the spatial form (vector H)
+_hx, _hy, _V, _L0, _w, _EA = (ca.SX.sym(s) for s in ("hx", "hy", "V", "L0", "w", "EA"))
+_XYZ = ca.vertcat(*cable.end_point_spatial(_hx, _hy, _V, _L0, _w, _EA))
+SPATIAL = ca.Function("spatial", [_hx, _hy, _V, _L0, _w, _EA], [_XYZ, ca.jacobian(_XYZ, ca.vertcat(_hx, _hy))])
+
+
+@pytest.mark.parametrize("params", REGIMES.values(), ids=REGIMES.keys())
+def test_spatial_form_in_a_vertical_plane_is_the_planar_one(params):
+    """h = (H, 0) gives the planar (x, 0, y) bit for bit; h = H (cos phi, sin phi) rotates the
+    horizontal offset by phi and leaves the vertical one alone."""
+    H, V, L0, w, EA = params
+    x, y = end_point(H, V, L0, w, EA)
+    p = np.asarray(SPATIAL(H, 0.0, V, L0, w, EA)[0]).ravel()
+    assert p[0] == x and p[1] == 0.0 and p[2] == y
+    for phi in (0.3, 2.0, -2.7):
+        q = np.asarray(SPATIAL(H * math.cos(phi), H * math.sin(phi), V, L0, w, EA)[0]).ravel()
+        assert np.allclose(q[:2], x * np.array([math.cos(phi), math.sin(phi)]), rtol=1e-12, atol=1e-14 * L0)
+        assert q[2] == pytest.approx(y, rel=1e-12, abs=1e-14 * L0)
+
+
+@pytest.mark.parametrize("V,L0,w,EA", [(5.0, 1.5, 2.0, 300.0), (30.0, 10.0, 0.5, 1e5), (-2.0, 1.0, 0.8, 50.0)])
+def test_spatial_form_is_smooth_through_a_vertical_cable(V, L0, w, EA):
+    """At h = 0 the Jacobian in h is c I, c the horizontal compliance of the vertical cable,
+    integral of (1/EA + 1/N(S)) dS with N = |w S - V| (hanging from, or standing on, its anchor);
+    central differences across h = 0 agree with it from every direction."""
+    c = _quad(lambda S: 1.0 / EA + 1.0 / abs(w * S - V), L0)
+    J = np.asarray(SPATIAL(0.0, 0.0, V, L0, w, EA)[1])
+    assert np.allclose(J[:2], c * np.eye(2), rtol=1e-10)
+    assert np.allclose(J[2], 0.0, atol=1e-12)
+    e = 1e-6 * abs(V)
+    for phi in (0.0, 0.7, 2.5):
+        u = np.array([math.cos(phi), math.sin(phi)])
+        fp = np.asarray(SPATIAL(*(e * u), V, L0, w, EA)[0]).ravel()
+        fm = np.asarray(SPATIAL(*(-e * u), V, L0, w, EA)[0]).ravel()
+        assert np.allclose((fp - fm)[:2] / (2 * e), c * u, rtol=1e-6)

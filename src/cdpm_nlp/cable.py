@@ -41,14 +41,20 @@ def asinhc(z):
 
 
 def _parts(H, V, L0, w):
+    return _parts_h2(H**2, V, L0, w)
+
+
+def _parts_h2(H2, V, L0, w):
+    """(a, b, Na, Nb, Q) from the squared horizontal tension H2 [N^2]: the planar H enters only
+    through H^2 (and the spatial horizontal tension vector through its squared norm)."""
     a = -V
     b = w * L0 - V
-    Na = ca.sqrt(H**2 + a**2)
-    Nb = ca.sqrt(H**2 + b**2)
+    Na = ca.sqrt(H2 + a**2)
+    Nb = ca.sqrt(H2 + b**2)
     # Q = H^2 + a b + Na Nb; when a b < 0 (lowest point inside the span) the last two terms cancel,
     # so use a b + Na Nb = H^2 (H^2 + a^2 + b^2) / (Na Nb - a b) there.
     ab = a * b
-    Q = H**2 + ca.if_else(ab < 0, H**2 * (H**2 + a**2 + b**2) / ca.fmax(Na * Nb - ab, 1e-300), ab + Na * Nb)
+    Q = H2 + ca.if_else(ab < 0, H2 * (H2 + a**2 + b**2) / ca.fmax(Na * Nb - ab, 1e-300), ab + Na * Nb)
     # Q = 0 only for H = 0 with a zero of tension inside the span (a folded vertical cable); there
     # every term that divides by Q carries a factor H (or H^2) and is 0.
     Q = ca.if_else(Q > 0, ca.fmax(Q, 1e-300), 1.0)
@@ -58,7 +64,7 @@ def _parts(H, V, L0, w):
 _Z_LOG = 1e6  # above this z, asinh(z) = log(2 z) + 1/(4 z^2) to machine precision
 
 
-def _catenary_factor(H, L0, w, Na, Nb, Q):
+def _catenary_factor(L0, w, Na, Nb, Q):
     """L0 (Na + Nb)/Q * asinhc(z), z = w L0 (Na + Nb)/Q, without overflow.
 
     For large z (an almost unloaded, almost vertical cable with its lowest point inside the span)
@@ -79,9 +85,25 @@ def _catenary_factor(H, L0, w, Na, Nb, Q):
 def end_point(H, V, L0, w, EA):
     """Offset (x, y) [m] of the point at unstretched arclength L0 from the anchor (Eq. 3, general form)."""
     a, b, Na, Nb, Q = _parts(H, V, L0, w)
-    x = H * L0 / EA + H * _catenary_factor(H, L0, w, Na, Nb, Q)
+    x = H * L0 / EA + H * _catenary_factor(L0, w, Na, Nb, Q)
     y = L0 * (w * L0 / 2 - V) / EA + L0 * (a + b) / (Na + Nb)
     return x, y
+
+
+def end_point_spatial(hx, hy, V, L0, w, EA):
+    """Offset (x, y, z) [m] of the free end of a cable in space (gravity -z), from its anchor.
+
+    The cable lies in the vertical plane of its horizontal tension h = (hx, hy) [N] (the force on
+    the anchor's side points along -h). The planar closed form's horizontal offset is H times a
+    factor that depends on H only through H^2, so in space it is the vector h times the same
+    factor of |h|^2: no angle, no division by the horizontal distance, smooth through h = 0 (a
+    vertical cable), where the Jacobian in h is the horizontal compliance times the identity.
+    For h = (H, 0) it is the planar (x, 0, y) exactly.
+    """
+    a, b, Na, Nb, Q = _parts_h2(hx**2 + hy**2, V, L0, w)
+    k = _catenary_factor(L0, w, Na, Nb, Q)
+    z = L0 * (w * L0 / 2 - V) / EA + L0 * (a + b) / (Na + Nb)
+    return hx * L0 / EA + hx * k, hy * L0 / EA + hy * k, z
 
 
 def tensions(H, V, L0, w):
@@ -94,7 +116,7 @@ def tension_integral(H, V, L0, w):
     """Integral of N(S) over [0, L0] [N m], in a form finite at w = 0."""
     a, b, Na, Nb, Q = _parts(H, V, L0, w)
     s = Na + Nb
-    return 0.5 * L0 * (0.5 * s + (a + b) ** 2 / (2 * s)) + 0.5 * H**2 * _catenary_factor(H, L0, w, Na, Nb, Q)
+    return 0.5 * L0 * (0.5 * s + (a + b) ** 2 / (2 * s)) + 0.5 * H**2 * _catenary_factor(L0, w, Na, Nb, Q)
 
 
 def stretched_length(H, V, L0, w, EA):

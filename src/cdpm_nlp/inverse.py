@@ -114,7 +114,7 @@ class InverseSolver:
                 # a member on the answer's own branch is polished only when it promises better: the
                 # answer came from that branch, but a branch can hold more than one local optimum
                 if self._branch(seed) != known or estimate < run.value * (1 - SEED_BETTER):
-                    run.add(self._polish(target, obj, lm, fx, seed))
+                    run.add(self._polish(target, obj, lm, fx, seed, patient=required))
         # (3) other landscapes: the other objective's optimum, artificial tension caps
         if run.best is None:
             other = "max" if obj == "sum" else "sum"
@@ -223,7 +223,7 @@ class InverseSolver:
         return family.pick(cand, l, r.weight_per_length, score, lambda_max,
                            end_higher=np.asarray(target, dtype=float)[1] > r.anchors[:, 1], weight=r.weight)
 
-    def _polish(self, target, obj, lm, fx, seed):
+    def _polish(self, target, obj, lm, fx, seed, patient: bool = True):
         """A scanned member to the exact optimum of its own part of the family: first within a sag
         bound just above the member's own largest Lambda (a trust region that keeps the NLP from
         wandering to a worse part of the family), kept when that bound is inactive at the optimum
@@ -233,13 +233,13 @@ class InverseSolver:
         l = np.hypot(*(np.asarray(target, dtype=float) - self.robot.anchors).T)
         trust = float(np.max(np.asarray(L0) / l)) * (1 + SEED_TRUST)
         if trust < lm * (1 - SEED_TRUST):
-            sol, _, _, ok = self.local.verified(target, obj, trust, fx, seed, patient=True)
+            sol, _, _, ok = self.local.verified(target, obj, trust, fx, seed, patient=patient)
             if ok and float(np.max(sol.raw[2] / sol.prob["l"])) < trust * (1 - 1e-6):
                 orig = self.local.problem.data(np.asarray(target, dtype=float), lm, obj, fx)
                 ver, ok2, active = self.local.check(target, sol.raw, orig)
                 if ok2:
                     return replace(sol, prob=orig), ver, active, True
-        return self.local.verified(target, obj, lm, fx, seed, patient=True)
+        return self.local.verified(target, obj, lm, fx, seed, patient=patient)
 
     def _bounded(self, target, obj, lm, fx, factors=(10.0, 1e3)):
         """Solve inside artificial tension caps (factor x the weight carried); when the capped
@@ -284,7 +284,10 @@ class InverseSolver:
 
         def attempt(st, seed=False):
             nonlocal best
-            sol, _, _, ok = (self._polish if seed else self.local.verified)(target, "max", math.inf, fx, st)
+            if seed:
+                sol, _, _, ok = self._polish(target, "max", math.inf, fx, st, patient=thorough)
+            else:
+                sol, _, _, ok = self.local.verified(target, "max", math.inf, fx, st)
             run.iters += sol.iterations
             statuses.append(sol.status)
             methods.append(sol.method)
