@@ -320,10 +320,12 @@ def test_audit_two_cables_whose_only_solution_is_below_min_tension_are_unreachab
 #     12.43 / 26.11 where the scan reaches with 2.6148 / 6.2867: the polish of the right scanned
 #     member wandered off; now within a trust region, with a patient Newton
 #   46 (1e-9 from a middle vertical, open): 'max' 1.0010462, scan 1.0010272
-#   66 (1e-9 from a middle vertical, open): 'sum' 3.0061347 (the 'max' member), scan 3.0061290,
-#     with cable 2 at its minimum end tension
-FIXED_FINDINGS = [(20, "dk"), (24, "dk"), (43, "outer vertical 1 + 0.001"), (103, "outer vertical 1 + 0.001")]
-LONG_FINDINGS = [(46, "middle vertical 2 + 1e-09"), (66, "middle vertical 2 + 1e-09")]
+#   66 (1e-9 from a middle vertical): 'sum' 3.0061347 (the 'max' member), scan 3.0061290, with
+#     cable 2 at its minimum end tension: reached since the patient polish of the scanned members
+#     (its two local optima lie close: rounding in the cable model decided it before)
+FIXED_FINDINGS = [(20, "dk"), (24, "dk"), (43, "outer vertical 1 + 0.001"), (103, "outer vertical 1 + 0.001"),
+                  (66, "middle vertical 2 + 1e-09")]
+LONG_FINDINGS = [(46, "middle vertical 2 + 1e-09")]
 
 
 @pytest.mark.parametrize("i,kind", FIXED_FINDINGS)
@@ -335,8 +337,8 @@ def test_long_profile_findings_fixed(i, kind):
 
 
 @pytest.mark.parametrize("i,kind", [pytest.param(
-    i, kind, marks=pytest.mark.xfail(strict=True, reason="open finding: 2e-5 / 1.9e-6 relative above the scan's "
-                                                        "optimum one nanometre off a middle vertical"))
+    i, kind, marks=pytest.mark.xfail(strict=True, reason="open finding: 'max' 2e-5 relative above the "
+                                                        "scan's optimum one nanometre off a middle vertical"))
     for i, kind in LONG_FINDINGS])
 def test_long_profile_findings(i, kind):
     robot, lm, targets = _robot_case(i)
