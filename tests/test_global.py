@@ -290,8 +290,6 @@ def test_audit_required_lambda_of_sum_not_above_the_max_solution():
     assert rmax.required_lambda == pytest.approx(rsum.required_lambda, rel=1e-6)
 
 
-@pytest.mark.xfail(strict=True, reason="known gap: for 2 cables 'unreachable' needs a proof that the isolated "
-                                       "exact solutions violate the minimum end tension; the tool says 'failed'")
 def test_audit_two_cables_whose_only_solution_is_below_min_tension_are_unreachable():
     """2 cables (audit seed 0, robot 25, a DK position): the only exact solution has cable 2's end
     tension 2.5e-3 N, below the default minimum 1e-3 M g = 1.93e-2 N; no lengths satisfy the bounds,
@@ -308,6 +306,33 @@ def test_audit_two_cables_whose_only_solution_is_below_min_tension_are_unreachab
     for obj in ("sum", "max"):
         r = ik.solve(target, objective=obj)
         assert r.status.value == "unreachable", (obj, r.status.value, r.reason)
+        assert r.required_lambda is None and "only exact solution" in r.reason
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_two_cable_solution_is_the_only_one(seed):
+    """Two cables, the target below both anchors: the solution ``two_cable_proof`` rests on is the
+    DK equilibrium that put the end-effector there (random lengths, light and heavy cables), and the
+    reference's own enumeration of the isolated solutions finds that one only."""
+    from cdpm_nlp.reachability import two_cable_solution
+
+    rng = np.random.default_rng(4242 + seed)
+    checked = 0
+    for _ in range(12):
+        robot = gs.random_robot(rng, 2, heavy=rng.random() < 0.4)
+        got = _dk_witness(robot, gs.dk_lengths(rng, robot, 0.995, 1.3))
+        if got is None:
+            continue
+        p, (H, V, L0) = got
+        sol = two_cable_solution(robot, p)
+        if np.any(p[1] >= robot.anchors[:, 1]):
+            assert sol is None
+            continue
+        assert sol is not None
+        assert np.allclose(sol[2], L0, rtol=1e-8) and np.allclose(sol[0], H, rtol=1e-6, atol=1e-9 * robot.weight)
+        assert gs.scan(robot, p).points[0].shape[0] == 1
+        checked += 1
+    assert checked >= 4
 
 
 # Robots of the long profile's set (CDPM_HYPOTHESIS_PROFILE=long) where the tool's answer was beaten

@@ -19,7 +19,7 @@ from .errors import UsageError
 from .ik_local import BOUND_TOL, CONTINUATION_DEPTH, FORCE_TOL, LocalSolver
 from .ik_nlp import POSITION_TOL, build_nlp
 from .ik_result import InverseResult, LocalSolution, Run, WarmStart
-from .reachability import lone_cable_proof, proven_sag_bound, reachability_precheck
+from .reachability import lone_cable_proof, proven_sag_bound, reachability_precheck, two_cable_proof
 from .robot import OBJECTIVES, InverseSettings, Robot, normalize_fixed
 from .status import IKStatus, SolverStatus
 
@@ -156,8 +156,14 @@ class InverseSolver:
 
     def unreachable_proof(self, target, lambda_max: float, fixed=()) -> tuple[str, float] | None:
         """(reason, bound) when no lengths with every Lambda_i <= lambda_max reach the target and a
-        cable alone on its side of it proves so (``reachability.lone_cable_proof``); bound: a proven
-        lower bound on the required sag Lambda*. fixed: (index from 0, Lambda) pairs."""
+        cable alone on its side of it proves so (``reachability.lone_cable_proof``), or, for two
+        cables, their only exact solution breaks a tension bound (``two_cable_proof``, bound inf);
+        bound: a proven lower bound on the required sag Lambda*. fixed: (index from 0, Lambda) pairs."""
+        if self.robot.n == 2:  # its only exact solution decides, whatever the sag bound
+            prob = self.local.problem.data(np.asarray(target, dtype=float), math.inf, "sum", tuple(fixed))
+            why = two_cable_proof(self.robot, target, prob["tmin"], prob["tmax"])
+            if why is not None:
+                return why, math.inf
         if not math.isfinite(lambda_max):
             return None
         d = np.asarray(target, dtype=float) - self.robot.anchors
