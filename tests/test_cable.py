@@ -375,3 +375,19 @@ def test_spatial_form_is_smooth_through_a_vertical_cable(V, L0, w, EA):
         fp = np.asarray(SPATIAL(*(e * u), V, L0, w, EA)[0]).ravel()
         fm = np.asarray(SPATIAL(*(-e * u), V, L0, w, EA)[0]).ravel()
         assert np.allclose((fp - fm)[:2] / (2 * e), c * u, rtol=1e-6)
+
+
+def test_numpy_spatial_offsets_match_casadi_and_the_planar_ones():
+    """The independent NumPy form (verify.spatial_end_offsets) against the CasADi one, over every
+    regime rotated about the vertical, and on h = (H, 0) against verify.end_offsets bit for bit."""
+    from cdpm_nlp.verify import end_offsets, spatial_end_offsets
+
+    for H, V, L0, w, EA in REGIMES.values():
+        planar = end_offsets(H, V, L0, w, EA)[0]
+        flat = spatial_end_offsets(H, 0.0, V, L0, w, EA)[0]
+        assert flat[0] == planar[0] and flat[1] == 0.0 and flat[2] == planar[1]
+        for phi in (0.4, 1.9, -2.2):
+            hx, hy = H * math.cos(phi), H * math.sin(phi)
+            got = spatial_end_offsets(hx, hy, V, L0, w, EA)[0]
+            ref = np.asarray(SPATIAL(hx, hy, V, L0, w, EA)[0]).ravel()
+            assert np.allclose(got, ref, rtol=1e-12, atol=1e-13 * L0)

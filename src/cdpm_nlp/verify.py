@@ -46,6 +46,31 @@ def end_offsets(H, V, L0, w, EA) -> np.ndarray:
 
 
 def _offsets(H, V, L0, w, EA) -> np.ndarray:
+    k, y = _factor_and_drop(H, V, L0, w, EA)
+    out = np.empty((H.size, 2))
+    out[:, 0] = H * L0 / EA + H * k
+    out[:, 1] = y
+    return out
+
+
+def spatial_end_offsets(hx, hy, V, L0, w, EA) -> np.ndarray:
+    """(m, 3) offsets [m] of cable ends from their anchors in space (gravity -z), elementwise over
+    arrays: the horizontal offset is the horizontal tension vector (hx, hy) [N] times the planar
+    closed form's factor of its norm (see ``cable.end_point_spatial``)."""
+    hx, hy, V, L0, w, EA = (np.ravel(v) for v in np.broadcast_arrays(
+        *(np.asarray(v, dtype=float) for v in (hx, hy, V, L0, w, EA))))
+    with np.errstate(all="ignore"):
+        k, z = _factor_and_drop(np.hypot(hx, hy), V, L0, w, EA)
+        out = np.empty((hx.size, 3))
+        out[:, 0] = hx * L0 / EA + hx * k
+        out[:, 1] = hy * L0 / EA + hy * k
+        out[:, 2] = z
+    return out
+
+
+def _factor_and_drop(H, V, L0, w, EA):
+    """The catenary factor k (horizontal offset = H L0/EA + H k; k depends on H only through
+    H^2) and the vertical offset, elementwise."""
     a, b = -V, w * L0 - V
     Na, Nb = np.hypot(H, a), np.hypot(H, b)
     ab = a * b
@@ -61,10 +86,7 @@ def _offsets(H, V, L0, w, EA) -> np.ndarray:
                      L0 * s / Q * _asinhc(np.where(big, 0.0, z)))
     else:
         k = L0 * s / Q * _asinhc(z)
-    out = np.empty((H.size, 2))
-    out[:, 0] = H * L0 / EA + H * k
-    out[:, 1] = L0 * (w * L0 / 2 - V) / EA + L0 * (a + b) / s
-    return out
+    return k, L0 * (w * L0 / 2 - V) / EA + L0 * (a + b) / s
 
 
 def force_scale(robot: Robot, L0) -> float:
