@@ -370,3 +370,28 @@ def test_long_profile_findings(i, kind):
     target = dict(targets)[kind]
     fam, problems = _check_against_scan(robot, target, lm)
     assert not problems, f"({kind}) " + _report(robot, target, lm, problems)
+
+
+def test_audit_six_cables_sum_is_not_unreachable_where_max_reaches():
+    """Audit seed 5, robot 9 (a DK target): 'max' reaches it (Lambda* 1.16700 < 1.16710), while the
+    'sum' solve's own search for Lambda* polished none of the scan's promising members and said
+    'unreachable, needs 1.20127'. A verdict may not rest on members no solve could verify: 'sum'
+    must not be 'unreachable' here, and never report a required_lambda above the 'max' answer's."""
+    robot = Robot(cables=(
+        Cable((0.0, 2.0747610163387615), 669422.6269268766, 0.2434281279381301),
+        Cable((2.5455117703505614, 2.1612018523693375), 600838.7205467976, 0.8746097125397164),
+        Cable((3.013955313216952, -0.47648161581826615), 443315.0141685228, 0.01636723337202538),
+        Cable((8.696324262569044, 1.1467575839720607), 2562.6038475104006, 0.0004274329695440045),
+        Cable((15.227712168168624, -1.579380856221468), 75820.45675996588, 0.01615131392723727),
+        Cable((17.146119939913344, -2.6256272181910023), 4865988.704962645, 0.42314087711681053)),
+        end_effector_mass=0.35900673909511865)
+    target, lm = (5.335253966529289, -16.073456646671367), 1.167104417874485
+    ik = InverseSolver(robot, InverseSettings(lambda_max=lm))
+    rmax = ik.solve(target, objective="max")
+    assert rmax.reached and rmax.required_lambda <= lm
+    pr = gs.problem(robot, target)
+    assert gs.solution_check(pr, *rmax.raw, lambda_max=lm) is None
+    rsum = InverseSolver(robot, InverseSettings(lambda_max=lm)).solve(target, objective="sum")
+    assert rsum.status.value != "unreachable", rsum.reason
+    if rsum.required_lambda is not None:
+        assert rsum.required_lambda <= rmax.required_lambda * (1 + 1e-9)

@@ -116,11 +116,19 @@ class InverseSolver:
                 if self._branch(seed) != known or estimate < run.value * (1 - SEED_BETTER):
                     run.add(self._polish(target, obj, lm, fx, seed, patient=required))
         # (3) other landscapes: the other objective's optimum, artificial tension caps
+        witness = None  # a verified solution of the other objective: the target is reachable
         if run.best is None:
             other = "max" if obj == "sum" else "sum"
             alt = self.local.verified(target, other, lm, fx, self.warm_start(target))
             run.iters += alt[0].iterations
+            if not alt[3] and self._last_scan is not None:  # the other objective from the scanned members
+                for seed, _ in self._seeds(target, fx, other, lm):
+                    alt = self._polish(target, other, lm, fx, seed, patient=required)
+                    run.iters += alt[0].iterations
+                    if alt[3]:
+                        break
             if alt[3]:
+                witness = alt
                 run.add(self.local.verified(target, obj, lm, fx, alt[0].raw))
         if run.best is None and (run.status is not SolverStatus.INFEASIBLE or math.isinf(lm)):
             found, it = self._bounded(target, obj, lm, fx)
@@ -133,7 +141,12 @@ class InverseSolver:
         # (4) not reached within the bound: the smallest Lambda_max that reaches it (the verdict's
         # number: every branch of the scanned family is tried)
         req, rq_status, rq_raw = self._required(target, fx, None, run, thorough=True)
-        if req is not None and req > lm * (1 + BOUND_TOL):
+        if req is not None and req > lm * (1 + BOUND_TOL) and witness is None and run.doubt is not None \
+                and run.doubt <= lm:
+            return run.failed(f"no verified solution; the scan of the solution family has members within "
+                              f"lambda_max (estimated largest Lambda {run.doubt:.6g}) that no solve could "
+                              f"verify, so the smallest verified sag, {req:.6g}, is no proof", rq_status)
+        if req is not None and req > lm * (1 + BOUND_TOL) and witness is None:
             return run.unreachable(f"the smallest sag that reaches it, {req:.6g}, exceeds lambda_max", req,
                                    rq_status)
         if req is not None:  # feasible after all: restart the requested problem from the min-max solution
@@ -148,6 +161,11 @@ class InverseSolver:
             # barely loaded next to its anchor's vertical, say), and the result says so.
             run.best, run.value = run.feasible
             return self._reached(run, required, optimal=False)
+        if witness is not None:
+            # reachable for certain (the other objective's verified optimum), but no solve of this
+            # objective converged: that point, not certified optimal for this objective
+            run.best = (*witness[:3], None)
+            return self._reached(run, required, optimal=False, foreign=True)
         if rq_status is SolverStatus.INFEASIBLE:
             # IPOPT's local infeasibility is no proof (the NLP is not convex): not 'unreachable'
             return run.failed("IPOPT reports the constraints locally infeasible from every start; that is "
@@ -318,11 +336,24 @@ class InverseSolver:
                 attempt(alt.raw)
         if best is None or thorough or self._risky(target, best[1], fx):
             known = self._branch(best[1].raw) if best is not None else None
+            unpolished = []
             for seed, estimate in self._seeds(target, fx, "max"):
                 if best is not None and estimate > best[0] * (1 + SEED_MARGIN):
                     break
                 if self._branch(seed) != known or (best is not None and estimate < best[0] * (1 - SEED_BETTER)):
+                    before = best
                     attempt(seed, seed=True)
+                    if best is before:
+                        unpolished.append((seed, estimate))
+            for seed, estimate in unpolished:  # by way of the 'sum' optimum from the member
+                if best is None or estimate < best[0] * (1 - SEED_MARGIN):
+                    sol, _, _, ok = self._polish(target, "sum", math.inf, fx, seed, patient=thorough)
+                    run.iters += sol.iterations
+                    if ok:
+                        attempt(sol.raw)
+            # members that promise a much smaller Lambda* than any verified one: the number is in doubt
+            doubt = [e for _, e in unpolished if best is None or e < best[0] * (1 - SEED_MARGIN)]
+            run.doubt = min(doubt) if doubt else None
         for lam0 in RESTART_LAMBDA0:
             if best is not None:
                 break
@@ -339,7 +370,7 @@ class InverseSolver:
         return None, agg, proof
 
     def _reached(self, run: Run, required: bool = False, required_lambda: float | None = None,
-                 optimal: bool = True) -> InverseResult:
+                 optimal: bool = True, foreign: bool = False) -> InverseResult:
         """The reached result of the best verified solve, with ``required_lambda``: given, or the
         largest Lambda of a 'max' optimum, or (``required``) computed."""
         sol, ver, active, start = run.best
@@ -350,10 +381,15 @@ class InverseSolver:
         req = required_lambda
         if req is None and base["objective"] == "max":
             req = float(np.max(L0 / sol.prob["l"]))  # the min-max optimum within the bound is Lambda*
+            if not optimal:  # ... an uncertified point only bounds it: try to improve on it
+                found = self._required(target, fx, sol.raw, run, thorough=self._scans())[0]
+                req = req if found is None else min(req, found)
         elif req is None and required:
             req = self._required(target, fx, sol.raw, run, thorough=self._scans(), within=base["lambda_max"])[0]
         cables, eig = self.direct.describe(H, V, L0, base["target"])  # verified in _check
-        warm = self.local.warm_of(sol, base["objective"], fx, base["lambda_max"], base["target"], start)
+        # (a solution of another objective's NLP is no warm start for this one)
+        warm = None if foreign else self.local.warm_of(sol, base["objective"], fx, base["lambda_max"],
+                                                       base["target"], start)
         return InverseResult(IKStatus.REACHED, cables=cables, position=target,
                              required_lambda=req, verification=ver, stable=bool(np.all(eig > 0)),
                              stiffness_eigenvalues=eig, active=active, solver_status=sol.status,
