@@ -166,7 +166,6 @@ class Run:
         self.best = None
         self.value = math.inf
         self.feasible = None  # ((sol, ver, active, start), value) of the best uncertified verified point
-        self.doubt: float | None = None  # the best estimate of scanned members no solve verified
         self.status: SolverStatus | None = None
 
     def add(self, out, start=None) -> bool:

@@ -141,11 +141,17 @@ class InverseSolver:
         # (4) not reached within the bound: the smallest Lambda_max that reaches it (the verdict's
         # number: every branch of the scanned family is tried)
         req, rq_status, rq_raw = self._required(target, fx, None, run, thorough=True)
-        if req is not None and req > lm * (1 + BOUND_TOL) and witness is None and run.doubt is not None \
-                and run.doubt <= lm:
-            return run.failed(f"no verified solution; the scan of the solution family has members within "
-                              f"lambda_max (estimated largest Lambda {run.doubt:.6g}) that no solve could "
-                              f"verify, so the smallest verified sag, {req:.6g}, is no proof", rq_status)
+        if req is not None and req > lm * (1 + BOUND_TOL) and witness is None and obj != "max":
+            # before a verdict: the min-max ladder within the bound (its own starts and scan) may
+            # still reach the target; then this objective restarts from its answer
+            alt_r = self.solve(target, lambda_max=lm, objective="max", fixed=base["fixed"], required=False)
+            run.iters += alt_r.iterations
+            if alt_r.reached:
+                alt = self.local.verified(target, "max", lm, fx, alt_r.raw)
+                if alt[3]:
+                    witness = alt
+                    if run.add(self.local.verified(target, obj, lm, fx, alt_r.raw)):
+                        return self._reached(run, required)
         if req is not None and req > lm * (1 + BOUND_TOL) and witness is None:
             return run.unreachable(f"the smallest sag that reaches it, {req:.6g}, exceeds lambda_max", req,
                                    rq_status)
@@ -351,9 +357,6 @@ class InverseSolver:
                     run.iters += sol.iterations
                     if ok:
                         attempt(sol.raw)
-            # members that promise a much smaller Lambda* than any verified one: the number is in doubt
-            doubt = [e for _, e in unpolished if best is None or e < best[0] * (1 - SEED_MARGIN)]
-            run.doubt = min(doubt) if doubt else None
         for lam0 in RESTART_LAMBDA0:
             if best is not None:
                 break
