@@ -22,6 +22,20 @@ except ImportError:  # pragma: no cover
     pass
 
 
+def cli(args, capsys):
+    """Run the CLI in this process: (exit code, stdout, stderr)."""
+    from cdpm_nlp.cli import main
+
+    code = main([str(a) for a in args])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def one_line_error(err: str) -> bool:
+    """The CLI's contract for bad input: one line ``cdpm-nlp: error: ...``, no traceback."""
+    return err.count("\n") == 1 and err.startswith("cdpm-nlp: error: ") and "Traceback" not in err
+
+
 @pytest.fixture(scope="session")
 def csa():
     return load_scenario(SCENARIOS / "csa.yaml")

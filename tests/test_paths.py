@@ -14,11 +14,10 @@ import numpy as np
 import pytest
 
 from cdpm_nlp import InverseSolver, ScenarioError, parse_scenario
-from cdpm_nlp.cli import main
 from cdpm_nlp.path_solve import JUMP_FLOOR_M, PathRun, _check_branches, solve_path
 from cdpm_nlp.paths import PathSamples, PathSpec, TrapezoidProfile, read_path_csv, sample_path, sample_times
 
-from .conftest import SCENARIOS
+from .conftest import SCENARIOS, cli, one_line_error
 
 CSA_TEXT = (SCENARIOS / "csa.yaml").read_text()
 CSB_TEXT = (SCENARIOS / "csb.yaml").read_text()
@@ -30,16 +29,6 @@ paths:
   across: {type: line, from: [0.6, -1.5], to: [1.4, -1.3], speed: 0.3, acceleration: 0.6}
   slow: {type: line, from: [0.5, -1.0], to: [1.5, -1.0], speed: 0.0005, acceleration: 0.01}
 """
-
-
-def cli(args, capsys):
-    code = main([str(a) for a in args])
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def one_line_error(err: str) -> bool:
-    return err.count("\n") == 1 and err.startswith("cdpm-nlp: error: ") and "Traceback" not in err
 
 
 @pytest.fixture(scope="module")

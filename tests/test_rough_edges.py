@@ -11,24 +11,14 @@ from pathlib import Path
 import pytest
 
 from cdpm_nlp import ScenarioError, load_scenario, parse_scenario
-from cdpm_nlp.cli import build_parser, main
+from cdpm_nlp.cli import build_parser
 
-from .conftest import ROOT, SCENARIOS
+from .conftest import ROOT, SCENARIOS, cli, one_line_error
 
 CSA = str(SCENARIOS / "csa.yaml")
 CSB = str(SCENARIOS / "csb.yaml")
 CSA_TEXT = (SCENARIOS / "csa.yaml").read_text()
 TINY_GRID = "workspace: {x: [0.5, 1.5, 2], y: [-1.6, -1.0, 2]}"
-
-
-def cli(args, capsys):
-    code = main([str(a) for a in args])
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def one_line_error(err: str) -> bool:
-    return err.count("\n") == 1 and err.startswith("cdpm-nlp: error:") and "Traceback" not in err
 
 
 def without_reference(text: str) -> str:

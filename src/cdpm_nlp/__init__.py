@@ -31,9 +31,4 @@ def __dir__():
 
 __version__ = "0.1.0"
 
-__all__ = [
-    "Cable", "CableState", "CdpmError", "DirectResult", "DirectSolver", "IKStatus", "InverseResult",
-    "InverseSettings", "InverseSolver", "OutputError", "Robot", "Scenario", "ScenarioError",
-    "SolverStatus", "UsageError", "WorkspaceGrid", "jit", "lengths_from_trial", "load_scenario",
-    "parse_scenario", "reachability_precheck", "solve_direct", "solve_inverse", "__version__",
-]
+__all__ = sorted([*_LAZY, "jit", "__version__"])

@@ -147,11 +147,11 @@ class InverseSolver:
             alt_r = self.solve(target, lambda_max=lm, objective="max", fixed=base["fixed"], required=False)
             run.iters += alt_r.iterations
             if alt_r.reached:
-                alt = self.local.verified(target, "max", lm, fx, alt_r.raw)
+                if run.add(self.local.verified(target, obj, lm, fx, alt_r.raw)):
+                    return self._reached(run, required)
+                alt = self.local.verified(target, "max", lm, fx, alt_r.raw)  # its solve, for the result
                 if alt[3]:
                     witness = alt
-                    if run.add(self.local.verified(target, obj, lm, fx, alt_r.raw)):
-                        return self._reached(run, required)
         if req is not None and req > lm * (1 + BOUND_TOL) and witness is None:
             return run.unreachable(f"the smallest sag that reaches it, {req:.6g}, exceeds lambda_max", req,
                                    rq_status)
