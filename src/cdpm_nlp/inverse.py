@@ -121,7 +121,7 @@ class InverseSolver:
             other = "max" if obj == "sum" else "sum"
             alt = self.local.verified(target, other, lm, fx, self.warm_start(target))
             run.iters += alt[0].iterations
-            if not alt[3] and self._last_scan is not None:  # the other objective from the scanned members
+            if not alt[3] and self._scanned(target, fx):  # the other objective from this target's scan
                 for seed, _ in self._seeds(target, fx, other, lm):
                     alt = self._polish(target, other, lm, fx, seed, patient=required)
                     run.iters += alt[0].iterations
@@ -230,10 +230,14 @@ class InverseSolver:
         te = np.hypot(H, self.robot.weight_per_length * L0 - V)
         return bool(np.any(near_vertical) or np.any(te < RISK_TENSION * sol.prob["tmin"]))
 
+    def _scanned(self, target, fx) -> bool:
+        """Is the scan of this target at hand (``_scan``'s cache), so that more starts from it are cheap?"""
+        return self._last_scan is not None and self._last_scan[0] == (float(target[0]), float(target[1]), fx)
+
     def _scan(self, target, fx):
         """The scan of the solution family at a target (cached for the last target)."""
         key = (float(target[0]), float(target[1]), fx)
-        if self._last_scan is not None and self._last_scan[0] == key:
+        if self._scanned(target, fx):
             return self._last_scan[1]
         prob = self.local.problem.data(np.asarray(target, dtype=float), math.inf, "sum", fx)
         r = self.robot
