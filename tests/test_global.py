@@ -344,28 +344,18 @@ def test_two_cable_solution_is_the_only_one(seed):
 #   43, 103 (1e-3 of the span inside the outer vertical): unreachable, right, but required_lambda
 #     12.43 / 26.11 where the scan reaches with 2.6148 / 6.2867: the polish of the right scanned
 #     member wandered off; now within a trust region, with a patient Newton
-#   46 (1e-9 from a middle vertical, open): 'max' 1.0010462, scan 1.0010272
+#   46 (1e-9 from a middle vertical): 'max' 1.0010462, scan 1.0010272, with cable 2 folded (pulling
+#     down) at the optimum: the polish of the folded member tunnelled through the minimum end
+#     tension's split to the hanging side; members are now polished confined to their branch
 #   66 (1e-9 from a middle vertical): 'sum' 3.0061347 (the 'max' member), scan 3.0061290, with
 #     cable 2 at its minimum end tension: reached since the patient polish of the scanned members
 #     (its two local optima lie close: rounding in the cable model decided it before)
 FIXED_FINDINGS = [(20, "dk"), (24, "dk"), (43, "outer vertical 1 + 0.001"), (103, "outer vertical 1 + 0.001"),
-                  (66, "middle vertical 2 + 1e-09")]
-LONG_FINDINGS = [(46, "middle vertical 2 + 1e-09")]
+                  (66, "middle vertical 2 + 1e-09"), (46, "middle vertical 2 + 1e-09")]
 
 
 @pytest.mark.parametrize("i,kind", FIXED_FINDINGS)
 def test_long_profile_findings_fixed(i, kind):
-    robot, lm, targets = _robot_case(i)
-    target = dict(targets)[kind]
-    fam, problems = _check_against_scan(robot, target, lm)
-    assert not problems, f"({kind}) " + _report(robot, target, lm, problems)
-
-
-@pytest.mark.parametrize("i,kind", [pytest.param(
-    i, kind, marks=pytest.mark.xfail(strict=True, reason="open finding: 'max' 2e-5 relative above the "
-                                                        "scan's optimum one nanometre off a middle vertical"))
-    for i, kind in LONG_FINDINGS])
-def test_long_profile_findings(i, kind):
     robot, lm, targets = _robot_case(i)
     target = dict(targets)[kind]
     fam, problems = _check_against_scan(robot, target, lm)

@@ -66,14 +66,14 @@ class LocalSolver:
 
     # ------------------------------------------------------------------ one NLP solve
     def _solve_nlp(self, target, objective, lambda_max, fixed, start, trust_cap=None,
-                   patient: bool = False) -> LocalSolution:
+                   patient: bool = False, branch=None) -> LocalSolution:
         """One solve: the active-set Newton fast path when ``start`` is a compatible WarmStart,
         else (or when it is not accepted) IPOPT."""
         nlp = self._nlp[objective]
         raw0 = start.raw if isinstance(start, WarmStart) else start
         w = self.robot.weight_per_length
         folded = np.asarray(raw0[1]) - w * np.asarray(raw0[2]) < 0  # applies to vertical cables only
-        prob = self.problem.data(target, lambda_max, objective, fixed, trust_cap, folded)
+        prob = self.problem.data(target, lambda_max, objective, fixed, trust_cap, folded, branch)
         x0 = self.problem.x0(prob, objective, *raw0)
         if np.any(prob["lbx"] > prob["ubx"]):  # e.g. lambda_max below the shortest length a cap allows
             return self.finish(SolverStatus.INFEASIBLE, prob, x0, np.zeros(prob["lbg"].size),
@@ -165,9 +165,11 @@ class LocalSolver:
         r2.iterations += r.iterations + rm.iterations
         return r2 if r2.ok else r
 
-    def verified(self, target, objective, lambda_max, fixed, start, trust_cap=None, patient: bool = False):
-        """One solve from ``start`` and its independent check: (sol, verification, active bounds, ok)."""
-        sol = self._solve_nlp(target, objective, lambda_max, fixed, start, trust_cap, patient)
+    def verified(self, target, objective, lambda_max, fixed, start, trust_cap=None, patient: bool = False,
+                 branch=None):
+        """One solve from ``start`` and its independent check: (sol, verification, active bounds, ok);
+        ``branch``: see ``ProblemData.data``."""
+        sol = self._solve_nlp(target, objective, lambda_max, fixed, start, trust_cap, patient, branch)
         ver, ok, active = self.check(target, sol.raw, sol.prob)
         sol.feasible = ok
         return sol, ver, active, sol.status is SolverStatus.CONVERGED and ok

@@ -154,7 +154,7 @@ class ProblemData:
 
     def data(self, target: np.ndarray, lambda_max: float, objective: str,
                  fixed: tuple[tuple[int, float], ...], trust_cap: float | None = None,
-                 folded: np.ndarray | None = None) -> dict:
+                 folded: np.ndarray | None = None, branch: np.ndarray | None = None) -> dict:
         r, n = self.robot, self.robot.n
         a, w, EA = r.anchors, r.weight_per_length, r.EA
         d = target - a
@@ -220,6 +220,13 @@ class ProblemData:
             lbg[3 * n + 2:4 * n + 2][hang | fold] = -np.inf
             lbg[4 * n + 2:5 * n + 2][hang] = tmin[hang] / Fr
             ubg[4 * n + 2:5 * n + 2][fold] = -tmin[fold] / Fr
+        if branch is not None:
+            # confine cables to one sign of their vertical end force V - w L0 (+1 / -1; 0: free):
+            # near an anchor's vertical the minimum end tension splits the family into the two
+            # signs, and a solve started on one side may otherwise tunnel through to the other
+            rows = slice(4 * n + 2, 5 * n + 2)
+            lbg[rows] = np.where(branch > 0, np.maximum(lbg[rows], 0.0), lbg[rows])
+            ubg[rows] = np.where(branch < 0, np.minimum(ubg[rows], 0.0), ubg[rows])
         if m:
             ubg[5 * n + 2:] = 0.0
         return dict(l=l, Lr=Lr, Fr=Fr, lbar=lbar, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg,

@@ -32,6 +32,8 @@ LONE_SCREEN = 0.05  # |dx|/l of the lone cable below which the lone-cable proof 
 SEED_BETTER = 1e-4  # ... and one on the answer's own branch when it promises this much better
 SEED_TRUST = 5e-2  # a scanned member is first polished within its own largest Lambda times 1 + this
 SEED_MARGIN = 5e-2  # a scanned member is polished unless its estimated objective is this much worse
+CONFINE_H = 10.0  # a scanned member's cable with |H| below this many minimum end tensions is polished on its branch
+CONFINE_SLACK = 1e-9  # ... kept when its |V - w L0| exceeds this times the force scale at the optimum
 RISK_TENSION = 1.5  # an end tension on (or near) its minimum: the local solve may have stopped at a split of the family
 
 
@@ -258,22 +260,51 @@ class InverseSolver:
                            end_higher=np.asarray(target, dtype=float)[1] > r.anchors[:, 1], weight=r.weight)
 
     def _polish(self, target, obj, lm, fx, seed, patient: bool = True):
-        """A scanned member to the exact optimum of its own part of the family: first within a sag
-        bound just above the member's own largest Lambda (a trust region that keeps the NLP from
-        wandering to a worse part of the family), kept when that bound is inactive at the optimum
-        (then it is a KKT point of the problem itself); otherwise polished without it.
-        Returns (sol, ver, active, ok) like ``LocalSolver.verified``."""
+        """A scanned member to the exact optimum of its own part of the family: first confined to
+        the member's branch (see ``_confinement``), kept when no confining row is active at the
+        optimum; then, failing that, unconfined. Returns (sol, ver, active, ok) like
+        ``LocalSolver.verified``."""
+        branch = self._confinement(target, seed)
+        if branch is not None:
+            out = self._polish_within(target, obj, lm, fx, seed, patient, branch)
+            fy = out[0].raw[1] - self.robot.weight_per_length * out[0].raw[2]
+            if out[3] and np.all(np.abs(fy[branch != 0]) > CONFINE_SLACK * out[0].prob["Fr"]):
+                return out
+        return self._polish_within(target, obj, lm, fx, seed, patient, None)
+
+    def _confinement(self, target, seed):
+        """The signs of V - w L0 to hold a member's polish to, for the cables where the minimum end
+        tension splits the family (|H| within CONFINE_H minimum end tensions, or near the anchor's
+        vertical): there a step of the NLP can tunnel from the member's branch to the other one."""
+        H, V, L0 = (np.asarray(x, dtype=float) for x in seed)
+        r = self.robot
+        d = np.asarray(target, dtype=float) - r.anchors
+        tmin = self.local.problem.data(np.asarray(target, dtype=float), math.inf, "sum", ())["tmin"]
+        near = (np.abs(H) < CONFINE_H * tmin) | (np.abs(d[:, 0]) < RISK_VERTICAL * np.hypot(d[:, 0], d[:, 1]))
+        branch = np.where(near, np.sign(V - r.weight_per_length * L0), 0.0)
+        return branch if np.any(branch != 0) else None
+
+    def _polish_within(self, target, obj, lm, fx, seed, patient, branch):
+        """``_polish`` on one branch confinement: first within a sag bound just above the member's
+        own largest Lambda (a trust region that keeps the NLP from wandering to a worse part of the
+        family), kept when that bound is inactive at the optimum (then it is a KKT point of the
+        problem itself); otherwise polished without it."""
         H, V, L0 = seed
         l = np.hypot(*(np.asarray(target, dtype=float) - self.robot.anchors).T)
         trust = float(np.max(np.asarray(L0) / l)) * (1 + SEED_TRUST)
         if trust < lm * (1 - SEED_TRUST):
-            sol, _, _, ok = self.local.verified(target, obj, trust, fx, seed, patient=patient)
+            sol, _, _, ok = self.local.verified(target, obj, trust, fx, seed, patient=patient, branch=branch)
             if ok and float(np.max(sol.raw[2] / sol.prob["l"])) < trust * (1 - 1e-6):
                 orig = self.local.problem.data(np.asarray(target, dtype=float), lm, obj, fx)
                 ver, ok2, active = self.local.check(target, sol.raw, orig)
                 if ok2:
                     return replace(sol, prob=orig), ver, active, True
-        return self.local.verified(target, obj, lm, fx, seed, patient=patient)
+        out = self.local.verified(target, obj, lm, fx, seed, patient=patient, branch=branch)
+        if branch is not None and out[3]:  # judged against the problem itself, not the confined one
+            orig = self.local.problem.data(np.asarray(target, dtype=float), lm, obj, fx)
+            ver, ok2, active = self.local.check(target, out[0].raw, orig)
+            return replace(out[0], prob=orig), ver, active, ok2
+        return out
 
     def _bounded(self, target, obj, lm, fx, factors=(10.0, 1e3)):
         """Solve inside artificial tension caps (factor x the weight carried); when the capped
