@@ -8,6 +8,7 @@ import pytest
 from scipy.integrate import quad
 
 from cdpm_nlp.body import BodyCable, BodyRobot, rotation
+from cdpm_nlp.body_check import position_tol
 from cdpm_nlp.body_dk import BodyDirect
 from cdpm_nlp.body_ik import BodyInverse
 from cdpm_nlp.body_start import structure_matrix
@@ -17,6 +18,7 @@ from cdpm_nlp.inverse import InverseSolver
 from cdpm_nlp.robot import InverseSettings
 from cdpm_nlp.scenario import load_scenario
 
+ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
 CRANE = [(0.0, 0.0, 25.0), (60.0, 0.0, 25.0), (60.0, 50.0, 25.0), (0.0, 50.0, 25.0)]
 
 
@@ -317,3 +319,34 @@ def test_planar_robot_in_space_matches_the_planar_global_answers(name):
             if a.reached:
                 fa, fb = ((x.aspect_ratios.sum() if obj == "sum" else x.aspect_ratios.max()) for x in (a, b))
                 assert fb <= fa * (1 + 1e-7), (t, obj)
+
+
+@pytest.mark.parametrize("kind", ["crane", "planar-rigid", "cogiro"])
+@pytest.mark.parametrize("objective", ["sum", "max"])
+def test_warm_newton_path_gives_the_cold_answer(kind, objective):
+    """A solve warm-started from a neighbour's answer takes the active-set Newton fast path, and
+    lands on the answer a cold multistart finds there (the same local optimum, verified): along a
+    line of poses 1 mm apart, and after a 5 cm jump. (Poses off the symmetric centre: where every
+    Lambda ties by symmetry the active set is degenerate, Newton declines and IPOPT takes over.)"""
+    if kind == "crane":
+        robot, p0, ang, step = crane(), np.array([21.0, 17.0, 12.0]), None, np.array([1e-3, -5e-4, 2e-4])
+    elif kind == "planar-rigid":
+        robot, p0, ang, step = planar_rigid(), np.array([1.6, 1.2]), np.radians([3.0]), np.array([1e-3, 5e-4])
+    else:
+        robot = load_scenario(ROOT / "scenarios" / "cogiro8.yaml").robot
+        p0, ang, step = np.array([0.5, 0.3, 2.0]), np.radians([0.0, 0.0, 5.0]), np.array([1e-3, -1e-3, 5e-4])
+    ik = BodyInverse(robot)
+    res = ik.solve(p0, ang, objective=objective)
+    assert res.reached
+    methods = []
+    for k in (1, 2, 3, 50):
+        p = p0 + k * step
+        warm = ik.solve(p, ang, objective=objective, warm=res)
+        cold = BodyInverse(robot).solve(p, ang, objective=objective)
+        assert warm.reached and cold.reached
+        methods.append(warm.method)
+        assert np.allclose([c.L0 for c in warm.cables], [c.L0 for c in cold.cables], rtol=0, atol=1e-9)
+        assert np.allclose(warm.aspect_ratios, cold.aspect_ratios, rtol=1e-10, atol=0)
+        assert warm.verification.ok(position_tol(robot))
+        res = warm
+    assert methods[:3] == ["newton"] * 3

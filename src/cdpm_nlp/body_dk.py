@@ -22,6 +22,7 @@ from .body_model import Statics
 from .body_result import BodyDirectResult, cable_states
 from .body_start import cable_guess, straight_tensions
 from .errors import UsageError
+from .fastcall import Packed
 from .ik_nlp import _ipopt_options
 from .status import check_interrupted, from_ipopt
 
@@ -38,8 +39,10 @@ def _dk_problem(dim: int, n: int, rigid: bool, _thread: int):
     cables = ca.nlpsol(f"body_dk_cables_{dim}_{n}_{int(rigid)}", "ipopt",
                        {"x": s.u, "p": ca.vertcat(p, s.q), "f": 0, "g": s.compatibility()}, opts)
     C, Q = s.compatibility(), s.generalized_force()
-    blocks = ca.Function(f"body_dk_stiff_{dim}_{n}_{int(rigid)}", [x, p],
-                         [ca.jacobian(C, s.q), ca.jacobian(C, s.u), ca.jacobian(Q, s.q), ca.jacobian(Q, s.u)])
+    # evaluated through buffers (``fastcall``): one per thread, like the solvers
+    blocks = Packed.build(f"body_dk_stiff_{dim}_{n}_{int(rigid)}", [x, p],
+                          [ca.jacobian(C, s.q), ca.jacobian(C, s.u), ca.jacobian(Q, s.q), ca.jacobian(Q, s.u)],
+                          compile=False)
     return solver, blocks, cables
 
 
@@ -56,7 +59,7 @@ def parameters(robot: BodyRobot, Lr: float, Fr: float) -> np.ndarray:
 def stiffness(robot: BodyRobot, x: np.ndarray, p: np.ndarray, Lr: float, Fr: float) -> np.ndarray:
     """Hessian of the potential energy over the pose [N/m, N/rad, N m/rad], from the scaled solution."""
     _, blocks, _ = _dk_problem(robot.dim, robot.n, robot.rigid, threading.get_ident())
-    Cq, Cu, Qq, Qu = (np.array(b) for b in blocks(x, p))
+    Cq, Cu, Qq, Qu = (np.atleast_2d(b) for b in blocks(x, p))
     Ks = -(Qq - Qu @ np.linalg.solve(Cu, Cq))
     D = np.diag([1 / Lr] * robot.dim + [1.0] * robot.n_angles)
     K = Fr * Lr * D @ Ks @ D

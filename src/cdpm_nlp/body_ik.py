@@ -17,6 +17,7 @@ import time
 
 import numpy as np
 
+from . import newton
 from .body import BodyRobot
 from .body_check import check, position_tol
 from .body_dk import BodyDirect, parameters, scales, stiffness
@@ -48,6 +49,7 @@ class BodyInverse:
         self.settings = settings or InverseSettings()
         self.data = BodyProblemData(robot, self.settings)
         self._memo: dict = {}
+        self._kkts: dict = {}
 
     def _target(self, target, angles, free: bool):
         r = self.robot
@@ -151,7 +153,9 @@ class BodyInverse:
         duals = seed[4] if len(seed) > 4 else None
         cand = None
         if duals is not None and duals[0] == (obj, prob["lbg"].size, prob["lbx"].size):
-            cand = self._run(nlp, prob, seed[:4], t, a, obj, duals[1:])
+            cand = self._newton(nlp, prob, seed[:4], t, a, obj, duals)
+            if cand is None:
+                cand = self._run(nlp, prob, seed[:4], t, a, obj, duals[1:3])
         if cand is None or cand["status"] is not SolverStatus.CONVERGED:
             cand = self._run(nlp, prob, seed[:4], t, a, obj)
         if cand is not None:
@@ -181,6 +185,32 @@ class BodyInverse:
             best["starts"] = count
         return best
 
+    def _kkt(self, nlp) -> newton.KKT:
+        """The Newton method's KKT function of one NLP (evaluated by CasADi's virtual machine: a
+        body robot's shapes are too many to compile each)."""
+        key = id(nlp)
+        if key not in self._kkts:
+            self._kkts[key] = (nlp, newton.KKT(*nlp.kkt, compile=False))
+        return self._kkts[key][1]
+
+    def _newton(self, nlp, prob, start, t, a, obj, duals):
+        """The fast path from a neighbour's solution: Newton's method on the KKT system of its
+        active set (corrected where the certification points elsewhere), accepted only as a
+        certified strict local minimum (``newton.solve``) that passes the independent check."""
+        if len(duals) < 4 or duals[3] is None:
+            return None
+        x0 = self.data.x0(prob, *start)
+        r = newton.solve_active_set(self._kkt(nlp), prob["p"], x0, duals[1], prob["lbx"], prob["ubx"],
+                                    prob["lbg"], prob["ubg"], duals[3])
+        if not r.ok:
+            return None
+        cand = self._candidate(prob, r.x, t, a, obj, SolverStatus.CONVERGED)
+        if cand is not None:
+            cand["iterations"] = r.iterations
+            cand["method"] = "newton"
+            cand["duals"] = (duals[0], r.lam_g, r.lam_x, r.active)
+        return cand
+
     def _run(self, nlp, prob, start, t, a, obj, duals=None):
         """One IPOPT solve from start (h, V, L0, angles), primal-dual when a neighbour's multipliers
         (lam_g, lam_x) are given; the verified candidate or None."""
@@ -193,11 +223,18 @@ class BodyInverse:
         sol = solver(**kw)
         check_interrupted()
         stats = solver.stats()
-        cand = self._candidate(prob, np.array(sol["x"]).ravel(), t, a, obj, from_ipopt(stats.get("return_status", "")))
+        x = np.array(sol["x"]).ravel()
+        status = from_ipopt(stats.get("return_status", ""))
+        cand = self._candidate(prob, x, t, a, obj, status)
         if cand is not None:
             cand["iterations"] = int(stats.get("iter_count", 0))
-            cand["duals"] = ((obj, prob["lbg"].size, prob["lbx"].size), np.array(sol["lam_g"]).ravel(),
-                             np.array(sol["lam_x"]).ravel())
+            lam_g, lam_x = np.array(sol["lam_g"]).ravel(), np.array(sol["lam_x"]).ravel()
+            active = None
+            if status is SolverStatus.CONVERGED:  # the active set, for the Newton fast path from here
+                g = self._kkt(nlp)(x, prob["p"], lam_g)[1]
+                active = newton.identify(x, g, prob["lbx"], prob["ubx"], prob["lbg"], prob["ubg"],
+                                         lam_x=lam_x, lam_g=lam_g)
+            cand["duals"] = ((obj, prob["lbg"].size, prob["lbx"].size), lam_g, lam_x, active)
         return cand
 
     def _candidate(self, prob, x, t, a, obj, status):
@@ -257,5 +294,6 @@ class BodyInverse:
                                  position=t, angles=ang, verification=cand["ver"], stable=bool(np.all(eig > 0)),
                                  stiffness_eigenvalues=eig, active=self._active(cand, base["lambda_max"]),
                                  solver_status=cand["status"], iterations=cand["iterations"],
-                                 solve_time=time.perf_counter() - t0, method="multistart", optimal=optimal,
+                                 solve_time=time.perf_counter() - t0, method=cand.get("method", "multistart"),
+                                 optimal=optimal,
                                  duals=cand.get("duals") if optimal else None)

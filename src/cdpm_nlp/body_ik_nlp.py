@@ -24,6 +24,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from . import newton
 from .body import BodyRobot
 from .body_dk import parameters
 from .body_model import Statics
@@ -41,6 +42,7 @@ MAX_ITER = 150
 class BodyNlp:
     solver: ca.Function
     solver_warm: ca.Function  # the same NLP for primal-dual warm starts from a neighbour
+    kkt: tuple  # newton.kkt_function: the active-set Newton fast path from a neighbour's solution
     n: int
     objective: str
     free: bool
@@ -100,7 +102,8 @@ def _build(dim: int, n: int, rigid: bool, objective: str, free: bool, hrank: int
     problem = {"x": ca.vertcat(*xs), "p": p, "f": f, "g": ca.vertcat(*g)}
     name = f"body_ik_{objective}_{dim}_{n}_{int(rigid)}_{int(free)}_{hrank}"
     return BodyNlp(ca.nlpsol(name, "ipopt", problem, _ipopt_options(max_iter=MAX_ITER)),
-                   ca.nlpsol(f"{name}_warm", "ipopt", problem, _ipopt_warm_options()), n, objective, free)
+                   ca.nlpsol(f"{name}_warm", "ipopt", problem, _ipopt_warm_options()),
+                   newton.kkt_function(f"{name}_kkt", problem["x"], p, f, problem["g"]), n, objective, free)
 
 
 def check_fixed(fixed, robot: BodyRobot, field: str = "fixed") -> tuple[tuple[int, float], ...]:

@@ -48,8 +48,8 @@ class Packed:
         self._view_list = self._views()
 
     @classmethod
-    def build(cls, name: str, inputs: list, outputs: list) -> "Packed":
-        return cls(*pack(name, inputs, outputs))
+    def build(cls, name: str, inputs: list, outputs: list, *, compile: bool = True) -> "Packed":
+        return cls(*pack(name, inputs, outputs), compile=compile)
 
     def __call__(self, *args) -> list[np.ndarray]:
         k = 0
