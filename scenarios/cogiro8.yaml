@@ -60,3 +60,8 @@ workspace:
   y: [-3.0, 3.0, 5]
   z: [1.0, 3.0, 3]
   orientation: [0.0, 0.0, 0.0]
+# Paths for winch control (`cdpm-nlp path scenarios/cogiro8.yaml ring`); the platform keeps
+# orientation zero along them (a CSV path may give roll_deg, pitch_deg, yaw_deg columns).
+paths:
+  ring: {type: circle, centre: [0.0, 0.0, 2.0], radius: 2.0, plane: xy, speed: 0.5, acceleration: 0.5}
+  dive: {type: line, from: [-3.0, -2.0, 3.0], to: [3.0, 2.0, 1.0], speed: 0.5, acceleration: 0.5}

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -350,3 +351,34 @@ def test_warm_newton_path_gives_the_cold_answer(kind, objective):
         assert warm.verification.ok(position_tol(robot))
         res = warm
     assert methods[:3] == ["newton"] * 3
+
+
+def test_sag_cost_is_zero_for_weightless_cables_and_the_straight_lengths_are_the_min_norm_ones():
+    """Straight-cable lengths (body_sagcost): with weightless cables the straight model is the
+    robot, so its lengths put the platform on the target; with heavy cables they are
+    l_i / (1 + T_i/EA_i) with the least-norm tensions T = pinv(A) w (bounds inactive), and the
+    platform really settles where the DK of those lengths says, away from the target."""
+    from cdpm_nlp.body_sagcost import BodySagCostSolver
+
+    light = BodyRobot(tuple(BodyCable(a, 1e6, 0.0) for a in CRANE), 30.0)
+    target = np.array([21.0, 17.0, 12.0])
+    c, _ = BodySagCostSolver(light).at(target)
+    assert c.error < 1e-9 and not c.reason
+    rigid = BodyRobot(tuple(replace(cb, mass_per_length=0.0) for cb in planar_rigid().cables), 10.0)
+    c, _ = BodySagCostSolver(rigid).at(np.array([1.6, 1.2]), np.radians([3.0]))
+    assert c.error < 1e-9 and c.rotation_error_deg < 1e-7
+    heavy = crane(EA=2e5, m=0.5)
+    c, _ = BodySagCostSolver(heavy).at(target)
+    A = structure_matrix(heavy, target, np.zeros(0))
+    w = np.zeros(A.shape[0])
+    w[-1] = heavy.weight
+    T = np.linalg.pinv(A) @ w
+    l = np.linalg.norm(heavy.anchors - target, axis=1)
+    np.testing.assert_allclose(c.lengths, l / (1 + T / heavy.EA), rtol=1e-9)
+    dk = BodyDirect(heavy).solve(c.lengths, start=(target, np.zeros(0)))
+    assert dk.solved
+    np.testing.assert_allclose(dk.position, c.position, atol=1e-9)
+    assert abs(c.error - np.linalg.norm(dk.position - target)) < 1e-12
+    assert c.error > 1e-3  # half-kilogram-per-metre cables over 30 m sag by centimetres
+    # with the same lengths, sagging cables span shorter chords: they hold the platform higher
+    assert dk.position[2] > target[2]

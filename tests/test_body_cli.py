@@ -71,7 +71,7 @@ def test_orientation_follows_from_equilibrium_with_two_planar_cables(tmp_path, c
     (["ik", "scenarios/csa.yaml", "--target", "0.3", "-1", "--orientation", "5"], "point-mass robot"),
     (["dk", "scenarios/cogiro8.yaml", "--trial", "0", "0"], "--trial: expected 3 coordinates"),
     (["workspace", "CRANE"], "no workspace block"),
-    (["path", "CRANE", "p"], "not supported for spatial"),
+    (["path", "CRANE", "p"], "no path named 'p' in the scenario (its paths: none)"),
     (["workspace", "scenarios/crane4.yaml", "--orientation", "5"], "no orientation"),
 ])
 def test_bad_flags_are_one_line_errors(args, needle, tmp_path, capsys):
@@ -122,12 +122,18 @@ def test_run_and_workspace_of_a_spatial_scenario(tmp_path, capsys):
     code, out, _ = cli(["run", s, "--out", tmp_path / "run", "--quiet"], capsys)
     assert code == 0
     names = {p.name for p in (tmp_path / "run").iterdir()}
-    assert {"report.md", "run.json", "targets.csv", "workspace.csv", "configurations.png",
-            "workspace_slices.png", "workspace_reachable.png"} <= names
+    assert {"report.md", "run.json", "targets.csv", "workspace.csv", "configurations.png", "sag_cost.csv",
+            "workspace_slices.png", "workspace_reachable.png", "workspace_sag_error.png"} <= names
     d = json.loads((tmp_path / "run" / "run.json").read_text())
     assert [t["status"] for t in d["targets"]] == ["reached", "unreachable"]
+    # what ignoring sag costs: per target (above the anchors no straight-cable answer either) and per grid point
+    assert d["sag_cost"][0]["sag_error_m"] > 1e-4 and not d["sag_cost"][0]["reason"]
+    assert d["sag_cost"][1]["sag_error_m"] is None and "unreachable" in d["sag_cost"][1]["reason"]
+    sag_rows = (tmp_path / "run" / "sag_cost.csv").read_text().splitlines()
+    assert sag_rows[0].startswith("target,x_m,y_m,z_m,straight_L0_1_m") and len(sag_rows) == 3
     rows = (tmp_path / "run" / "workspace.csv").read_text().splitlines()
     assert rows[0].startswith("x_m,y_m,z_m,status,required_lambda,lambda_1") and len(rows) == 1 + 12
+    assert rows[0].endswith(",sag_error_m") and all(float(r.split(",")[-1]) > 0 for r in rows[1:])
     report = (tmp_path / "run" / "report.md").read_text()
     assert "Slackening" not in report and "crane" in report  # the paper's title belongs to its scenarios only
     code, out, err = cli(["workspace", s, "--out", tmp_path / "ws", "--grid", "20", "40", "3", "20", "30", "2"],
@@ -135,7 +141,13 @@ def test_run_and_workspace_of_a_spatial_scenario(tmp_path, capsys):
     assert code == 2 and one_line_error(err) and "expected 9 values" in err and not (tmp_path / "ws").exists()
     code, out, _ = cli(["workspace", s, "--out", tmp_path / "ws", "--grid", "20", "40", "2", "25", "25", "1",
                         "10", "10", "1", "--quiet"], capsys)
-    assert code == 0 and len((tmp_path / "ws" / "workspace.csv").read_text().splitlines()) == 3
+    rows = (tmp_path / "ws" / "workspace.csv").read_text().splitlines()
+    assert code == 0 and len(rows) == 3 and "sag_error_m" not in rows[0]
+    assert not (tmp_path / "ws" / "workspace_sag_error.png").exists()
+    code, out, _ = cli(["workspace", s, "--out", tmp_path / "ws2", "--grid", "20", "40", "2", "25", "25", "1",
+                        "10", "10", "1", "--sag-cost", "--quiet"], capsys)
+    rows = (tmp_path / "ws2" / "workspace.csv").read_text().splitlines()
+    assert code == 0 and rows[0].endswith(",sag_error_m") and (tmp_path / "ws2" / "workspace_sag_error.png").exists()
 
 
 def test_plot_and_csv_of_one_body_solution(tmp_path, capsys):
@@ -166,5 +178,8 @@ def test_many_targets_of_a_body_robot(tmp_path, capsys):
     assert code == 3 and out == ""
     rows = (tmp_path / "o" / "targets.csv").read_text().splitlines()
     assert rows[-1].split(",")[4] == "unreachable" and rows[1].split(",")[1:4] == ["30.0", "25.0", "10.0"]
+    assert rows[0].endswith(",sag_error_m") and float(rows[1].split(",")[-1]) > 1e-4 and rows[-1].endswith(",")
+    code, out, _ = cli(["ik", "scenarios/crane4.yaml", "--targets", g, "--no-sag-cost"], capsys)
+    assert code == 3 and "sag_error_m" not in out.splitlines()[0]
     code, _, err = cli(["ik", "scenarios/crane4.yaml", "--targets", f], capsys)  # roll_deg for a point mass
     assert code == 2 and one_line_error(err) and "unknown column" in err

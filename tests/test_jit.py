@@ -67,4 +67,4 @@ def test_falls_back_to_the_uncompiled_function(tmp_path, monkeypatch, env):
     fn = _tiny_function(2.5)
     assert jit.compiled(fn) is fn
     assert not list(tmp_path.glob("*.so"))
-    jit._memo.pop(id(fn), None)
+    jit._memo.pop((id(fn), False), None)

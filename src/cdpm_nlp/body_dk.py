@@ -24,7 +24,7 @@ from .body_start import cable_guess, straight_tensions
 from .errors import UsageError
 from .fastcall import Packed
 from .ik_nlp import _ipopt_options
-from .status import check_interrupted, from_ipopt
+from .status import SolverStatus, check_interrupted, from_ipopt
 
 
 @lru_cache(maxsize=None)
@@ -40,10 +40,11 @@ def _dk_problem(dim: int, n: int, rigid: bool, _thread: int):
                        {"x": s.u, "p": ca.vertcat(p, s.q), "f": 0, "g": s.compatibility()}, opts)
     C, Q = s.compatibility(), s.generalized_force()
     # evaluated through buffers (``fastcall``): one per thread, like the solvers
+    newton = Packed.build(f"body_dk_newton_{dim}_{n}_{int(rigid)}", [x, p], [g, ca.jacobian(g, x)], compile=False)
     blocks = Packed.build(f"body_dk_stiff_{dim}_{n}_{int(rigid)}", [x, p],
                           [ca.jacobian(C, s.q), ca.jacobian(C, s.u), ca.jacobian(Q, s.q), ca.jacobian(Q, s.u)],
                           compile=False)
-    return solver, blocks, cables
+    return solver, blocks, cables, newton
 
 
 def scales(robot: BodyRobot, L0) -> tuple[float, float]:
@@ -58,7 +59,7 @@ def parameters(robot: BodyRobot, Lr: float, Fr: float) -> np.ndarray:
 
 def stiffness(robot: BodyRobot, x: np.ndarray, p: np.ndarray, Lr: float, Fr: float) -> np.ndarray:
     """Hessian of the potential energy over the pose [N/m, N/rad, N m/rad], from the scaled solution."""
-    _, blocks, _ = _dk_problem(robot.dim, robot.n, robot.rigid, threading.get_ident())
+    _, blocks, _, _ = _dk_problem(robot.dim, robot.n, robot.rigid, threading.get_ident())
     Cq, Cu, Qq, Qu = (np.atleast_2d(b) for b in blocks(x, p))
     Ks = -(Qq - Qu @ np.linalg.solve(Cu, Cq))
     D = np.diag([1 / Lr] * robot.dim + [1.0] * robot.n_angles)
@@ -88,8 +89,10 @@ class BodyDirect:
     def __init__(self, robot: BodyRobot) -> None:
         self.robot = robot
 
-    def solve(self, L0, start=None) -> BodyDirectResult:
-        """Equilibrium for unstretched lengths L0 [m]; start: (position [m], angles [rad]) or None."""
+    def solve(self, L0, start=None, guess: BodyDirectResult | None = None) -> BodyDirectResult:
+        """Equilibrium for unstretched lengths L0 [m]; start: (position [m], angles [rad]) or None;
+        guess: a solved neighbour (nearby lengths), from which Newton's method on the square system
+        is tried first (continuation along a path or a grid; IPOPT from ``start`` otherwise)."""
         r = self.robot
         L0 = np.asarray(L0, dtype=float)
         if L0.shape != (r.n,) or not np.all(np.isfinite(L0)) or np.any(L0 <= 0):
@@ -99,12 +102,16 @@ class BodyDirect:
         else:
             pos, ang = np.asarray(start[0], dtype=float), np.asarray(start[1], dtype=float)
         Lr, Fr = scales(r, L0)
+        if guess is not None and guess.solved:
+            out = self._newton(L0, guess, Lr, Fr)
+            if out is not None:
+                return out
         t = straight_tensions(r, pos, ang, 1e-3 * r.weight)
         h, V = cable_guess(r, pos, ang, t, L0)
         u0 = np.column_stack([h, V]).ravel() / Fr
         x0 = np.concatenate([pos / Lr, ang, u0])
         p = np.concatenate([parameters(r, Lr, Fr), L0 / Lr])
-        solver, _, cables = _dk_problem(r.dim, r.n, r.rigid, threading.get_ident())
+        solver, _, cables, _ = _dk_problem(r.dim, r.n, r.rigid, threading.get_ident())
         # first the cables alone with their ends at the start pose (each cable's shape for given ends
         # and length is unique): the start then holds the forces of that pose, not straight-cable ones
         cs = cables(x0=u0, p=np.concatenate([p, x0[:r.dof]]), lbg=0, ubg=0)
@@ -113,7 +120,35 @@ class BodyDirect:
         sol = solver(x0=x0, p=p, lbg=0, ubg=0)
         check_interrupted()
         stats = solver.stats()
-        x = np.array(sol["x"]).ravel()
+        return self._result(np.array(sol["x"]).ravel(), p, L0, Lr, Fr, from_ipopt(stats.get("return_status", "")),
+                            int(stats.get("iter_count", 0)), "ipopt")
+
+    def _newton(self, L0, guess: BodyDirectResult, Lr: float, Fr: float, max_iter: int = 12):
+        """Newton's method on compatibility and balance from a neighbour's equilibrium; the
+        verified result, or None (then IPOPT decides)."""
+        r = self.robot
+        newton = _dk_problem(r.dim, r.n, r.rigid, threading.get_ident())[3]
+        u = np.column_stack([np.array([c.h for c in guess.cables]), [c.V for c in guess.cables]])
+        x = np.concatenate([guess.position / Lr, guess.angles, u.ravel() / Fr])
+        p = np.concatenate([parameters(r, Lr, Fr), L0 / Lr])
+        for it in range(1, max_iter + 1):
+            g, J = newton(x, p)
+            if not np.all(np.isfinite(g)):
+                return None
+            try:
+                x = x - np.linalg.solve(J, g)
+            except np.linalg.LinAlgError:
+                return None
+            if np.max(np.abs(g)) < 1e-14:
+                break
+        else:
+            return None
+        res = self._result(x, p, L0, Lr, Fr, SolverStatus.CONVERGED, it, "newton")
+        return res if res.solved else None
+
+    def _result(self, x, p, L0, Lr, Fr, status, iterations: int, method: str) -> BodyDirectResult:
+        """The result at the scaled solution x: verified independently, with its stability."""
+        r = self.robot
         q = x[:r.dof]
         position, angles = q[:r.dim] * Lr, q[r.dim:]
         u = x[r.dof:].reshape(r.n, r.dim) * Fr
@@ -122,9 +157,7 @@ class BodyDirect:
         solved = ver.ok(position_tol(r))
         K = stiffness(r, x, p, Lr, Fr) if solved else np.full((r.dof, r.dof), np.nan)
         eig = np.linalg.eigvalsh(K) if solved else np.full(r.dof, np.nan)
-        status = from_ipopt(stats.get("return_status", ""))
         msg = "" if solved else f"no verified equilibrium found from the start pose (IPOPT: {status.value})"
         cables = cable_states(r, position, angles, h, V, L0) if solved else ()
         return BodyDirectResult("solved" if solved else "failed", position, angles, cables,
-                                bool(solved and np.all(eig > 0)), eig, ver, int(stats.get("iter_count", 0)),
-                                "ipopt", msg, r)
+                                bool(solved and np.all(eig > 0)), eig, ver, iterations, method, msg, r)

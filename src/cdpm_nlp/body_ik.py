@@ -27,6 +27,7 @@ from .body_ik_nlp import BodyProblemData, build, check_fixed
 from .body_result import BodyInverseResult, cable_states
 from .body_start import cable_guess, straight_tensions
 from .errors import UsageError
+from .fastcall import Packed
 from .robot import InverseSettings
 from .status import IKStatus, SolverStatus, check_interrupted, from_ipopt
 
@@ -44,8 +45,12 @@ def _proven(base: dict, why: str, proof: str, t0: float) -> BodyInverseResult:
 class BodyInverse:
     """Inverse solver for one body robot and its settings; reuse it for many targets."""
 
-    def __init__(self, robot: BodyRobot, settings: InverseSettings | None = None) -> None:
+    def __init__(self, robot: BodyRobot, settings: InverseSettings | None = None, *, compiled: bool = False) -> None:
+        """``compiled``: the Newton fast path's functions compiled to C (``jit``, quick flags: a few
+        seconds once per robot shape, cached on disk), for loops of many warm solves (paths,
+        sweeps); else CasADi's virtual machine evaluates them."""
         self.robot = robot
+        self.compiled = compiled
         self.settings = settings or InverseSettings()
         self.data = BodyProblemData(robot, self.settings)
         self._memo: dict = {}
@@ -186,12 +191,19 @@ class BodyInverse:
         return best
 
     def _kkt(self, nlp) -> newton.KKT:
-        """The Newton method's KKT function of one NLP (evaluated by CasADi's virtual machine: a
-        body robot's shapes are too many to compile each)."""
+        """The Newton method's KKT function of one NLP (see ``compiled``)."""
+        return self._fns(nlp)[0]
+
+    def _sens(self, nlp) -> Packed:
+        """The NLP's parametric sensitivity (``body_rates``)."""
+        return self._fns(nlp)[1]
+
+    def _fns(self, nlp):
         key = id(nlp)
         if key not in self._kkts:
-            self._kkts[key] = (nlp, newton.KKT(*nlp.kkt, compile=False))
-        return self._kkts[key][1]
+            self._kkts[key] = (nlp, newton.KKT(*nlp.kkt, compile=self.compiled, quick=True),
+                               Packed(*nlp.sens, compile=self.compiled, quick=True))
+        return self._kkts[key][1:]
 
     def _newton(self, nlp, prob, start, t, a, obj, duals):
         """The fast path from a neighbour's solution: Newton's method on the KKT system of its

@@ -29,6 +29,7 @@ from .body import BodyRobot
 from .body_dk import parameters
 from .body_model import Statics
 from .errors import UsageError
+from .fastcall import pack
 from .ik_nlp import _ipopt_options, _ipopt_warm_options
 from .robot import OBJECTIVES, InverseSettings
 
@@ -43,6 +44,7 @@ class BodyNlp:
     solver: ca.Function
     solver_warm: ca.Function  # the same NLP for primal-dual warm starts from a neighbour
     kkt: tuple  # newton.kkt_function: the active-set Newton fast path from a neighbour's solution
+    sens: tuple  # packed (x, lam_g, p, dp) -> (d(grad L)/dp dp, dg/dp dp): the parametric sensitivity
     n: int
     objective: str
     free: bool
@@ -101,9 +103,13 @@ def _build(dim: int, n: int, rigid: bool, objective: str, free: bool, hrank: int
         f = t
     problem = {"x": ca.vertcat(*xs), "p": p, "f": f, "g": ca.vertcat(*g)}
     name = f"body_ik_{objective}_{dim}_{n}_{int(rigid)}_{int(free)}_{hrank}"
+    X, G = problem["x"], problem["g"]
+    lam_g, dp = ca.SX.sym("lam_g", G.shape[0]), ca.SX.sym("dp", p.shape[0])
+    grad_l = ca.gradient(f, X) + ca.mtimes(ca.jacobian(G, X).T, lam_g)
+    sens = pack(f"{name}_sens", [X, lam_g, p, dp], [ca.jtimes(grad_l, p, dp), ca.jtimes(G, p, dp)])
     return BodyNlp(ca.nlpsol(name, "ipopt", problem, _ipopt_options(max_iter=MAX_ITER)),
                    ca.nlpsol(f"{name}_warm", "ipopt", problem, _ipopt_warm_options()),
-                   newton.kkt_function(f"{name}_kkt", problem["x"], p, f, problem["g"]), n, objective, free)
+                   newton.kkt_function(f"{name}_kkt", X, p, f, G), sens, n, objective, free)
 
 
 def check_fixed(fixed, robot: BodyRobot, field: str = "fixed") -> tuple[tuple[int, float], ...]:

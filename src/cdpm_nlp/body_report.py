@@ -10,14 +10,16 @@ import numpy as np
 
 from .body_ik import BodyInverse
 from .body_result import BodyInverseResult
+from .body_sagcost import BodySagCost, BodySagCostSolver
 from .body_scenario import BodyScenario
 from .body_workspace import BodyWorkspaceResult, sweep
 from .io import write_json, write_text
 from .report import TIMINGS, _num, environment
 
 AXES = ("x", "y", "z")
-WORKSPACE_FILES = ("workspace.csv", "workspace.json", "workspace_slices.png", "workspace_reachable.png")
-RUN_FILES = ("report.md", "run.json", "targets.csv", "configurations.png", TIMINGS)
+SAG_FIGURE = "workspace_sag_error.png"
+WORKSPACE_FILES = ("workspace.csv", "workspace.json", "workspace_slices.png", "workspace_reachable.png", SAG_FIGURE)
+RUN_FILES = ("report.md", "run.json", "targets.csv", "sag_cost.csv", "configurations.png", TIMINGS)
 
 
 def workspace_csv(res: BodyWorkspaceResult, n: int) -> str:
@@ -26,6 +28,8 @@ def workspace_csv(res: BodyWorkspaceResult, n: int) -> str:
     cols = [f"{a}_m" for a in AXES[:dim]] + ["status", "required_lambda"]
     for i in range(1, n + 1):
         cols += [f"lambda_{i}", f"tension_end_{i}_N", f"tension_anchor_{i}_N", f"L0_{i}_m"]
+    if res.sag_error is not None:
+        cols.append("sag_error_m")
     lines = [",".join(cols)]
     axes = res.grid.values()
     for idx in np.ndindex(*res.grid.shape):
@@ -33,6 +37,8 @@ def workspace_csv(res: BodyWorkspaceResult, n: int) -> str:
         for i in range(n):
             row += [_num(res.lam[idx][i]), _num(res.tension_end[idx][i]), _num(res.tension_anchor[idx][i]),
                     _num(res.L0[idx][i])]
+        if res.sag_error is not None:
+            row.append(_num(res.sag_error[idx]))
         lines.append(",".join(row))
     return "\n".join(lines) + "\n"
 
@@ -63,6 +69,8 @@ def write_workspace_files(sc: BodyScenario, res: BodyWorkspaceResult, out: Path)
              write_json(out / "workspace.json", workspace_metadata(sc, res)),
              bplots.workspace_slices(sc.robot, res, out / "workspace_slices.png"),
              bplots.workspace_reachable(sc.robot, res, out / "workspace_reachable.png")]
+    if res.sag_error is not None:
+        files.append(bplots.sag_error_slices(sc.robot, res, out / SAG_FIGURE))
     return files
 
 
@@ -80,16 +88,32 @@ def workspace_markdown(sc: BodyScenario, res: BodyWorkspaceResult, level: int = 
         f"unreachable, {c['failed']} failed; reachable {res.reachable:.4g} {unit} (grid estimate){star}.", "",
         "Λ* is the smallest sag bound that reaches a point (the min-max Λ optimum without bound, found by "
         "multistart with continuation: a local optimum, not certified global in space).", "",
-        "![workspace slices](workspace_slices.png)", "", "![reachable set](workspace_reachable.png)", ""])
+        "![workspace slices](workspace_slices.png)", "", "![reachable set](workspace_reachable.png)", "",
+        *_sag_workspace_lines(res)])
 
 
-def targets_csv(sc: BodyScenario, results: list[BodyInverseResult]) -> str:
+def _sag_workspace_lines(res: BodyWorkspaceResult) -> list[str]:
+    if res.sag_error is None:
+        return []
+    ok = (res.status == "reached") & np.isfinite(res.sag_error)
+    e = res.sag_error[ok]
+    text = (f"Straight-cable lengths put the platform {1e3 * float(np.median(e)):.4g} mm (median) and up to "
+            f"{1e3 * float(e.max()):.4g} mm from the reached grid points (`sag_error_m` in workspace.csv)."
+            if e.size else "No reached grid point has a straight-cable answer.")
+    return ["What ignoring sag costs: " + text, "", f"![what ignoring sag costs]({SAG_FIGURE})", ""]
+
+
+def targets_csv(sc: BodyScenario, results: list[BodyInverseResult], costs: list[BodySagCost] | None = None) -> str:
+    """One row per target and cable; with ``costs``, each target's straight-cable position error
+    (and rotation error, rigid platforms) in the last columns."""
     r = sc.robot
     cols = ["target"] + [f"{a}_m" for a in AXES[:r.dim]]
     if r.rigid:
         cols += ["theta_deg"] if r.dim == 2 else ["roll_deg", "pitch_deg", "yaw_deg"]
     cols += ["status", "required_lambda", "cable", "L0_m", "length_m", "tension_end_N", "tension_anchor_N", "lambda",
              "H_N", "V_N"]
+    if costs is not None:
+        cols += ["sag_error_m"] + (["rotation_error_deg"] if r.rigid else [])
     lines = [",".join(cols)]
     for k, res in enumerate(results, 1):
         head = [str(k)] + [repr(float(v)) for v in res.target]
@@ -97,13 +121,51 @@ def targets_csv(sc: BodyScenario, results: list[BodyInverseResult]) -> str:
             ang = res.angles if res.reached else res.target_angles
             head += [repr(math.degrees(float(a))) for a in ang] if ang is not None and len(ang) else [""] * r.n_angles
         head += [res.status.value, _num(res.required_lambda)]
+        tail = []
+        if costs is not None:
+            c = costs[k - 1]
+            tail = [_num(c.error)] + ([_num(c.rotation_error_deg)] if r.rigid else [])
         if not res.reached:
-            lines.append(",".join(head + [""] * 8))
+            lines.append(",".join(head + [""] * 8 + tail))
             continue
         for i, c in enumerate(res.cables, 1):
             lines.append(",".join(head + [str(i)] + [repr(float(v)) for v in (
-                c.L0, c.length, c.tension_end, c.tension_anchor, c.aspect_ratio, c.H, c.V)]))
+                c.L0, c.length, c.tension_end, c.tension_anchor, c.aspect_ratio, c.H, c.V)] + tail))
     return "\n".join(lines) + "\n"
+
+
+def sag_cost_csv(sc: BodyScenario, costs: list[BodySagCost]) -> str:
+    """One row per target: the straight-cable lengths, the pose they really give, the errors."""
+    r = sc.robot
+    names = ["theta_deg"] if r.dim == 2 else ["roll_deg", "pitch_deg", "yaw_deg"]
+    cols = (["target"] + [f"{a}_m" for a in AXES[:r.dim]] + [f"straight_L0_{i}_m" for i in range(1, r.n + 1)]
+            + [f"real_{a}_m" for a in AXES[:r.dim]] + ([f"real_{n}" for n in names] if r.rigid else [])
+            + ["sag_error_m"] + (["rotation_error_deg"] if r.rigid else []) + ["reason"])
+    lines = [",".join(cols)]
+    for k, (t, c) in enumerate(zip(sc.targets, costs), 1):
+        row = [str(k)] + [repr(float(v)) for v in t.position]
+        row += [""] * r.n if c.lengths is None else [repr(float(v)) for v in c.lengths]
+        row += [""] * r.dim if c.position is None else [repr(float(v)) for v in c.position]
+        if r.rigid:
+            row += [""] * r.n_angles if c.angles is None else [repr(math.degrees(float(v))) for v in c.angles]
+        row += [_num(c.error)] + ([_num(c.rotation_error_deg)] if r.rigid else [])
+        lines.append(",".join(row + ['"' + c.reason.replace('"', "'") + '"' if c.reason else ""]))
+    return "\n".join(lines) + "\n"
+
+
+def _sag_markdown(sc: BodyScenario, costs: list[BodySagCost]) -> list[str]:
+    r = sc.robot
+    lines = ["## What ignoring sag costs", "",
+             "Where the lengths of a straight-cable model (the same robot with weightless elastic cables, tensions of "
+             "its minimum-2-norm distribution) really put the platform: the real robot's direct problem, from those "
+             "lengths, started at the target pose (`sag_cost.csv`).", "",
+             "| target | position error [mm] |" + (" rotation error [deg] |" if r.rigid else ""),
+             "|---:|---:|" + ("---:|" if r.rigid else "")]
+    for k, c in enumerate(costs, 1):
+        e = "—" if not math.isfinite(c.error) else f"{1e3 * c.error:.4g}"
+        rot = ("—" if not math.isfinite(c.rotation_error_deg) else f"{c.rotation_error_deg:.3g}") if r.rigid else None
+        lines.append(f"| {k} | {e} |" + (f" {rot} |" if rot is not None else ""))
+    return lines + [""]
 
 
 def _target_markdown(sc: BodyScenario, k: int, res: BodyInverseResult) -> list[str]:
@@ -147,10 +209,14 @@ def run_body_scenario(sc: BodyScenario, out: Path, *, jobs: int | None = None, w
     solver = BodyInverse(r, sc.inverse)
     say(f"{len(sc.targets)} targets...")
     results = [solver.solve(t.position, t.angles) for t in sc.targets]
+    sag, costs, warm = BodySagCostSolver(r, sc.inverse), [], None
+    for t in sc.targets:
+        c, warm = sag.at(t.position, t.angles, warm)
+        costs.append(c)
     ws = None
     if workspace and sc.workspace is not None:
         say(f"workspace sweep: {'x'.join(str(n) for n in sc.workspace.shape)} points...")
-        ws = sweep(sc, jobs=jobs)
+        ws = sweep(sc, jobs=jobs, sag_cost=True)
     kind = f"{'spatial' if r.dim == 3 else 'planar'} {'rigid platform' if r.rigid else 'point mass'}"
     md = [f"# {sc.name}", "", sc.description.strip() or "", "",
           f"A {kind} robot: {r.n} cables, {r.dof} degrees of freedom "
@@ -166,7 +232,10 @@ def run_body_scenario(sc: BodyScenario, out: Path, *, jobs: int | None = None, w
         files.append(bplots.configurations(r, results, out / "configurations.png", sc.name))
     else:
         md += ["No targets in the scenario.", ""]
-    files.append(write_text(out / "targets.csv", targets_csv(sc, results)))
+    files.append(write_text(out / "targets.csv", targets_csv(sc, results, costs)))
+    if sc.targets:
+        md += _sag_markdown(sc, costs)
+    files.append(write_text(out / "sag_cost.csv", sag_cost_csv(sc, costs)))
     if ws is not None:
         md.append(workspace_markdown(sc, ws))
         files += write_workspace_files(sc, ws, out)
@@ -174,6 +243,7 @@ def run_body_scenario(sc: BodyScenario, out: Path, *, jobs: int | None = None, w
     summary = {"scenario": sc.name, "dimension": r.dim, "platform": r.platform, "settings": {
         "lambda_max": sc.inverse.lambda_max, "objective": sc.inverse.objective},
         "targets": [res.to_dict() for res in results],
+        "sag_cost": [c.to_dict() for c in costs],
         "workspace": None if ws is None else {"counts": ws.counts, "reachable": ws.reachable},
         "versions": _versions()}
     for t in summary["targets"]:

@@ -9,7 +9,7 @@ workspace is ``{x: [a, b, n], y: [...], z: [...] (spatial), orientation: [...] (
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Callable
 
 import numpy as np
@@ -57,6 +57,7 @@ class BodyScenario:
     targets: tuple[BodyTarget, ...] = ()
     workspace: BodyGrid | None = None
     description: str = ""
+    paths: dict = field(default_factory=dict)  # name -> paths.PathSpec (the platform's position; orientation zero)
 
 
 def is_body(doc: dict) -> bool:
@@ -129,9 +130,8 @@ def body_scenario(doc: dict, name: str, gravity: float, fields: list[dict],
     cables = tuple(BodyCable(**f) for f in fields)
     robot = BodyRobot(cables, check_number(ee["mass"], "end_effector.mass", positive=True),
                       ee.get("center_of_mass"), gravity, name)
-    for key in ("reference", "paths"):
-        if key in doc:
-            raise ScenarioError(key, "not supported for spatial or rigid-platform robots yet")
+    if "reference" in doc:
+        raise ScenarioError("reference", "not supported for spatial or rigid-platform robots yet")
     settings = inverse(doc.get("inverse", {}), robot.n, max(robot.redundancy, 0))
     targets: tuple[BodyTarget, ...] = ()
     if "targets" in doc:
@@ -140,4 +140,9 @@ def body_scenario(doc: dict, name: str, gravity: float, fields: list[dict],
             raise ScenarioError("targets", f"must be a list of positions or poses, got {_typename(t)}")
         targets = tuple(_target(p, f"target {k + 1}", robot) for k, p in enumerate(t))
     ws = _grid(doc["workspace"], robot) if "workspace" in doc else None
-    return BodyScenario(name, robot, settings, targets, ws, doc.get("description", ""))
+    paths = {}
+    if "paths" in doc:
+        from .scenario import _paths
+
+        paths = _paths(doc["paths"], lambda v, f: _coords(v, f, robot.dim), robot.dim)
+    return BodyScenario(name, robot, settings, targets, ws, doc.get("description", ""), paths)

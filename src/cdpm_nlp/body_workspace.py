@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .body_ik import BodyInverse
+from .body_sagcost import BodySagCostSolver
 from .body_scenario import BodyGrid, BodyScenario
 from .pool import pmap
 from .status import IKStatus
@@ -39,6 +40,7 @@ class BodyWorkspaceResult:
     L0: np.ndarray
     wall_time: float = 0.0
     jobs: int = 1
+    sag_error: np.ndarray | None = None  # m: where straight-cable lengths put the platform (``body_sagcost``)
 
     @property
     def counts(self) -> dict[str, int]:
@@ -64,11 +66,16 @@ class BodyWorkspaceResult:
 
 
 def _line(task):
-    """One grid line along y: [(status, Lambda*, lam, T_end, T_anchor, L0)] per point."""
-    robot, settings, lambda_max, objective, angles, points = task
+    """One grid line along y: [(status, Lambda*, lam, T_end, T_anchor, L0, sag error)] per point."""
+    robot, settings, lambda_max, objective, angles, points, sag_cost = task
     solver = BodyInverse(robot, settings)
-    out, warm_max, warm_obj = [], None, None
+    sag = BodySagCostSolver(robot, settings) if sag_cost else None
+    out, warm_max, warm_obj, warm_sag = [], None, None, None
     for p in points:
+        err = math.nan
+        if sag is not None:
+            cost, warm_sag = sag.at(p, angles, warm_sag)
+            err = cost.error
         m = solver.solve(p, angles, lambda_max=math.inf, objective="max", warm=warm_max)
         need = float(np.max(m.aspect_ratios)) if m.reached else math.nan
         if m.reached and need > lambda_max * (1 + 1e-9) and warm_max is not None:
@@ -93,15 +100,16 @@ def _line(task):
         nan = np.full(robot.n, np.nan)
         if res is not None and res.reached:
             out.append((status, need, res.aspect_ratios, np.array([c.tension_end for c in res.cables]),
-                        np.array([c.tension_anchor for c in res.cables]), np.array([c.L0 for c in res.cables])))
+                        np.array([c.tension_anchor for c in res.cables]), np.array([c.L0 for c in res.cables]), err))
         else:
-            out.append((status, need, nan, nan, nan, nan))
+            out.append((status, need, nan, nan, nan, nan, err))
     return out
 
 
 def sweep(sc: BodyScenario, grid: BodyGrid | None = None, *, lambda_max: float | None = None,
-          objective: str | None = None, jobs: int | None = None) -> BodyWorkspaceResult:
-    """Solve every point of the constant-orientation grid (the scenario's unless given)."""
+          objective: str | None = None, jobs: int | None = None, sag_cost: bool = False) -> BodyWorkspaceResult:
+    """Solve every point of the constant-orientation grid (the scenario's unless given); with
+    ``sag_cost`` also where straight-cable lengths put the platform (``body_sagcost``)."""
     grid = grid or sc.workspace
     r = sc.robot
     lam_max = sc.inverse.lambda_max if lambda_max is None else float(lambda_max)
@@ -113,7 +121,7 @@ def sweep(sc: BodyScenario, grid: BodyGrid | None = None, *, lambda_max: float |
     tasks = []
     for ix, iz in others:
         pts = [np.array([axes[0][ix], y] + ([axes[2][iz]] if len(shape) == 3 else [])) for y in axes[1]]
-        tasks.append((r, sc.inverse, lam_max, obj, angles, pts))
+        tasks.append((r, sc.inverse, lam_max, obj, angles, pts, sag_cost))
     jobs = jobs or os.cpu_count() or 1
     t0 = time.perf_counter()
     lines = pmap(_line, tasks, jobs)
@@ -121,11 +129,12 @@ def sweep(sc: BodyScenario, grid: BodyGrid | None = None, *, lambda_max: float |
     status = np.empty(shape, dtype=object)
     req = np.full(shape, np.nan)
     arrays = [np.full((*shape, n), np.nan) for _ in range(4)]
+    sag = np.full(shape, np.nan)
     for (ix, iz), line in zip(others, lines):
-        for iy, (st, need, *vals) in enumerate(line):
+        for iy, (st, need, *vals, err) in enumerate(line):
             idx = (ix, iy, iz) if len(shape) == 3 else (ix, iy)
-            status[idx], req[idx] = st, need
+            status[idx], req[idx], sag[idx] = st, need, err
             for arr, v in zip(arrays, vals):
                 arr[idx] = v
     return BodyWorkspaceResult(sc.name, grid, lam_max, obj, status.astype(str), req, *arrays,
-                               wall_time=time.perf_counter() - t0, jobs=jobs)
+                               wall_time=time.perf_counter() - t0, jobs=jobs, sag_error=sag if sag_cost else None)

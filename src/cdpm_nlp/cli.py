@@ -317,7 +317,11 @@ def cmd_path(args) -> int:
     from .scenario import load_scenario
 
     sc = load_scenario(args.scenario)
-    _not_for_body(sc, "path")
+    if _body(sc):
+        from . import cli_body
+
+        return cli_body.path(args, sc, _slug, _check_out, _say(args))
+    _planar_only(args, sc, ("free_orientation", "orientation_bound"))
     name, source, spec, samples, rate = _path_samples(args, sc)
     out = Path(args.out) if args.out else Path("results") / f"{_slug(sc.name)}-path-{_slug(name)}"
     _check_out(out, (*PATH_FILES, TIMINGS))

@@ -224,9 +224,15 @@ def build_parser() -> argparse.ArgumentParser:
     pa.add_argument("scenario", help=SCENARIO)
     pa.add_argument("path", metavar="PATH",
                     help="a path name of the scenario's paths: section, or a CSV file (a name ending in .csv or "
-                         "containing a '/') with the header t,x,y [s, m]")
+                         "containing a '/') with the header t,x,y [s, m] (spatial robots: t,x,y,z; a rigid "
+                         "platform may add its orientation: theta_deg, or roll_deg,pitch_deg,yaw_deg)")
     pa.add_argument("--objective", choices=("sum", "max", "tension"), default=None,
                     help="which solution of the family at every sample (default: the scenario's, else sum)")
+    pa.add_argument("--free-orientation", action="store_true",
+                    help="rigid platforms: the solver chooses the orientation at every sample (default: the CSV's "
+                         "orientation columns, else zero)")
+    pa.add_argument("--orientation-bound", type=positive_finite, default=None, metavar="DEG",
+                    help="with --free-orientation: bound every angle to +-DEG degrees")
     pa.add_argument("--rate", type=positive_finite, default=None, metavar="HZ",
                     help="sampling rate of a scenario path [Hz] (default 100; the last sample is exactly at the "
                          "end); a CSV path keeps its own times")

@@ -30,8 +30,9 @@ class Packed:
     """Evaluate a ``pack``-ed function through its own buffers; ``__call__(*inputs)`` returns the
     outputs as arrays (vectors 1-D, matrices 2-D)."""
 
-    def __init__(self, function: ca.Function, shapes: list[tuple[int, ...]], *, compile: bool = True) -> None:
-        self.function = jit.compiled(function) if compile else function
+    def __init__(self, function: ca.Function, shapes: list[tuple[int, ...]], *, compile: bool = True,
+                 quick: bool = False) -> None:
+        self.function = jit.compiled(function, quick) if compile else function
         self.shapes = shapes
         function = self.function
         self._in = np.zeros(function.nnz_in(0))

@@ -35,8 +35,11 @@ except ImportError:  # pragma: no cover - not POSIX
 import casadi as ca
 
 FLAGS = ("-O1", "-shared", "-fPIC")
+# large functions (the KKT systems of body robots: ~1 MB of C) build at -O0: about 2 s instead of 20,
+# still 4x faster than the virtual machine
+QUICK_FLAGS = ("-O0", "-shared", "-fPIC")
 _lock = threading.Lock()
-_memo: dict[int, tuple[ca.Function, ca.Function]] = {}
+_memo: dict[tuple[int, bool], tuple[ca.Function, ca.Function]] = {}
 _stats = {"compiled": 0, "loaded": 0, "failed": 0, "last_error": ""}
 _notice: Callable[[], None] | None = None
 
@@ -81,26 +84,27 @@ def status() -> dict:
             "cache": str(cache_dir()), **_stats}
 
 
-def compiled(fn: ca.Function) -> ca.Function:
-    """``fn`` compiled to C (memoised per process, cached on disk), or ``fn`` when that fails."""
+def compiled(fn: ca.Function, quick: bool = False) -> ca.Function:
+    """``fn`` compiled to C (memoised per process, cached on disk), or ``fn`` when that fails;
+    ``quick``: with ``QUICK_FLAGS`` (for large functions)."""
     if not enabled():
         return fn
     with _lock:
-        hit = _memo.get(id(fn))
+        hit = _memo.get((id(fn), quick))
         if hit is not None and hit[0] is fn:
             return hit[1]
-        out = _build(fn)
-        _memo[id(fn)] = (fn, out)  # keeps fn alive, so its id is not reused
+        out = _build(fn, QUICK_FLAGS if quick else FLAGS)
+        _memo[(id(fn), quick)] = (fn, out)  # keeps fn alive, so its id is not reused
         return out
 
 
-def _build(fn: ca.Function) -> ca.Function:
+def _build(fn: ca.Function, flags: tuple[str, ...] = FLAGS) -> ca.Function:
     name = fn.name()
     cg = ca.CodeGenerator(f"{name}.c", {"with_header": False})
     cg.add(fn)
     source = cg.dump()
     cc = _compiler()
-    digest = hashlib.sha256("\0".join([source, cc or "", *FLAGS, ca.__version__]).encode()).hexdigest()[:24]
+    digest = hashlib.sha256("\0".join([source, cc or "", *flags, ca.__version__]).encode()).hexdigest()[:24]
     folder = cache_dir()
     lib = folder / f"{name}_{digest}.so"
     try:
@@ -109,7 +113,7 @@ def _build(fn: ca.Function) -> ca.Function:
             with _exclusive(folder / f".{name}_{digest}.lock"):  # one build per function at a time
                 if not lib.exists():
                     _announce()
-                    _compile(cc, source, name, folder, lib)
+                    _compile(cc, source, name, folder, lib, flags)
         ext = ca.external(name, str(lib))
         _stats["loaded"] += 1
         return ext
@@ -132,12 +136,12 @@ def _exclusive(path: Path):
                 fcntl.flock(fh, fcntl.LOCK_UN)
 
 
-def _compile(cc: str, source: str, name: str, folder: Path, lib: Path) -> None:
+def _compile(cc: str, source: str, name: str, folder: Path, lib: Path, flags: tuple[str, ...] = FLAGS) -> None:
     with tempfile.TemporaryDirectory(dir=folder, prefix=".build-") as tmp:
         c_file = Path(tmp) / f"{name}.c"
         c_file.write_text(source)
         out = Path(tmp) / "lib.so"
-        run = subprocess.run([cc, *FLAGS, str(c_file), "-o", str(out), "-lm"],
+        run = subprocess.run([cc, *flags, str(c_file), "-o", str(out), "-lm"],
                              capture_output=True, text=True, timeout=600)
         if run.returncode != 0:
             raise OSError(f"{cc} failed: {run.stderr.strip().splitlines()[-1:]}")

@@ -88,8 +88,8 @@ def kkt_function(name: str, X: ca.SX, p: ca.SX, f: ca.SX, G: ca.SX):
 class KKT:
     """The compiled ``kkt_function`` of one NLP (one instance per solver: not thread-safe)."""
 
-    def __init__(self, function, shapes, *, compile: bool = True) -> None:
-        self.step = Packed(function, shapes, compile=compile)
+    def __init__(self, function, shapes, *, compile: bool = True, quick: bool = False) -> None:
+        self.step = Packed(function, shapes, compile=compile, quick=quick)
 
     def __call__(self, x, p, lam):
         """(grad f, g, jac g, Hessian of f + lam' g) at x."""

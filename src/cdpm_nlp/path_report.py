@@ -151,7 +151,9 @@ def spans(t: np.ndarray, stretches: list[dict]) -> list[tuple[float, float, str]
     return out
 
 
-def write_path_figures(sc: Scenario, run: PathRun, out: Path) -> list[Path]:
+def write_path_figures(sc: Scenario, run: PathRun, out: Path, robot_figure=None) -> list[Path]:
+    """The four time figures and the path over the robot (``robot_figure(sc, run, path, title)``;
+    default: the planar point mass's)."""
     from . import plots
 
     out = Path(out)
@@ -163,6 +165,8 @@ def write_path_figures(sc: Scenario, run: PathRun, out: Path) -> list[Path]:
              plots.path_tensions_figure(run.t, run.tension_end, run.tension_anchor, sh, out / FIGURES["tensions"],
                                         title),
              plots.path_lambda_figure(run.t, run.lam, run.lambda_max, sh, out / FIGURES["lambda"], title)]
+    if robot_figure is not None:
+        return files + [robot_figure(sc, run, out / FIGURES["robot"], title)]
     pick = _configurations(run)
     configs = [(float(run.t[k]), (run.H[k], run.V[k], run.L0[k])) for k in pick]
     files.append(plots.path_robot_figure(sc.robot, run.position, run.reached, configs, out / FIGURES["robot"],
@@ -186,8 +190,9 @@ def _g(v, spec=".6g", unit="") -> str:
     return "—" if v is None else f"{v:{spec}}{unit}"
 
 
-def path_markdown(sc: Scenario, run: PathRun) -> str:
-    m = path_metadata(sc, run)
+def path_markdown(sc: Scenario, run: PathRun, m: dict | None = None) -> str:
+    """report.md from path.json's data ``m`` (default: ``path_metadata``)."""
+    m = path_metadata(sc, run) if m is None else m
     p, st, sm = m["path"], m["settings"], m["summary"]
     where = (f"from the scenario's `paths:`: {run.spec.describe()}; trapezoidal speed profile along the arc length "
              f"(speed ≤ {run.spec.speed:g} m/s, acceleration ≤ {run.spec.acceleration:g} m/s², "
@@ -201,7 +206,8 @@ def path_markdown(sc: Scenario, run: PathRun) -> str:
              f"{'on' if st['sag_cost'] else 'off (--no-sag-cost)'}. Each sample is solved from the previous "
              "sample's answer (the Newton fast path; cold after a sample that was not reached), verified "
              "independently like every answer of this tool (cable ends within 1e-9 m of the target). The rates "
-             "dL0/dt are exact (implicit function theorem on the certified optimum, `sensitivity.length_rates`).\n",
+             "dL0/dt are exact (" + st.get("rates", "implicit function theorem on the certified optimum, "
+                                            "`sensitivity.length_rates`") + ").\n",
              "| quantity | value |", "|---|---|",
              f"| samples | {sm['samples']} |", f"| reached | {sm['reached']} |",
              f"| unreachable | {sm['unreachable']} |", f"| failed | {sm['failed']} |",
@@ -251,11 +257,14 @@ def path_markdown(sc: Scenario, run: PathRun) -> str:
     return "\n".join(lines)
 
 
-def write_path_report(sc: Scenario, run: PathRun, out: Path) -> list[Path]:
-    """The `path` command's folder: path.csv, path.json, the five figures, report.md, timings.json."""
+def write_path_report(sc: Scenario, run: PathRun, out: Path, *, csv=path_csv, metadata=path_metadata,
+                      robot_figure=None) -> list[Path]:
+    """The `path` command's folder: path.csv, path.json, the five figures, report.md, timings.json
+    (``csv``, ``metadata`` and ``robot_figure``: the body robots' versions, see ``body_path_report``)."""
     out = Path(out)
-    files = [write_text(out / "path.csv", path_csv(run)), write_json(out / "path.json", path_metadata(sc, run))]
-    files += write_path_figures(sc, run, out)
-    files.append(write_text(out / "report.md", path_markdown(sc, run)))
+    meta = metadata(sc, run)
+    files = [write_text(out / "path.csv", csv(run)), write_json(out / "path.json", meta)]
+    files += write_path_figures(sc, run, out, robot_figure)
+    files.append(write_text(out / "report.md", path_markdown(sc, run, meta)))
     files.append(write_timings(out, {"path": path_timings(run)}))
     return files

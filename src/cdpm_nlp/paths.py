@@ -27,6 +27,8 @@ import numpy as np
 from .errors import UsageError
 
 PLANAR_AXES: tuple[tuple[str, str], ...] = (("x", "m"), ("y", "m"))  # (name, unit) of each position axis
+SPATIAL_AXES: tuple[tuple[str, str], ...] = (*PLANAR_AXES, ("z", "m"))
+PLANES = ("xy", "xz", "yz")  # the plane of a spatial circle
 PATH_TYPES = ("line", "polyline", "circle")
 DIRECTIONS = ("ccw", "cw")
 DEFAULT_RATE = 100.0  # Hz, sampling rate of a scenario path
@@ -56,6 +58,7 @@ class PathSpec:
     start_angle_deg: float = 0.0
     direction: str = "ccw"
     turns: float = 1.0
+    plane: str = "xy"  # a spatial circle's plane through its centre (angles from the first axis)
 
     @property
     def dim(self) -> int:
@@ -64,7 +67,7 @@ class PathSpec:
     def geometry(self) -> "Polyline | Circle":
         if self.type == "circle":
             return Circle(np.asarray(self.centre, dtype=float), self.radius, math.radians(self.start_angle_deg),
-                          1.0 if self.direction == "ccw" else -1.0, self.turns)
+                          1.0 if self.direction == "ccw" else -1.0, self.turns, self.plane)
         return Polyline(np.asarray(self.points, dtype=float))
 
     def profile(self) -> "TrapezoidProfile":
@@ -77,6 +80,8 @@ class PathSpec:
         elif self.type == "polyline":
             d["points"] = [list(p) for p in self.points]
         else:
+            if self.dim == 3:
+                d["plane"] = self.plane
             d.update({"centre": list(self.centre), "radius": self.radius, "start_angle_deg": self.start_angle_deg,
                       "direction": self.direction, "turns": self.turns})
         return d
@@ -119,12 +124,16 @@ class Polyline:
 
 
 class Circle:
-    """A circle (planar) of ``radius`` around ``centre`` from angle ``start`` [rad], direction
-    ``sign`` (+1 ccw, -1 cw), ``turns`` times round, parameterised by arc length."""
+    """A circle of ``radius`` around ``centre`` from angle ``start`` [rad], direction ``sign`` (+1
+    ccw, -1 cw), ``turns`` times round, parameterised by arc length; in space it lies in ``plane``
+    (xy, xz or yz through the centre; the angle from the plane's first axis toward its second)."""
 
-    def __init__(self, centre: np.ndarray, radius: float, start: float, sign: float, turns: float) -> None:
+    def __init__(self, centre: np.ndarray, radius: float, start: float, sign: float, turns: float,
+                 plane: str = "xy") -> None:
         self.centre, self.radius, self.start, self.sign, self.turns = centre, float(radius), start, sign, turns
         self.length = 2 * math.pi * self.radius * turns
+        eye = np.eye(centre.size)
+        self.e1, self.e2 = eye["xyz".index(plane[0])], eye["xyz".index(plane[1])]
 
     def at(self, s) -> tuple[np.ndarray, np.ndarray]:
         s = np.clip(np.asarray(s, dtype=float).ravel(), 0.0, self.length)
@@ -132,9 +141,9 @@ class Circle:
         end = s >= self.length
         # the end of a whole number of turns is the start itself (bit for bit: same target, same answer)
         th[end] = self.start + (0.0 if float(self.turns).is_integer() else self.sign * 2 * math.pi * self.turns)
-        c, sn = np.cos(th), np.sin(th)
-        pos = self.centre + self.radius * np.column_stack([c, sn])
-        return pos, self.sign * np.column_stack([-sn, c])
+        c, sn = np.cos(th)[:, None], np.sin(th)[:, None]
+        pos = self.centre + self.radius * (c * self.e1 + sn * self.e2)
+        return pos, self.sign * (-sn * self.e1 + c * self.e2)
 
 
 # ---------------------------------------------------------------------------------------------- speed profile
@@ -234,7 +243,7 @@ def sample_path(spec: PathSpec, rate: float) -> PathSamples:
     t = sample_times(prof.duration, rate)
     s, sp, _ = prof.at(t)
     pos, tan = spec.geometry().at(s)
-    return PathSamples(t, pos, sp[:, None] * tan, s, PLANAR_AXES)
+    return PathSamples(t, pos, sp[:, None] * tan, s, SPATIAL_AXES if spec.dim == 3 else PLANAR_AXES)
 
 
 def check_rate(rate: float) -> float:

@@ -4,7 +4,7 @@ from __future__ import annotations
 import os
 import re
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import yaml
 
@@ -251,13 +251,16 @@ def _inverse(value: Any, n: int, room: int | None = None) -> InverseSettings:
 
 PATH_COMMON = {"type", "speed", "acceleration"}
 PATH_KEYS = {"line": PATH_COMMON | {"from", "to"}, "polyline": PATH_COMMON | {"points"},
-             "circle": PATH_COMMON | {"centre", "radius", "start_angle_deg", "direction", "turns"}}
+             "circle": PATH_COMMON | {"centre", "radius", "start_angle_deg", "direction", "turns", "plane"}}
 PATH_NAME = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
 
 
-def _paths(value: Any) -> dict:
-    """The ``paths`` mapping: name -> PathSpec (see paths.py), each primitive checked in full."""
-    from .paths import DIRECTIONS, NAME_CHARS, PATH_TYPES, PathSpec
+def _paths(value: Any, point: Callable[[Any, str], tuple] = _point, dim: int = 2) -> dict:
+    """The ``paths`` mapping: name -> PathSpec (see paths.py), each primitive checked in full;
+    ``point`` parses a point of the robot's dimension ``dim`` (planar: [x, y])."""
+    from .paths import DIRECTIONS, NAME_CHARS, PATH_TYPES, PLANES, PathSpec
+
+    pt = "[x, y]" if dim == 2 else "[x, y, z]"
 
     if not isinstance(value, dict):
         raise ScenarioError("paths", f"must be a mapping name -> path, got {_typename(value)}")
@@ -282,8 +285,8 @@ def _paths(value: Any) -> dict:
         if kind == "line":
             for key in ("from", "to"):
                 if key not in spec:
-                    raise ScenarioError(f"{f}.{key}", "missing (a point [x, y] in m)")
-            a, b = _point(spec["from"], f"{f}.from"), _point(spec["to"], f"{f}.to")
+                    raise ScenarioError(f"{f}.{key}", f"missing (a point {pt} in m)")
+            a, b = point(spec["from"], f"{f}.from"), point(spec["to"], f"{f}.to")
             if a == b:
                 raise ScenarioError(f"{f}.to", "coincides with from (a line needs a length > 0)")
             kw["points"] = (a, b)
@@ -291,16 +294,22 @@ def _paths(value: Any) -> dict:
             pts = spec.get("points")
             if not isinstance(pts, list) or len(pts) < 2:
                 raise ScenarioError(f"{f}.points", "missing" if pts is None else
-                                    f"must be a list of at least 2 points [x, y], got "
+                                    f"must be a list of at least 2 points {pt}, got "
                                     f"{len(pts) if isinstance(pts, list) else _typename(pts)}")
-            kw["points"] = tuple(_point(p, f"{f}.points[{j}]") for j, p in enumerate(pts))
+            kw["points"] = tuple(point(p, f"{f}.points[{j}]") for j, p in enumerate(pts))
             for j in range(1, len(pts)):
                 if kw["points"][j] == kw["points"][j - 1]:
                     raise ScenarioError(f"{f}.points[{j}]", f"coincides with points[{j - 1}] (a segment of length 0)")
         else:
             if "centre" not in spec:
-                raise ScenarioError(f"{f}.centre", "missing (a point [x, y] in m)")
-            kw["centre"] = _point(spec["centre"], f"{f}.centre")
+                raise ScenarioError(f"{f}.centre", f"missing (a point {pt} in m)")
+            kw["centre"] = point(spec["centre"], f"{f}.centre")
+            if "plane" in spec:
+                if dim != 3:
+                    raise ScenarioError(f"{f}.plane", "only for spatial robots (a planar circle lies in the robot's plane)")
+                if spec["plane"] not in PLANES:
+                    raise ScenarioError(f"{f}.plane", f"must be one of {', '.join(PLANES)}, got {_key(spec['plane'])}")
+                kw["plane"] = spec["plane"]
             if "radius" not in spec:
                 raise ScenarioError(f"{f}.radius", "missing (m, > 0)")
             kw["radius"] = check_number(spec["radius"], f"{f}.radius", positive=True)

@@ -114,21 +114,26 @@ def solution_figure(robot: BodyRobot, cables, position, path: Path, title: str) 
     return _save(fig, path)
 
 
-def workspace_slices(robot: BodyRobot, res, path: Path) -> Path:
-    """Λ* per grid point, one panel per z (planar: one panel); reached points outlined."""
+def workspace_slices(robot: BodyRobot, res, path: Path, field: str = "required_lambda") -> Path:
+    """Λ* (or, with ``field='sag_error'``, the straight-cable position error [mm]) per grid point,
+    one panel per z (planar: one panel); the verdicts marked."""
+    values = np.asarray(getattr(res, field), dtype=float) * (1e3 if field == "sag_error" else 1.0)
+    label, title = (("position error of straight-cable lengths [mm]", "where straight-cable lengths put the platform")
+                    if field == "sag_error" else ("required Λ* [-]", f"required sag Λ* and verdicts at Λ_max = "
+                                                                     f"{res.lambda_max:g}"))
     grid = res.grid
     axes = grid.values()
     nz = grid.shape[2] if len(grid.shape) == 3 else 1
     cols = min(nz, 3)
     rows = math.ceil(nz / cols)
     fig = _figure(4.2 * cols + 0.8, 3.6 * rows)
-    fin = res.required_lambda[np.isfinite(res.required_lambda)]
+    fin = values[np.isfinite(values)]
     vmin, vmax = (float(fin.min()), float(max(fin.max(), fin.min() * (1 + 1e-9)))) if fin.size else (1.0, 1.1)
     im = None
     for k in range(nz):
         ax = fig.add_subplot(rows, cols, k + 1)
         sl = (slice(None), slice(None), k) if nz > 1 or len(grid.shape) == 3 else (slice(None), slice(None))
-        req = res.required_lambda[sl].T
+        req = values[sl].T
         x, y = axes[0], axes[1]
         ext = [x[0] - 0.5 * _step(x), x[-1] + 0.5 * _step(x), y[0] - 0.5 * _step(y), y[-1] + 0.5 * _step(y)]
         im = ax.imshow(req, origin="lower", extent=ext, vmin=vmin, vmax=vmax, cmap="viridis", aspect="auto",
@@ -145,9 +150,14 @@ def workspace_slices(robot: BodyRobot, res, path: Path) -> Path:
         ax.set_ylabel("y [m]", fontsize=8)
         ax.tick_params(labelsize=7)
     if im is not None:
-        fig.colorbar(im, ax=fig.axes, shrink=0.8, label="required Λ* [-]")
-    fig.suptitle(f"{res.scenario}: required sag Λ* and verdicts at Λ_max = {res.lambda_max:g}", fontsize=10)
+        fig.colorbar(im, ax=fig.axes, shrink=0.8, label=label)
+    fig.suptitle(f"{res.scenario}: {title}", fontsize=10)
     return _save(fig, path)
+
+
+def sag_error_slices(robot: BodyRobot, res, path: Path) -> Path:
+    """What ignoring sag costs over the grid: ``workspace_slices`` of the straight-cable position error."""
+    return workspace_slices(robot, res, path, field="sag_error")
 
 
 def _step(v: np.ndarray) -> float:
@@ -177,4 +187,23 @@ def workspace_reachable(robot: BodyRobot, res, path: Path) -> Path:
         ax.set_zlabel("z [m]")
     ax.legend(fontsize=7, loc="upper left")
     ax.set_title(f"{res.scenario}: reachable set at Λ_max = {res.lambda_max:g}", fontsize=10)
+    return _save(fig, path)
+
+
+def path_figure(robot: BodyRobot, positions: np.ndarray, reached: np.ndarray, results, path: Path,
+                title: str) -> Path:
+    """A path over the robot: the commanded positions (reached solid, the rest red crosses), the
+    anchors, and the configurations of ``results`` (a few reached samples along it)."""
+    fig = _figure(6.8, 5.6)
+    ax = _axes(fig, robot, 1, 1, 1)
+    ax.scatter(*robot.anchors.T, marker="^", color="k", s=18)
+    for res in results:
+        _draw(ax, robot, res.cables, res.position)
+    pos = np.asarray(positions, dtype=float)
+    ok = np.asarray(reached, dtype=bool)
+    ax.plot(*pos.T, color="tab:green", lw=1.4, label="path")
+    if (~ok).any():
+        ax.scatter(*pos[~ok].T, marker="x", color="tab:red", s=10, lw=0.7, label="not reached")
+    ax.legend(fontsize=7, loc="upper right")
+    ax.set_title(title, fontsize=9)
     return _save(fig, path)

@@ -1,0 +1,95 @@
+"""What ignoring sag costs for a body robot (spatial or rigid platform): where the lengths of a
+straight-cable model really put the platform.
+
+The straight-cable model (CASPR-like) is the same robot with weightless elastic cables along their
+chords. Its lengths at a pose are L0_i = l_i / (1 + T_i/EA_i) with the tensions of its
+minimum-2-norm distribution (the 'tension' objective of ``body_ik`` on the weightless copy, bounds
+held, no sag bound). Given to the winches of the real robot (heavy, sagging cables), they put the
+platform where its direct problem says (``body_dk``, started at the target pose): the differences
+are the position error [m] and, for a rigid platform, the rotation error [deg] (the angle of
+R_dk R_target^T). Both solves are this tool's own, verified as every answer is; the planar point
+mass has its own module (``sagcost``), with the same definition.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from .body import BodyRobot, rotation
+from .body_dk import BodyDirect
+from .body_ik import BodyInverse
+from .robot import InverseSettings
+
+
+@dataclass(frozen=True)
+class BodySagCost:
+    """At one target pose: the straight-cable lengths L0 [m], the pose they really give (position
+    [m], angles [rad]), the position error [m] and the rotation error [deg] (nan, with a reason,
+    where a solve failed; rotation error 0 for a point mass)."""
+
+    lengths: np.ndarray | None
+    position: np.ndarray | None
+    angles: np.ndarray | None
+    error: float
+    rotation_error_deg: float
+    reason: str = ""
+
+    def to_dict(self) -> dict:
+        def num(v):
+            return None if v is None or not math.isfinite(v) else float(v)
+
+        return {"straight_lengths_m": None if self.lengths is None else [float(v) for v in self.lengths],
+                "position_m": None if self.position is None else [float(v) for v in self.position],
+                "orientation_deg": None if self.angles is None or self.angles.size == 0 else
+                [float(v) for v in np.degrees(self.angles)],
+                "sag_error_m": num(self.error), "rotation_error_deg": num(self.rotation_error_deg),
+                "reason": self.reason}
+
+
+def straight_body(robot: BodyRobot) -> BodyRobot:
+    """The robot with weightless cables, everything else the same."""
+    return replace(robot, cables=tuple(replace(c, mass_per_length=0.0) for c in robot.cables),
+                   name=f"{robot.name}-straight")
+
+
+def rotation_angle_deg(R1: np.ndarray, R2: np.ndarray) -> float:
+    """The angle [deg] of the rotation R1 R2^T (0 for identical orientations)."""
+    Q = R1 @ R2.T
+    if Q.shape == (2, 2):
+        return abs(math.degrees(math.atan2(Q[1, 0], Q[0, 0])))
+    c = min(1.0, max(-1.0, (float(np.trace(Q)) - 1.0) / 2.0))
+    return math.degrees(math.acos(c))
+
+
+class BodySagCostSolver:
+    """Straight-cable lengths and the pose they really give, for poses of one body robot."""
+
+    def __init__(self, robot: BodyRobot, settings: InverseSettings | None = None, *, compiled: bool = False) -> None:
+        s = settings or InverseSettings()
+        self.robot = robot
+        self._ik = BodyInverse(straight_body(robot), replace(s, lambda_max=math.inf, objective="tension", fixed=()),
+                               compiled=compiled)
+        self._dk = BodyDirect(robot)
+
+    def at(self, target, angles=None, warm=None) -> tuple[BodySagCost, object]:
+        """The sag cost at the pose (target [m], angles [rad]; None: zero or, where the
+        orientation follows from equilibrium, the straight model's own) and a warm start for the
+        next pose (the straight-cable answer and the real robot's equilibrium: continuation)."""
+        r = self.robot
+        nan = math.nan
+        free = r.orientation_from_equilibrium
+        w_ik, w_dk = warm if warm is not None else (None, None)
+        res = self._ik.solve(target, None if free else angles, warm=w_ik)
+        if not res.reached:
+            return BodySagCost(None, None, None, nan, nan, f"straight-cable IK {res.status.value}: {res.reason}"), None
+        L0 = np.array([c.L0 for c in res.cables])
+        goal_angles = np.asarray(res.angles, dtype=float)
+        dk = self._dk.solve(L0, start=(np.asarray(target, dtype=float), goal_angles), guess=w_dk)
+        if not dk.solved:
+            return (BodySagCost(L0, None, None, nan, nan, f"DK of the straight-cable lengths failed: {dk.message}"),
+                    (res, None))
+        err = float(np.linalg.norm(dk.position - np.asarray(target, dtype=float)))
+        rot = rotation_angle_deg(rotation(dk.angles, r.dim), rotation(goal_angles, r.dim)) if r.rigid else 0.0
+        return BodySagCost(L0, dk.position, dk.angles, err, rot), (res, dk)

@@ -1,0 +1,152 @@
+"""Paths for winch control of spatial robots and rigid platforms (body_path, body_rates): exact
+rates against finite differences, closed paths, unreachable stretches, the CLI and its files."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from cdpm_nlp.body import BodyRobot
+from cdpm_nlp.body_ik import BodyInverse
+from cdpm_nlp.body_path import solve_body_path
+from cdpm_nlp.body_rates import pose_rates
+from cdpm_nlp.paths import PathSpec, sample_path
+from cdpm_nlp.scenario import load_scenario
+
+from .conftest import cli, one_line_error
+from .test_body import CRANE, crane, planar_rigid
+
+COGIRO = "scenarios/cogiro8.yaml"
+
+
+@pytest.mark.parametrize("kind", ["crane", "planar-rigid", "planar-rigid-free", "cogiro"])
+@pytest.mark.parametrize("objective", ["sum", "max", "tension"])
+def test_exact_rates_match_finite_differences(kind, objective):
+    """dL0/dt from the implicit function theorem on the certified optimum against central
+    differences of warm solves 10 um either side (and, with a free orientation, the platform's
+    own angle rates)."""
+    free = kind == "planar-rigid-free"
+    if kind == "crane":
+        r, p, a, v, w = crane(), np.array([21.0, 17.0, 12.0]), None, np.array([0.3, -0.2, 0.1]), None
+    elif kind.startswith("planar-rigid"):
+        r, p, v = planar_rigid(), np.array([1.6, 1.2]), np.array([0.1, 0.05])
+        a, w = (None, None) if free else (np.radians([3.0]), np.array([0.2]))
+    else:
+        r, p = load_scenario(COGIRO).robot, np.array([0.5, 0.3, 2.0])
+        a, v, w = np.radians([1.0, -2.0, 5.0]), np.array([0.1, -0.2, 0.05]), np.array([0.1, 0.05, -0.2])
+    ik = BodyInverse(r)
+    res = ik.solve(p, a, objective=objective, free_orientation=free)
+    dL0, dang = pose_rates(ik, res, v, w)
+    h = 1e-5
+
+    def at(s):
+        q = ik.solve(p + s * v, None if a is None else a + s * w, objective=objective, warm=res, free_orientation=free)
+        assert q.method == "newton"
+        return np.array([c.L0 for c in q.cables]), q.angles
+
+    (Lp, ap), (Lm, am) = at(h), at(-h)
+    fd = (Lp - Lm) / (2 * h)
+    assert np.max(np.abs(dL0 - fd)) <= 1e-6 * np.max(np.abs(fd)) + 1e-9
+    if free:
+        np.testing.assert_allclose(dang, (ap - am) / (2 * h), rtol=1e-5, atol=1e-8)
+
+
+def test_closed_circle_returns_to_its_first_lengths_and_no_step_is_flagged():
+    """At 100 Hz (the default rate). At 20 Hz the branch rule flags the two steps holding the
+    speed profile's kinks (end of the ramp, start of the braking), where the rate peaks inside the
+    step: the rule bounds a kink of L0(t), not of its rate (planar robots alike)."""
+    robot = load_scenario(COGIRO).robot
+    spec = PathSpec("ring", "circle", 0.5, 1.0, centre=(0.0, 0.0, 2.0), radius=0.5, plane="xz")
+    samples = sample_path(spec, 100.0)
+    assert np.array_equal(samples.position[0], samples.position[-1])
+    assert np.ptp(samples.position[:, 1]) == 0.0 and np.ptp(samples.position[:, 2]) > 0.99  # in the plane xz
+    run = solve_body_path(robot, None, samples, spec=spec, sag_cost=False, compiled=False)
+    assert run.counts["reached"] == len(samples) and not run.flagged and run.unchecked.size == 0
+    assert np.max(np.abs(run.L0[-1] - run.L0[0])) <= 1e-9
+    assert sum(m == "newton" for m in run.method) == len(samples) - 1
+
+
+def test_an_unreachable_stretch_is_reported_and_the_path_resumes_after_it():
+    """A crane path that climbs above the anchors (z = 25 m) and comes back: the samples above
+    are unreachable (the cone of chords proves it), reported as one stretch, and the path
+    resumes below with the same lengths as a fresh solve there."""
+    robot = crane()
+    spec = PathSpec("hop", "polyline", 2.0, 4.0, points=((20.0, 20.0, 20.0), (20.0, 20.0, 28.0), (22.0, 20.0, 20.0)))
+    samples = sample_path(spec, 10.0)
+    run = solve_body_path(robot, None, samples, spec=spec, sag_cost=False, compiled=False)
+    st = run.stretches()
+    assert len(st) == 1 and st[0]["status"] == "unreachable" and "no Lambda_max reaches it" in st[0]["reason"]
+    above = samples.position[:, 2] > 25.0 + 1e-9
+    assert np.all(run.status[above] == "unreachable") and run.status[0] == run.status[-1] == "reached"
+    last = BodyInverse(robot).solve(samples.position[-1])
+    np.testing.assert_allclose(run.L0[-1], [c.L0 for c in last.cables], atol=1e-9)
+
+
+def test_body_path_cli_writes_its_files_with_orientation_columns(tmp_path, capsys):
+    f = tmp_path / "p.csv"
+    t = np.linspace(0.0, 0.5, 11)
+    rows = ["t,x,y,z,roll_deg,pitch_deg,yaw_deg"] + [f"{s:.17g},{0.2 * s:.17g},0.1,2.0,0.0,0.0,{10 * s:.17g}" for s in t]
+    f.write_text("\n".join(rows) + "\n")
+    out = tmp_path / "o"
+    code, text, err = cli(["path", COGIRO, f, "--out", out, "--json", "--quiet"], capsys)
+    assert code == 0, err
+    d = json.loads(text)
+    assert d["dimension"] == 3 and d["platform"] == "rigid" and d["summary"]["reached"] == 11
+    head = (out / "path.csv").read_text().splitlines()
+    cols = head[0].split(",")
+    assert cols[:7] == ["t_s", "x_m", "y_m", "z_m", "roll_deg", "pitch_deg", "yaw_deg"]
+    assert "dL0dt_8_m_per_s" in cols and "sag_error_m" in cols and len(head) == 12
+    assert float(head[-1].split(",")[6]) == pytest.approx(5.0)
+    assert {"path.json", "report.md", "path_robot.png", "path_rates.png"} <= {p.name for p in out.iterdir()}
+    code, text, _ = cli(["path", COGIRO, "dive", "--rate", "5", "--no-sag-cost", "--out", tmp_path / "d", "--quiet"],
+                        capsys)
+    assert code == 0 and "sag_error_m" not in (tmp_path / "d" / "path.csv").read_text().splitlines()[0]
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["path", "CRANE", "p", "--free-orientation"], "point-mass end-effector has no orientation"),
+    (["path", COGIRO, "ring", "--orientation-bound", "5"], "goes with --free-orientation"),
+    (["path", COGIRO, "nope"], "no path named 'nope'"),
+    (["path", "scenarios/csb.yaml", "ring", "--free-orientation"], "point-mass robot"),
+])
+def test_body_path_flags_are_one_line_errors(args, needle, tmp_path, capsys):
+    s = tmp_path / "c.yaml"
+    s.write_text("name: c\nend_effector: {mass: 30.0}\ncable_defaults: {EA: 1.0e6, mass_per_length: 0.1}\ncables:\n"
+                 + "".join(f"  - {{anchor: {list(a)}}}\n" for a in CRANE)
+                 + "paths:\n  p: {type: line, from: [20, 20, 10], to: [30, 25, 10], speed: 1, acceleration: 1}\n")
+    code, _, err = cli([str(s) if a == "CRANE" else a for a in args], capsys)
+    assert code == 2 and one_line_error(err) and needle in err, err
+
+
+@pytest.mark.parametrize("edit,field", [
+    ("ring: {type: circle, centre: [0.0, 0.0], radius: 1.0, speed: 1, acceleration: 1}", "paths.ring.centre"),
+    ("ring: {type: circle, centre: [0.0, 0.0, 2.0], radius: 1.0, plane: xx, speed: 1, acceleration: 1}",
+     "paths.ring.plane"),
+    ("ring: {type: line, from: [0.0, 0.0, 2.0], to: [1.0, 0.0], speed: 1, acceleration: 1}", "paths.ring.to"),
+])
+def test_malformed_spatial_paths_name_the_field(edit, field, tmp_path, capsys):
+    text = open(COGIRO).read().split("paths:")[0] + "paths:\n  " + edit + "\n"
+    s = tmp_path / "s.yaml"
+    s.write_text(text)
+    code, _, err = cli(["validate", s], capsys)
+    assert code == 2 and one_line_error(err) and field in err, err
+
+
+def test_a_planar_circle_takes_no_plane(tmp_path, capsys):
+    text = open("scenarios/csb.yaml").read()
+    s = tmp_path / "s.yaml"
+    s.write_text(text.split("paths:")[0] + "paths:\n  r: {type: circle, centre: [1.0, -1.2], radius: 0.2, plane: xy, "
+                 "speed: 0.1, acceleration: 1}\n" if "paths:" in text else text + "paths:\n  r: {type: circle, "
+                 "centre: [1.0, -1.2], radius: 0.2, plane: xy, speed: 0.1, acceleration: 1}\n")
+    code, _, err = cli(["validate", s], capsys)
+    assert code == 2 and one_line_error(err) and "paths.r.plane" in err and "only for spatial" in err
+
+
+def test_a_rigid_planar_platform_on_two_cables_finds_its_orientation_along_a_path():
+    """A planar rigid platform follows a scenario line with its orientation found by the solver."""
+    robot = BodyRobot(planar_rigid().cables[:2], 10.0, (0.0, -0.05))  # two cables: orientation from equilibrium
+    spec = PathSpec("l", "line", 0.5, 1.0, points=((1.5, 1.0), (2.5, 1.2)))
+    run = solve_body_path(robot, None, sample_path(spec, 20.0), spec=spec, sag_cost=False, compiled=False)
+    assert run.free and run.counts["reached"] == len(run.status) and not run.flagged
+    assert np.all(np.isfinite(run.angles)) and np.ptp(run.angles) > 0
