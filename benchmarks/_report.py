@@ -77,8 +77,11 @@ def goals(res: dict, sweep_key: str, full_grid: bool) -> list[dict]:
             add("CSA 41x41 workspace command end to end, jobs 2, median [s]", None,
                 f"<= {GOAL_COMMAND_S:g} (not run in --quick)", None)
         f = e2e["figures"]["total_median_s"]
-        add(f"CSA {sweep_key[4:]} workspace figures, five, in-process, median [s]", f, f"<= {GOAL_FIGURES_S:g}",
-            f <= GOAL_FIGURES_S)
+        add(f"CSA {sweep_key[4:]} workspace figures, five, in one process, median [s]", f, "context", None)
+        f2 = e2e["figures"].get("jobs2_median_s")
+        if f2 is not None:
+            add(f"CSA {sweep_key[4:]} workspace figures, five, as `workspace --jobs 2` draws them, median [s]", f2,
+                f"<= {GOAL_FIGURES_S:g}", f2 <= GOAL_FIGURES_S)
         imp = e2e["figures"]["matplotlib_import_s"]
         add("matplotlib import, once per command [s]", imp, "context", None)
     for st in STUDIES:

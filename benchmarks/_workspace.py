@@ -38,24 +38,27 @@ def bench_sweep(sc, grid: WorkspaceGrid, jobs_list=(1, 2)) -> tuple[dict, dict]:
 
 
 def _figure_calls(sc, res, out: Path):
-    """The five workspace figures, as report.write_workspace_files draws them."""
+    """The five workspace figures, as report.write_workspace_files draws them in one process."""
     from cdpm_nlp import plots
-    from cdpm_nlp.report import FIGURES
+    from cdpm_nlp.report import FIGURES, _figure_calls as calls
 
-    r, lm, obj = sc.robot, res.settings.lambda_max, res.settings.objective
-    return [
-        ("reachability", lambda: plots.reachability_map(r, res, out / FIGURES["reachability"])),
-        ("required_lambda", lambda: plots.required_lambda_map(r, res, out / FIGURES["required_lambda"])),
-        ("tension_end", lambda: plots.cable_maps(r, res, "tension_end", "tension at the end-effector N_i [N]",
-                                                 out / FIGURES["tension_end"],
-                                                 f"{sc.name}: axial force N_i at the end-effector "
-                                                 f"(objective {obj}, Λ_max = {lm:g}; paper Figs. 3/5)")),
-        ("tension_anchor", lambda: plots.cable_maps(r, res, "tension_anchor", "tension at the anchor [N]",
-                                                    out / FIGURES["tension_anchor"],
-                                                    f"{sc.name}: tension at the anchor (largest along a heavy cable)")),
-        ("length", lambda: plots.cable_maps(r, res, "length", "stretched length L_i [m]", out / FIGURES["length"],
-                                            f"{sc.name}: stretched cable lengths L_i (paper Figs. 3/5)")),
-    ]
+    key = {v: k for k, v in FIGURES.items()}
+    return [(key[path.name], lambda name=name, before=before, path=path, after=after:
+             getattr(plots, name)(*before, path, *after)) for path, name, before, after in calls(sc, res, out)]
+
+
+def _parallel_figures(sc, res, out: Path, jobs: int) -> float:
+    """Wall time [s] of the figures as the workspace command draws them with ``jobs`` worker
+    processes (report.write_workspace_files: drawn in the workers, written here)."""
+    from cdpm_nlp.io import atomic_write
+    from cdpm_nlp.pool import pmap
+    from cdpm_nlp.report import _figure_calls as calls, _render
+
+    c = calls(sc, res, out)
+    a = time.perf_counter()
+    for call, png in zip(c, pmap(_render, c, jobs)):
+        atomic_write(call[0], lambda tmp, b=png: tmp.write_bytes(b))
+    return time.perf_counter() - a
 
 
 def bench_figures(sc, res, passes: int = 3) -> dict:
@@ -82,6 +85,7 @@ def bench_figures(sc, res, passes: int = 3) -> dict:
                 per[k].append(time.perf_counter() - a)
             totals.append(time.perf_counter() - t0)
         sizes = {k: (Path(tmp) / FIGURES[k]).stat().st_size for k in per}
+        parallel = [_parallel_figures(sc, res, Path(tmp), 2) for _ in range(passes)]
     warm = totals[1:]
     return {"points": res.points, "passes": passes,
             "matplotlib_import_s": import_s if fresh else None,
@@ -90,8 +94,10 @@ def bench_figures(sc, res, passes: int = 3) -> dict:
             "pass_totals_s": warm,
             "per_figure_median_s": {k: float(np.median(v[1:])) for k, v in per.items()},
             "png_bytes": sizes,
+            "jobs2_median_s": float(np.median(parallel)), "jobs2_s": parallel,
             "note": "five workspace figures from one sweep result, drawn in this process; first_pass_s is the first "
-                    "pass (fonts and caches cold, matplotlib already imported as matplotlib_import_s)"}
+                    "pass (fonts and caches cold, matplotlib already imported as matplotlib_import_s); jobs2: "
+                    "drawn by 2 worker processes and written here, as `workspace --jobs 2` does"}
 
 
 def _cli() -> list[str]:

@@ -382,3 +382,21 @@ def test_sag_cost_is_zero_for_weightless_cables_and_the_straight_lengths_are_the
     assert c.error > 1e-3  # half-kilogram-per-metre cables over 30 m sag by centimetres
     # with the same lengths, sagging cables span shorter chords: they hold the platform higher
     assert dk.position[2] > target[2]
+
+
+@pytest.mark.parametrize("objective", ["sum", "max", "tension"])
+def test_cold_newton_starts_find_the_multistart_answers_of_ipopt(objective, monkeypatch):
+    """The multistart's starts first try Newton's method on a guessed active set (certified like
+    the warm path): on CoGiRo and the crane, the answers equal those of IPOPT alone."""
+    sc = load_scenario(ROOT / "scenarios" / "cogiro8.yaml")
+    rng = np.random.default_rng(3)
+    cases = [(sc.robot, np.array([rng.uniform(-4, 4), rng.uniform(-3, 3), rng.uniform(1, 3)])) for _ in range(4)]
+    cases += [(crane(), np.array([rng.uniform(10, 50), rng.uniform(10, 40), rng.uniform(5, 20)])) for _ in range(4)]
+    with_newton = [BodyInverse(r).solve(p, objective=objective) for r, p in cases]
+    monkeypatch.setattr(BodyInverse, "_cold", lambda self, *a, **k: None)
+    ipopt = [BodyInverse(r).solve(p, objective=objective) for r, p in cases]
+    for a, b in zip(with_newton, ipopt):
+        assert a.reached and b.reached
+        np.testing.assert_allclose([c.L0 for c in a.cables], [c.L0 for c in b.cables], rtol=0, atol=1e-8)
+    if objective != "max":
+        assert sum(r.method == "newton" for r in with_newton) >= 6

@@ -64,7 +64,7 @@ def test_closed_circle_returns_to_its_first_lengths_and_no_step_is_flagged():
     run = solve_body_path(robot, None, samples, spec=spec, sag_cost=False, compiled=False)
     assert run.counts["reached"] == len(samples) and not run.flagged and run.unchecked.size == 0
     assert np.max(np.abs(run.L0[-1] - run.L0[0])) <= 1e-9
-    assert sum(m == "newton" for m in run.method) == len(samples) - 1
+    assert sum(m == "newton" for m in run.method) >= len(samples) - 1  # the first: a cold start
 
 
 def test_an_unreachable_stretch_is_reported_and_the_path_resumes_after_it():

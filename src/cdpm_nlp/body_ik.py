@@ -140,6 +140,10 @@ class BodyInverse:
             self._memo = {"target": key[:2]}
         if key in self._memo:
             return self._memo[key]
+        if seed is None and math.isfinite(lam_max) and self._memo.get((*key[:2], math.inf, *key[3:]), 0) is None:
+            # the same starts found no verified point of this objective without the sag bound (a
+            # relaxation of this problem): they are not tried again with it (sweeps ask for both)
+            return None
         cand = None
         if seed is not None:
             cand = self._seeded(t, a, lam_max, obj, fx, free, bound, seed)
@@ -176,9 +180,11 @@ class BodyInverse:
             s = self._best(t, a, lam_max, "sum", fx, free, bound)
             if s is not None:
                 extra = [(s["h"], s["V"], s["L0"], s["angles"])]
-        for start in itertools.chain(extra, starts):
+        for k, start in enumerate(itertools.chain(extra, starts)):
             count += 1
-            cand = self._run(nlp, prob, start, t, a, obj)
+            cand = self._cold(nlp, prob, start, t, a, obj, tie=bool(extra) and k == 0)
+            if cand is None:
+                cand = self._run(nlp, prob, start, t, a, obj)
             if cand is None:
                 continue
             status = cand["status"]
@@ -192,18 +198,18 @@ class BodyInverse:
 
     def _kkt(self, nlp) -> newton.KKT:
         """The Newton method's KKT function of one NLP (see ``compiled``)."""
-        return self._fns(nlp)[0]
+        return self._fn(nlp, "kkt", lambda: newton.KKT(*nlp.kkt, compile=self.compiled, quick=True))
 
     def _sens(self, nlp) -> Packed:
         """The NLP's parametric sensitivity (``body_rates``)."""
-        return self._fns(nlp)[1]
+        return self._fn(nlp, "sens", lambda: Packed(*nlp.sens, compile=self.compiled, quick=True))
 
-    def _fns(self, nlp):
-        key = id(nlp)
+    def _fn(self, nlp, kind: str, make):
+        """One evaluator per NLP and kind, made on first use (the NLP is kept, so its id stays its own)."""
+        key = (id(nlp), kind)
         if key not in self._kkts:
-            self._kkts[key] = (nlp, newton.KKT(*nlp.kkt, compile=self.compiled, quick=True),
-                               Packed(*nlp.sens, compile=self.compiled, quick=True))
-        return self._kkts[key][1:]
+            self._kkts[key] = (nlp, make())
+        return self._kkts[key][1]
 
     def _newton(self, nlp, prob, start, t, a, obj, duals):
         """The fast path from a neighbour's solution: Newton's method on the KKT system of its
@@ -221,6 +227,42 @@ class BodyInverse:
             cand["iterations"] = r.iterations
             cand["method"] = "newton"
             cand["duals"] = (duals[0], r.lam_g, r.lam_x, r.active)
+        return cand
+
+    def _cold(self, nlp, prob, start, t, a, obj, tie: bool = False):
+        """Newton from a cold start with a guessed active set, accepted only when certified (as
+        ``_newton``): for 'sum' and 'tension' no inequality active (their usual optimum); for 'max'
+        from the 'sum' answer (``tie``), the epigraph rows of its redundancy + 1 largest aspect
+        ratios (a min-max optimum ties that many); otherwise None (IPOPT decides)."""
+        if obj == "max" and not tie:
+            return None
+        lbx, ubx, lbg, ubg = prob["lbx"], prob["ubx"], prob["lbg"], prob["ubg"]
+        x0 = self.data.x0(prob, *start)
+        if np.any(x0 <= lbx) or np.any(x0 >= ubx):
+            return None
+        eq = (lbg == ubg) & np.isfinite(lbg)
+        g_hi = eq.copy()
+        if obj == "max":
+            n = self.robot.n
+            lam = np.asarray(start[2]) / prob["l"]
+            k = min(max(self.robot.redundancy, 0) + 1, n)
+            g_hi[lbg.size - n + np.argsort(lam)[-k:]] = True
+        off = np.zeros(lbx.size, bool)
+        act = newton.ActiveSet(off, off.copy(), eq.copy(), g_hi)
+        # the multipliers that best fit the start's gradient on the guessed rows (least squares): with
+        # none, a linear objective's KKT matrix has no curvature and is singular
+        kkt = self._kkt(nlp)
+        grad, _, J, _ = kkt(x0, prob["p"], np.zeros(lbg.size))
+        lam0 = np.zeros(lbg.size)
+        lam0[g_hi] = np.linalg.lstsq(J[g_hi].T, -grad, rcond=None)[0]
+        r = newton.solve_active_set(kkt, prob["p"], x0, lam0, lbx, ubx, lbg, ubg, act)
+        if not r.ok:
+            return None
+        cand = self._candidate(prob, r.x, t, a, obj, SolverStatus.CONVERGED)
+        if cand is not None:
+            cand["iterations"] = r.iterations
+            cand["method"] = "newton"
+            cand["duals"] = ((obj, lbg.size, lbx.size), r.lam_g, r.lam_x, r.active)
         return cand
 
     def _run(self, nlp, prob, start, t, a, obj, duals=None):

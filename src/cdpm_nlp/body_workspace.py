@@ -68,8 +68,8 @@ class BodyWorkspaceResult:
 def _line(task):
     """One grid line along y: [(status, Lambda*, lam, T_end, T_anchor, L0, sag error)] per point."""
     robot, settings, lambda_max, objective, angles, points, sag_cost = task
-    solver = BodyInverse(robot, settings)
-    sag = BodySagCostSolver(robot, settings) if sag_cost else None
+    solver = BodyInverse(robot, settings, compiled=True)
+    sag = BodySagCostSolver(robot, settings, compiled=True) if sag_cost else None
     out, warm_max, warm_obj, warm_sag = [], None, None, None
     for p in points:
         err = math.nan

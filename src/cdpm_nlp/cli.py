@@ -318,9 +318,9 @@ def cmd_path(args) -> int:
 
     sc = load_scenario(args.scenario)
     if _body(sc):
-        from . import cli_body
+        from . import cli_body_path
 
-        return cli_body.path(args, sc, _slug, _check_out, _say(args))
+        return cli_body_path.path(args, sc, _slug, _check_out, _say(args))
     _planar_only(args, sc, ("free_orientation", "orientation_bound"))
     name, source, spec, samples, rate = _path_samples(args, sc)
     out = Path(args.out) if args.out else Path("results") / f"{_slug(sc.name)}-path-{_slug(name)}"
@@ -413,11 +413,13 @@ def cmd_workspace(args) -> int:
     say = _say(args)
     _announce_compiling(args)
     say(f"workspace sweep: {grid.nx} x {grid.ny} = {grid.nx * grid.ny} targets...")
+    from . import plots
+
     result = sweep(sc, grid, lambda_max=args.lambda_max, objective=args.objective, jobs=args.jobs,
                    executor=args.executor, scheduler=args.scheduler, progress=not args.quiet,
-                   sag_cost=args.sag_cost)
+                   sag_cost=args.sag_cost, while_waiting=plots.preload)
     say(f"writing report to {out}/...")
-    files = write_workspace_report(sc, result, out)  # written only once the sweep is complete
+    files = write_workspace_report(sc, result, out, result.jobs)  # written only once the sweep is complete
     if not args.quiet:
         print(result.summary_line())
         print(f"wrote {len(files)} files to {out}/")

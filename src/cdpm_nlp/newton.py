@@ -216,9 +216,16 @@ def solve(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet,
     if nf > ne:
         HF = HL[ff]
         if ne:
-            _, s, vt = np.linalg.svd(JE)
-            rank = int(np.sum(s > 1e-12 * max(1.0, s[0])))
-            Z = vt[rank:].T
+            # a basis of the null space of J_E: from a QR factorisation when its diagonal shows full
+            # rank clearly (a third of an SVD's cost for the body robots' 30 x 32), else the SVD's
+            Q, R = np.linalg.qr(JE.T, mode="complete")
+            d = np.abs(np.diag(R))
+            if d.min() > 1e-8 * max(1.0, float(d.max())):
+                Z = Q[:, ne:]
+            else:
+                _, s, vt = np.linalg.svd(JE)
+                rank = int(np.sum(s > 1e-12 * max(1.0, s[0])))
+                Z = vt[rank:].T
         else:
             Z = np.eye(nf)
         if Z.shape[1]:

@@ -15,7 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .io import write_json, write_text
+from .io import atomic_write, write_json, write_text
+from .pool import pmap
 from .robot import Scenario
 from .workspace import WorkspaceResult
 
@@ -113,8 +114,34 @@ def write_timings(out: Path, timings: dict) -> Path:
     return write_json(Path(out) / TIMINGS, {"environment": environment(), **timings})
 
 
-def write_workspace_files(sc: Scenario, res: WorkspaceResult, out: Path) -> list[Path]:
-    """workspace.csv, workspace.json, workspace_boundary.csv and the figures."""
+def _figure_calls(sc: Scenario, res: WorkspaceResult, out: Path) -> list[tuple[Path, str, tuple, tuple]]:
+    """(file, plots function, arguments before its path, arguments after it) of the workspace figures."""
+    r, lm, obj = sc.robot, res.settings.lambda_max, res.settings.objective
+    calls = [(out / FIGURES["reachability"], "reachability_map", (r, res), ()),
+             (out / FIGURES["required_lambda"], "required_lambda_map", (r, res), ())]
+    if res.sag_error is not None:
+        calls.append((out / FIGURES["sag_error"], "sag_error_map", (r, res), ()))
+    calls += [(out / FIGURES["tension_end"], "cable_maps", (r, res, "tension_end", "tension at the end-effector N_i [N]"),
+               (f"{sc.name}: axial force N_i at the end-effector (objective {obj}, Λ_max = {lm:g}; paper Figs. 3/5)",)),
+              (out / FIGURES["tension_anchor"], "cable_maps", (r, res, "tension_anchor", "tension at the anchor [N]"),
+               (f"{sc.name}: tension at the anchor (the largest along a suspended heavy cable)",)),
+              (out / FIGURES["length"], "cable_maps", (r, res, "length", "stretched length L_i [m]"),
+               (f"{sc.name}: stretched cable lengths L_i (paper Figs. 3/5)",))]
+    return calls
+
+
+def _render(call) -> bytes:
+    """Worker task: one figure's PNG bytes."""
+    from . import plots
+
+    path, name, before, after = call
+    return plots.render(name, *before, path, *after)
+
+
+def write_workspace_files(sc: Scenario, res: WorkspaceResult, out: Path, jobs: int = 1) -> list[Path]:
+    """workspace.csv, workspace.json, workspace_boundary.csv and the figures; with ``jobs`` > 1
+    the figures are drawn by that many worker processes, and written here (atomically, in the
+    command's output batch)."""
     from . import plots
 
     out = Path(out)
@@ -122,20 +149,12 @@ def write_workspace_files(sc: Scenario, res: WorkspaceResult, out: Path) -> list
     files.append(write_text(out / "workspace_boundary.csv",
                             "x,y\n" + "".join(f"{x!r},{y!r}\n" for x, y in sorted(res.boundary))))
     files.append(write_json(out / "workspace.json", workspace_metadata(sc, res)))
-    r = sc.robot
-    files.append(plots.reachability_map(r, res, out / FIGURES["reachability"]))
-    files.append(plots.required_lambda_map(r, res, out / FIGURES["required_lambda"]))
-    if res.sag_error is not None:
-        files.append(plots.sag_error_map(r, res, out / FIGURES["sag_error"]))
-    lm = res.settings.lambda_max
-    obj = res.settings.objective
-    files.append(plots.cable_maps(r, res, "tension_end", "tension at the end-effector N_i [N]",
-                                  out / FIGURES["tension_end"], f"{sc.name}: axial force N_i at the end-effector "
-                                  f"(objective {obj}, Λ_max = {lm:g}; paper Figs. 3/5)"))
-    files.append(plots.cable_maps(r, res, "tension_anchor", "tension at the anchor [N]",
-                                  out / FIGURES["tension_anchor"], f"{sc.name}: tension at the anchor (the largest along a suspended heavy cable)"))
-    files.append(plots.cable_maps(r, res, "length", "stretched length L_i [m]", out / FIGURES["length"],
-                                  f"{sc.name}: stretched cable lengths L_i (paper Figs. 3/5)"))
+    calls = _figure_calls(sc, res, out)
+    if jobs > 1:
+        for call, png in zip(calls, pmap(_render, calls, jobs)):
+            files.append(atomic_write(call[0], lambda tmp, b=png: tmp.write_bytes(b)))
+    else:
+        files += [getattr(plots, name)(*before, path, *after) for path, name, before, after in calls]
     return files
 
 
@@ -182,9 +201,9 @@ def workspace_markdown(sc: Scenario, res: WorkspaceResult, heading_level: int = 
 WORKSPACE_FILES = ("workspace.csv", "workspace_boundary.csv", "workspace.json", *FIGURES.values())
 
 
-def write_workspace_report(sc: Scenario, res: WorkspaceResult, out: Path) -> list[Path]:
+def write_workspace_report(sc: Scenario, res: WorkspaceResult, out: Path, jobs: int = 1) -> list[Path]:
     """The `workspace` command's folder: the files above, report.md, and timings.json."""
-    files = write_workspace_files(sc, res, out)
+    files = write_workspace_files(sc, res, out, jobs)
     files.append(write_text(Path(out) / "report.md", workspace_markdown(sc, res)))
     files.append(write_timings(out, {"workspace": workspace_timings(res)}))
     return files

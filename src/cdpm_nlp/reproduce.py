@@ -247,8 +247,10 @@ def run_scenario(sc: Scenario, out: Path, *, jobs: int | None = None, workspace:
 
         g = sc.workspace
         say(f"workspace sweep: {g.nx} x {g.ny} = {g.nx * g.ny} targets...")
-        result = sweep(sc, g, jobs=jobs, progress=progress, sag_cost=True)
-        pending.append(lambda: write_workspace_files(sc, result, out))
+        from . import plots
+
+        result = sweep(sc, g, jobs=jobs, progress=progress, sag_cost=True, while_waiting=plots.preload)
+        pending.append(lambda: write_workspace_files(sc, result, out, result.jobs))
         md.append(workspace_markdown(sc, result, heading_level=2))
         summary.lines.append(result.summary_line())
         timings["workspace"] = workspace_timings(result)

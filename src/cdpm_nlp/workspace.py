@@ -186,12 +186,16 @@ def _sag_for(scenario: Scenario) -> SagCostSolver:
 
 # ---------------------------------------------------------------------------------------------- executors
 class _Progress:
-    def __init__(self, total: int, enabled: bool) -> None:
+    def __init__(self, total: int, enabled: bool, once=None) -> None:
         self.total, self.done, self.t0 = total, 0, time.perf_counter()
         self.enabled = enabled and sys.stderr.isatty()
         self._last = 0.0
+        self._once = once
 
     def update(self, k: int) -> None:
+        if self._once is not None:
+            once, self._once = self._once, None
+            once()
         self.done += k
         if not self.enabled:
             return
@@ -311,10 +315,13 @@ def _cell_area(corners, inside, cross) -> float:
 # ---------------------------------------------------------------------------------------------- sweep
 def sweep(scenario: Scenario, grid: WorkspaceGrid | None = None, *, lambda_max: float | None = None,
           objective: str | None = None, jobs: int | None = None, executor: str = "local",
-          scheduler=None, progress: bool = False, boundary: bool = True, sag_cost: bool = False) -> WorkspaceResult:
+          scheduler=None, progress: bool = False, boundary: bool = True, sag_cost: bool = False,
+          while_waiting=None) -> WorkspaceResult:
     """Solve every grid target; ``jobs`` local processes (default: all cores) or a Dask scheduler
     (address or distributed.Client) with ``executor='dask'``. ``sag_cost``: also the position error
-    of straight-cable lengths at every target (``sagcost``; about doubles the sweep's time)."""
+    of straight-cable lengths at every target (``sagcost``; about doubles the sweep's time).
+    ``while_waiting()``: run once in this process while worker processes sweep (e.g. loading the
+    plotting library; it runs after they are started, so they do not inherit its work half done)."""
     grid = grid or scenario.workspace
     if grid is None:
         raise UsageError("no workspace grid: the scenario has no workspace block and none was given")
@@ -331,7 +338,7 @@ def sweep(scenario: Scenario, grid: WorkspaceGrid | None = None, *, lambda_max: 
     xs, ys = grid.xs, grid.ys
     n = scenario.robot.n
     t0 = time.perf_counter()
-    bar = _Progress(xs.size * ys.size, progress)
+    bar = _Progress(xs.size * ys.size, progress, while_waiting if jobs > 1 and executor == "local" else None)
     tasks = [(scenario, settings, float(x), [float(y) for y in ys]) for x in xs]
     if executor == "local" and jobs > 1 and sys.platform.startswith("linux"):
         # built once here, the solvers are inherited by the forked workers (0.2-0.5 s each otherwise)

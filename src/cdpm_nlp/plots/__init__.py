@@ -19,7 +19,9 @@ value) and then draws what exists with a note instead of failing.
 from __future__ import annotations
 
 import gc
+import io
 import math
+import threading
 from functools import wraps
 from pathlib import Path
 
@@ -125,7 +127,31 @@ class _Page:
             Image.fromarray(np.ascontiguousarray(rgba[..., :3])).save(
                 tmp, format="png", compress_level=PNG_COMPRESS_LEVEL, dpi=(DPI, DPI))
 
+        if _CAPTURE.on:  # ``render``: the PNG's bytes, no file
+            buf = io.BytesIO()
+            writer(buf)
+            _CAPTURE.png = buf.getvalue()
+            return path
         return atomic_write(path, writer)
+
+
+class _Capture(threading.local):
+    on = False
+    png = b""
+
+
+_CAPTURE = _Capture()
+
+
+def render(name: str, *args) -> bytes:
+    """The PNG bytes of the figure function ``name`` of this module called with ``args`` (its
+    path argument is not written): for drawing figures in worker processes (``report``)."""
+    _CAPTURE.on, _CAPTURE.png = True, b""
+    try:
+        globals()[name](*args)
+        return _CAPTURE.png
+    finally:
+        _CAPTURE.on = False
 
 
 def _note(ax, text: str) -> None:
