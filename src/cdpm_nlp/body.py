@@ -36,17 +36,17 @@ def n_angles(dim: int) -> int:
 
 
 def rotation(angles, dim: int) -> np.ndarray:
-    """Rotation matrix from radians: planar R(theta); spatial Rz(yaw) Ry(pitch) Rx(roll)."""
+    """Rotation matrix from radians: planar R(theta); spatial Rz(yaw) Ry(pitch) Rx(roll), the
+    product written out (the solvers call this at every step)."""
     a = np.asarray(angles, dtype=float).ravel()
     if dim == 2:
         c, s = math.cos(a[0]) if a.size else 1.0, math.sin(a[0]) if a.size else 0.0
         return np.array([[c, -s], [s, c]])
-    r, p, y = (a if a.size else np.zeros(3))
+    r, p, y = (float(v) for v in (a if a.size else (0.0, 0.0, 0.0)))
     cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
-    rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1.0]])
-    ry = np.array([[cp, 0, sp], [0, 1.0, 0], [-sp, 0, cp]])
-    rx = np.array([[1.0, 0, 0], [0, cr, -sr], [0, sr, cr]])
-    return rz @ ry @ rx
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
 
 
 @dataclass(frozen=True)

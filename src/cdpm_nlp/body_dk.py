@@ -10,6 +10,7 @@ pose, K = -dQ/dq with the cable forces following the pose through compatibility,
 """
 from __future__ import annotations
 
+import math
 import threading
 from functools import lru_cache
 
@@ -89,10 +90,13 @@ class BodyDirect:
     def __init__(self, robot: BodyRobot) -> None:
         self.robot = robot
 
-    def solve(self, L0, start=None, guess: BodyDirectResult | None = None) -> BodyDirectResult:
+    def solve(self, L0, start=None, guess: BodyDirectResult | None = None, newton: bool = True) -> BodyDirectResult:
         """Equilibrium for unstretched lengths L0 [m]; start: (position [m], angles [rad]) or None;
         guess: a solved neighbour (nearby lengths), from which Newton's method on the square system
-        is tried first (continuation along a path or a grid; IPOPT from ``start`` otherwise)."""
+        is tried first (continuation along a path or a grid). From ``start``: the cables alone at
+        the start pose, then (``newton``) Newton's method on the whole system, else (or when that
+        fails) IPOPT. Where a rigid platform has several equilibria the two can find different ones:
+        Newton the one nearest the start (measured: a stable one where IPOPT's was unstable)."""
         r = self.robot
         L0 = np.asarray(L0, dtype=float)
         if L0.shape != (r.n,) or not np.all(np.isfinite(L0)) or np.any(L0 <= 0):
@@ -117,6 +121,11 @@ class BodyDirect:
         cs = cables(x0=u0, p=np.concatenate([p, x0[:r.dof]]), lbg=0, ubg=0)
         if cables.stats().get("success", False):
             x0 = np.concatenate([x0[:r.dof], np.array(cs["x"]).ravel()])
+            # then Newton on the whole system from there (a start near its equilibrium converges in
+            # a few steps); IPOPT when it does not
+            out = self._newton_x(x0, p, L0, Lr, Fr, max_iter=15) if newton else None
+            if out is not None:
+                return out
         sol = solver(x0=x0, p=p, lbg=0, ubg=0)
         check_interrupted()
         stats = solver.stats()
@@ -124,23 +133,38 @@ class BodyDirect:
                             int(stats.get("iter_count", 0)), "ipopt")
 
     def _newton(self, L0, guess: BodyDirectResult, Lr: float, Fr: float, max_iter: int = 12):
-        """Newton's method on compatibility and balance from a neighbour's equilibrium; the
-        verified result, or None (then IPOPT decides)."""
+        """Newton's method from a neighbour's equilibrium (``_newton_x``)."""
         r = self.robot
-        newton = _dk_problem(r.dim, r.n, r.rigid, threading.get_ident())[3]
         u = np.column_stack([np.array([c.h for c in guess.cables]), [c.V for c in guess.cables]])
         x = np.concatenate([guess.position / Lr, guess.angles, u.ravel() / Fr])
-        p = np.concatenate([parameters(r, Lr, Fr), L0 / Lr])
+        return self._newton_x(x, np.concatenate([parameters(r, Lr, Fr), L0 / Lr]), L0, Lr, Fr, max_iter)
+
+    def _newton_x(self, x, p, L0, Lr: float, Fr: float, max_iter: int = 12):
+        """Newton's method on compatibility and balance (the square system) from the scaled x,
+        each step halved until the residual norm falls; the verified result, or None (then IPOPT
+        decides)."""
+        r = self.robot
+        newton = _dk_problem(r.dim, r.n, r.rigid, threading.get_ident())[3]
+        g, J = newton(x, p)
+        nrm = float(np.linalg.norm(g))
         for it in range(1, max_iter + 1):
-            g, J = newton(x, p)
-            if not np.all(np.isfinite(g)):
-                return None
-            try:
-                x = x - np.linalg.solve(J, g)
-            except np.linalg.LinAlgError:
+            if not math.isfinite(nrm):
                 return None
             if np.max(np.abs(g)) < 1e-14:
                 break
+            try:
+                d = np.linalg.solve(J, g)
+            except np.linalg.LinAlgError:
+                return None
+            for _ in range(8):
+                g1, J1 = newton(x - d, p)
+                n1 = float(np.linalg.norm(g1))
+                if n1 < (1 - 1e-4) * nrm or nrm < 1e-13:
+                    break
+                d = 0.5 * d
+            else:
+                return None
+            x, g, J, nrm = x - d, g1, J1, n1
         else:
             return None
         res = self._result(x, p, L0, Lr, Fr, SolverStatus.CONVERGED, it, "newton")

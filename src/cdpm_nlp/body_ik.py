@@ -124,7 +124,9 @@ class BodyInverse:
             h, V = cable_guess(r, t, a, tens, lam * l)
             yield h, V, lam * l, a
         if "dk" not in self._memo:  # the same start for every objective at this target
-            self._memo["dk"] = BodyDirect(r).solve(st.lambda0 * l, start=(t, a))
+            # IPOPT's equilibrium (no Newton): at hard targets a different basin than the straight
+            # starts', often the start that reaches (an unstable equilibrium is as good a start)
+            self._memo["dk"] = BodyDirect(r).solve(st.lambda0 * l, start=(t, a), newton=False)
         dk = self._memo["dk"]
         if dk.solved:
             h = np.array([c.h for c in dk.cables])

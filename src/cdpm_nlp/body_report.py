@@ -163,7 +163,10 @@ def _sag_markdown(sc: BodyScenario, costs: list[BodySagCost]) -> list[str]:
              "|---:|---:|" + ("---:|" if r.rigid else "")]
     for k, c in enumerate(costs, 1):
         e = "—" if not math.isfinite(c.error) else f"{1e3 * c.error:.4g}"
-        rot = ("—" if not math.isfinite(c.rotation_error_deg) else f"{c.rotation_error_deg:.3g}") if r.rigid else None
+        rot = None
+        if r.rigid:  # below 1e-9 deg the angle is rounding (a target on a symmetry plane)
+            rot = ("—" if not math.isfinite(c.rotation_error_deg) else
+                   "< 1e-9" if c.rotation_error_deg < 1e-9 else f"{c.rotation_error_deg:.3g}")
         lines.append(f"| {k} | {e} |" + (f" {rot} |" if rot is not None else ""))
     return lines + [""]
 
