@@ -222,13 +222,17 @@ class BodyInverse:
         x0 = self.data.x0(prob, *start)
         r = newton.solve_active_set(self._kkt(nlp), prob["p"], x0, duals[1], prob["lbx"], prob["ubx"],
                                     prob["lbg"], prob["ubg"], duals[3])
+        return self._certified(prob, r, t, a, obj)
+
+    def _certified(self, prob, r: newton.NewtonResult, t, a, obj):
+        """The verified candidate of a certified Newton result (None when it is not)."""
         if not r.ok:
             return None
         cand = self._candidate(prob, r.x, t, a, obj, SolverStatus.CONVERGED)
         if cand is not None:
             cand["iterations"] = r.iterations
             cand["method"] = "newton"
-            cand["duals"] = (duals[0], r.lam_g, r.lam_x, r.active)
+            cand["duals"] = ((obj, prob["lbg"].size, prob["lbx"].size), r.lam_g, r.lam_x, r.active)
         return cand
 
     def _cold(self, nlp, prob, start, t, a, obj, tie: bool = False):
@@ -257,15 +261,8 @@ class BodyInverse:
         grad, _, J, _ = kkt(x0, prob["p"], np.zeros(lbg.size))
         lam0 = np.zeros(lbg.size)
         lam0[g_hi] = np.linalg.lstsq(J[g_hi].T, -grad, rcond=None)[0]
-        r = newton.solve_active_set(kkt, prob["p"], x0, lam0, lbx, ubx, lbg, ubg, act)
-        if not r.ok:
-            return None
-        cand = self._candidate(prob, r.x, t, a, obj, SolverStatus.CONVERGED)
-        if cand is not None:
-            cand["iterations"] = r.iterations
-            cand["method"] = "newton"
-            cand["duals"] = ((obj, lbg.size, lbx.size), r.lam_g, r.lam_x, r.active)
-        return cand
+        return self._certified(prob, newton.solve_active_set(kkt, prob["p"], x0, lam0, lbx, ubx, lbg, ubg, act),
+                               t, a, obj)
 
     def _run(self, nlp, prob, start, t, a, obj, duals=None):
         """One IPOPT solve from start (h, V, L0, angles), primal-dual when a neighbour's multipliers

@@ -291,38 +291,32 @@ def _ik_targets(args, sc, fixed) -> int:
     return _exit_of(c)
 
 
-def _path_samples(args, sc):
-    """(name, source, spec, samples, rate [Hz] or None) of the PATH argument: a scenario path or a CSV file."""
+def path_samples(args, sc, read_csv=None):
+    """(name, source, spec, samples, rate [Hz] or None, extra) of the PATH argument: a scenario path
+    or a CSV file; ``read_csv(file) -> (samples, extra)`` reads a CSV path (default: the planar
+    columns t, x, y; extra None)."""
     from .paths import DEFAULT_RATE, PLANAR_AXES, check_rate, read_path_csv, sample_path
 
     text = args.path
     if text.lower().endswith(".csv") or "/" in text or "\\" in text:
         if args.rate is not None:
             raise UsageError("--rate: a CSV path is solved at its own times t (give --rate only for a scenario path)")
-        samples = read_path_csv(text, PLANAR_AXES)
-        return _slug(Path(text).stem), text, None, samples, None
+        samples, extra = read_csv(text) if read_csv is not None else (read_path_csv(text, PLANAR_AXES), None)
+        return _slug(Path(text).stem), text, None, samples, None, extra
     if text not in sc.paths:
         known = ", ".join(sc.paths) if sc.paths else "none"
         raise UsageError(f"PATH: no path named {text!r} in the scenario (its paths: {known}); a CSV file "
                          "needs a name ending in .csv")
     spec = sc.paths[text]
     rate = check_rate(DEFAULT_RATE if args.rate is None else args.rate)
-    return text, "scenario", spec, sample_path(spec, rate), rate
+    return text, "scenario", spec, sample_path(spec, rate), rate, None
 
 
-def cmd_path(args) -> int:
-    from .path_report import PATH_FILES, path_metadata, write_path_report
-    from .path_solve import solve_path
+def path_out(args, sc, name: str) -> Path:
+    """The path report's folder, checked: never one holding a reproduction or a workspace report."""
+    from .path_report import PATH_FILES
     from .report import TIMINGS
-    from .scenario import load_scenario
 
-    sc = load_scenario(args.scenario)
-    if _body(sc):
-        from . import cli_body_path
-
-        return cli_body_path.path(args, sc, _slug, _check_out, _say(args))
-    _planar_only(args, sc, ("free_orientation", "orientation_bound"))
-    name, source, spec, samples, rate = _path_samples(args, sc)
     out = Path(args.out) if args.out else Path("results") / f"{_slug(sc.name)}-path-{_slug(name)}"
     _check_out(out, (*PATH_FILES, TIMINGS))
     for other, what in (("run.json", "a reproduction written by `cdpm-nlp run`"),
@@ -330,6 +324,22 @@ def cmd_path(args) -> int:
         if (out / other).exists():
             raise UsageError(f"--out: {out} holds {what} ({other}); the path report would replace its report.md: "
                              "choose another folder")
+    return out
+
+
+def cmd_path(args) -> int:
+    from .path_report import path_metadata, write_path_report
+    from .path_solve import solve_path
+    from .scenario import load_scenario
+
+    sc = load_scenario(args.scenario)
+    if _body(sc):
+        from . import cli_body_path
+
+        return cli_body_path.path(args, sc, _say(args))
+    _planar_only(args, sc, ("free_orientation", "orientation_bound"))
+    name, source, spec, samples, rate, _ = path_samples(args, sc)
+    out = path_out(args, sc, name)
     say = _say(args)
     _announce_compiling(args)
     T = float(samples.t[-1] - samples.t[0])
@@ -341,20 +351,25 @@ def cmd_path(args) -> int:
     if args.json:
         print(to_json(path_metadata(sc, run), indent=2))
     elif not args.quiet:
-        sm = run.summary()
-        print(f"{sc.name} path {name}: {sm['samples']} samples, {sm['reached']} reached, {sm['unreachable']} "
-              f"unreachable, {sm['failed']} failed; {len(sm['flagged_steps'])} flagged steps; "
-              f"{run.wall_time:.2f} s ({sm['samples'] / max(run.wall_time, 1e-12):.0f} samples/s)")
-        for st in sm["stretches"]:
-            print(f"  {st['status']} from t = {st['start_t_s']:.6g} s to {st['end_t_s']:.6g} s "
-                  f"({st['samples']} samples): {st['reason']}")
-        for f in sm["flagged_steps"][:10]:
-            print(f"  possible branch jump from t = {f['from_t_s']:.6g} s to {f['to_t_s']:.6g} s "
-                  f"(cables {', '.join(map(str, f['cables']))})")
-        if len(sm["flagged_steps"]) > 10:
-            print(f"  ... and {len(sm['flagged_steps']) - 10} more flagged steps (see {out / 'report.md'})")
-        print(f"wrote {len(files)} files to {out}/")
+        print_path_summary(sc.name, name, run, out, files)
     return _exit_of(run.counts)
+
+
+def print_path_summary(scenario: str, name: str, run, out: Path, files) -> None:
+    """The text summary of a solved path (planar or body robot): counts, stretches, flagged steps."""
+    sm = run.summary()
+    print(f"{scenario} path {name}: {sm['samples']} samples, {sm['reached']} reached, {sm['unreachable']} "
+          f"unreachable, {sm['failed']} failed; {len(sm['flagged_steps'])} flagged steps; "
+          f"{run.wall_time:.2f} s ({sm['samples'] / max(run.wall_time, 1e-12):.0f} samples/s)")
+    for st in sm["stretches"]:
+        print(f"  {st['status']} from t = {st['start_t_s']:.6g} s to {st['end_t_s']:.6g} s "
+              f"({st['samples']} samples): {st['reason']}")
+    for f in sm["flagged_steps"][:10]:
+        print(f"  possible branch jump from t = {f['from_t_s']:.6g} s to {f['to_t_s']:.6g} s "
+              f"(cables {', '.join(map(str, f['cables']))})")
+    if len(sm["flagged_steps"]) > 10:
+        print(f"  ... and {len(sm['flagged_steps']) - 10} more flagged steps (see {out / 'report.md'})")
+    print(f"wrote {len(files)} files to {out}/")
 
 
 def _grid(args, sc):

@@ -127,26 +127,36 @@ def dk(args, sc: BodyScenario) -> int:
     return EXIT_OK if res.solved else EXIT_FAILED
 
 
-def _targets_file(path, robot) -> list[tuple[np.ndarray, np.ndarray | None]]:
-    """--targets FILE.csv: a header naming x, y (, z) [m] and, for a rigid platform whose
-    orientation does not follow from equilibrium, optionally theta_deg or roll_deg, pitch_deg,
-    yaw_deg; one target per row."""
+def orientation_columns(path, robot) -> tuple[str, ...]:
+    """The orientation columns [deg] a CSV file of poses gives: theta_deg, or roll_deg, pitch_deg,
+    yaw_deg, when its header names one of them (rigid platforms whose orientation does not follow
+    from equilibrium only; a usage error for those whose does); else none."""
     import csv
     from pathlib import Path
 
-    from .paths import read_table
-
-    names = tuple("xyz"[:robot.dim])
     angles = ("theta_deg",) if robot.dim == 2 else ("roll_deg", "pitch_deg", "yaw_deg")
     try:
         with open(Path(path), newline="", encoding="utf-8") as f:
             head = {c.strip() for c in next(csv.reader(f), [])}
     except (OSError, UnicodeDecodeError, csv.Error):
         head = set()  # read_table reports the problem with the file
-    with_angles = robot.rigid and bool(head & set(angles))
-    if with_angles and robot.orientation_from_equilibrium:
+    if not (robot.rigid and head & set(angles)):
+        return ()
+    if robot.orientation_from_equilibrium:
         raise UsageError(f"{path}: the orientation of this robot follows from equilibrium; give positions only")
-    table = read_table(path, names + (angles if with_angles else ()), "target")[0]
+    return angles
+
+
+def _targets_file(path, robot) -> list[tuple[np.ndarray, np.ndarray | None]]:
+    """--targets FILE.csv: a header naming x, y (, z) [m] and, for a rigid platform whose
+    orientation does not follow from equilibrium, optionally theta_deg or roll_deg, pitch_deg,
+    yaw_deg; one target per row."""
+    from .paths import read_table
+
+    names = tuple("xyz"[:robot.dim])
+    angles = orientation_columns(path, robot)
+    table = read_table(path, names + angles, "target")[0]
+    with_angles = bool(angles)
     return [(row[:robot.dim], np.radians(row[robot.dim:]) if with_angles else None) for row in table]
 
 
