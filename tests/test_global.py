@@ -385,3 +385,36 @@ def test_audit_six_cables_sum_is_not_unreachable_where_max_reaches():
     assert rsum.status.value != "unreachable", rsum.reason
     if rsum.required_lambda is not None:
         assert rsum.required_lambda <= rmax.required_lambda * (1 + 1e-9)
+
+
+def test_audit_seed7_sum_required_lambda_is_never_above_the_max_answer():
+    """Audit seed 7, robots 20 (1e-9 of the span off a middle vertical, 6 cables) and 33 (a DK
+    target, 5 cables): 'sum' reached and reported required_lambda 1.156264478 / 1.038141647, while
+    the 'max' solve within the same bound reached with a largest Lambda of 1.152523877 /
+    1.038098994, so Lambda* is at most that. required_lambda now never exceeds the largest Lambda of
+    the min-max solve's own answer."""
+    cases = [
+        (Robot(cables=(Cable((0.0, 0.00176757333265675), 8085406.151875556, 0.946079457132066),
+                       Cable((19.102459733527617, -4.1798412089966535), 3006800.976637557, 0.24315042348114085),
+                       Cable((20.483066692509453, -5.538407822977818), 907276.8993687285, 0.1266610801228817),
+                       Cable((20.747863672848812, -5.789829772995162), 12251.313969621237, 0.2822563175062689),
+                       Cable((33.749366647303226, -5.323717572905531), 2828348.373401102, 0.2979818966980752),
+                       Cable((34.55129736145722, -6.1224551534323135), 1057.4770833930754, 0.26494898746677514)),
+               end_effector_mass=0.10614724359018782),
+         1.1648639213047096, (20.747863638297513, -36.65844741960625)),
+        (Robot(cables=(Cable((0.0, -1.0510204563548502), 3231422.2315820167, 0.00035258920764914326),
+                       Cable((5.930746433340194, 1.0535718421591342), 5748335.369358903, 0.2049717823084449),
+                       Cable((7.529181585911404, -1.1717410022632244), 570954.2192260206, 1.7922820234078882),
+                       Cable((7.5803371677312565, 0.4222123319053702), 111009.73551191481, 0.0032668366767521907),
+                       Cable((9.677709468876321, -1.5772440743023783), 4324130.929131012, 0.7814835143783374)),
+               end_effector_mass=0.34925830612101444),
+         1.2127387062307904, (7.122889920864341, -17.314685239902772)),
+    ]
+    for robot, lm, target in cases:
+        rsum = InverseSolver(robot, InverseSettings(lambda_max=lm)).solve(target, objective="sum")
+        rmax = InverseSolver(robot, InverseSettings(lambda_max=lm)).solve(target, objective="max")
+        assert rsum.reached and rmax.reached
+        top = max(c.aspect_ratio for c in rmax.cables)
+        assert rsum.required_lambda <= top * (1 + 1e-9), (rsum.required_lambda, top)
+        pr = gs.problem(robot, target)
+        assert gs.solution_check(pr, *rmax.raw, lambda_max=lm) is None

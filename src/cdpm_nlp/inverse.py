@@ -424,6 +424,14 @@ class InverseSolver:
                 req = req if found is None else min(req, found)
         elif req is None and required:
             req = self._required(target, fx, sol.raw, run, thorough=self._scans(), within=base["lambda_max"])[0]
+            # never above the min-max solve's own answer within the bound (its own starts, scan and
+            # polish): Lambda* is at most the largest Lambda of any solution (audit seed 7)
+            alt = self.solve(target, lambda_max=base["lambda_max"], objective="max", fixed=base["fixed"],
+                             required=False)
+            run.iters += alt.iterations
+            if alt.reached:
+                top = float(max(c.aspect_ratio for c in alt.cables))
+                req = top if req is None else min(req, top)
         cables, eig = self.direct.describe(H, V, L0, base["target"])  # verified in _check
         # (a solution of another objective's NLP is no warm start for this one)
         warm = None if foreign else self.local.warm_of(sol, base["objective"], fx, base["lambda_max"],
