@@ -8,8 +8,8 @@ compilation is switched off (``CDPM_NLP_JIT=0``) or impossible (no compiler, a f
 - Compiler: ``CDPM_NLP_CC``, else ``CC``, else ``cc``; flags ``-O1`` (a second or two per function
   on first use; -O2 buys ~5 % more for ~40 % longer builds).
 - Cache: ``CDPM_NLP_CACHE``, else ``$XDG_CACHE_HOME/cdpm_nlp``, else ``~/.cache/cdpm_nlp``; one
-  shared library per function, named by a hash of its serialised expression graph, the compiler,
-  the flags and CasADi's version, so a changed expression never loads a stale build. Builds are written to a temporary file and renamed,
+  shared library per function, named by a hash of its C source, the compiler, the flags and
+  CasADi's version, so a changed expression never loads a stale build. Builds are written to a temporary file and renamed,
   under a per-function lock, so concurrent processes (``--jobs``) build each function once.
 - First use on a machine compiles about 10 functions per cable count (10-20 s); later runs load them.
 - The generated code performs the virtual machine's operations in the same order, so answers agree
@@ -107,10 +107,11 @@ def _source(fn: ca.Function) -> str:
 def _build(fn: ca.Function, flags: tuple[str, ...] = FLAGS) -> ca.Function:
     name = fn.name()
     cc = _compiler()
-    # the key: the function's serialised expression graph (a third of the time of generating its C,
-    # which a cached build does not need), the compiler, the flags and CasADi's version
-    digest = hashlib.sha256(b"\0".join([fn.serialize().encode(), (cc or "").encode(), *(f.encode() for f in flags),
-                                         ca.__version__.encode()])).hexdigest()[:24]
+    # the key: the generated C, the compiler, the flags and CasADi's version. (Not the serialised
+    # graph, though a third cheaper: serialising while another thread builds expressions crashed
+    # CasADi in the threaded Dask test; code generation reads only the compiled algorithm.)
+    source = _source(fn)
+    digest = hashlib.sha256("\0".join([source, cc or "", *flags, ca.__version__]).encode()).hexdigest()[:24]
     folder = cache_dir()
     lib = folder / f"{name}_{digest}.so"
     try:
@@ -119,7 +120,7 @@ def _build(fn: ca.Function, flags: tuple[str, ...] = FLAGS) -> ca.Function:
             with _exclusive(folder / f".{name}_{digest}.lock"):  # one build per function at a time
                 if not lib.exists():
                     _announce()
-                    _compile(cc, _source(fn), name, folder, lib, flags)
+                    _compile(cc, source, name, folder, lib, flags)
         ext = ca.external(name, str(lib))
         _stats["loaded"] += 1
         return ext
