@@ -66,7 +66,8 @@ def solve_body_path(robot: BodyRobot, settings: InverseSettings | None, samples:
                            free_orientation=free, orientation_bound=orientation_bound)
         _record(arr, k, res)
         if res.reached:
-            ang_out[k] = res.angles if na else ang_out[k]
+            if na:
+                ang_out[k] = res.angles
             rates = pose_rates(solver, res, samples.velocity[k], None if omega is None else omega[k])
             if rates is not None:
                 rate[k] = rates[0]

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .body_dk import parameters
 from .body_ik_nlp import build
 from .body_result import BodyInverseResult
 
@@ -50,9 +51,10 @@ def pose_rates(solver, res: BodyInverseResult, velocity, angle_rate=None) -> tup
     nlp = build(r, obj, free, prob["hrank"])
     lam_e = np.where(eq, np.asarray(lam, dtype=float), 0.0)
     _, _, J, HL = solver._kkt(nlp)(x, prob["p"], lam_e)
-    # the parameter vector: [robot (scaled), target / Lr, angles, tension scales, end_higher, basis]
+    # the parameter vector: [robot (scaled, body_dk.parameters), target / Lr, angles, tension
+    # scales, end_higher, basis]
     n, dim, na = r.n, r.dim, r.n_angles
-    k0 = 2 * n * dim + dim + 2 * n + 1
+    k0 = parameters(r, 1.0, 1.0).size
     dp = np.zeros(prob["p"].size)
     dp[k0:k0 + dim] = np.asarray(velocity, dtype=float).reshape(dim) / prob["Lr"]
     if angle_rate is not None and na and not free:

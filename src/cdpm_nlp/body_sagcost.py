@@ -20,6 +20,7 @@ import numpy as np
 from .body import BodyRobot, rotation
 from .body_dk import BodyDirect
 from .body_ik import BodyInverse
+from .body_result import _num
 from .robot import InverseSettings
 
 
@@ -37,14 +38,11 @@ class BodySagCost:
     reason: str = ""
 
     def to_dict(self) -> dict:
-        def num(v):
-            return None if v is None or not math.isfinite(v) else float(v)
-
         return {"straight_lengths_m": None if self.lengths is None else [float(v) for v in self.lengths],
                 "position_m": None if self.position is None else [float(v) for v in self.position],
                 "orientation_deg": None if self.angles is None or self.angles.size == 0 else
                 [float(v) for v in np.degrees(self.angles)],
-                "sag_error_m": num(self.error), "rotation_error_deg": num(self.rotation_error_deg),
+                "sag_error_m": _num(self.error), "rotation_error_deg": _num(self.rotation_error_deg),
                 "reason": self.reason}
 
 

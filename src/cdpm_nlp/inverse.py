@@ -336,7 +336,7 @@ class InverseSolver:
                 return (replace(sol, prob=orig), ver, active, True), iters
         return None, iters
 
-    def _required(self, target, fx, start, run: Run, thorough: bool = False, within: float = math.inf):
+    def _required(self, target, fx, start, run: Run, thorough: bool = False):
         """Smallest Lambda_max reaching the target: the 'max' NLP without the sag bound.
 
         Local solves from ``start`` (a solution, whose largest Lambda it can only improve on), or
@@ -364,11 +364,6 @@ class InverseSolver:
         if start is not None:
             attempt(start)  # a solution's largest Lambda can only improve; the DK start is another basin
             attempt(self.warm_start(target))
-            if math.isfinite(within):  # the min-max NLP within the bound the answer met: another landscape
-                sol, _, _, ok = self.local.verified(target, "max", within, fx, self.warm_start(target))
-                run.iters += sol.iterations
-                if ok and (best is None or float(np.max(sol.raw[2] / sol.prob["l"])) < best[0]):
-                    best = (float(np.max(sol.raw[2] / sol.prob["l"])), sol)
         else:
             attempt(self.warm_start(target))
             alt, _, _, alt_ok = self.local.verified(target, "sum", math.inf, fx, self.warm_start(target))
@@ -423,9 +418,9 @@ class InverseSolver:
                 found = self._required(target, fx, sol.raw, run, thorough=self._scans())[0]
                 req = req if found is None else min(req, found)
         elif req is None and required:
-            req = self._required(target, fx, sol.raw, run, thorough=self._scans(), within=base["lambda_max"])[0]
-            # never above the min-max solve's own answer within the bound (its own starts, scan and
-            # polish): Lambda* is at most the largest Lambda of any solution (audit seed 7)
+            req = self._required(target, fx, sol.raw, run, thorough=self._scans())[0]
+            # and the min-max solve within the bound the answer met (another landscape, with its own
+            # starts, scan and polish): Lambda* is at most the largest Lambda of any solution
             alt = self.solve(target, lambda_max=base["lambda_max"], objective="max", fixed=base["fixed"],
                              required=False)
             run.iters += alt.iterations

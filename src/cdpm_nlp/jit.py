@@ -9,8 +9,9 @@ compilation is switched off (``CDPM_NLP_JIT=0``) or impossible (no compiler, a f
   on first use; -O2 buys ~5 % more for ~40 % longer builds).
 - Cache: ``CDPM_NLP_CACHE``, else ``$XDG_CACHE_HOME/cdpm_nlp``, else ``~/.cache/cdpm_nlp``; one
   shared library per function, named by a hash of its C source, the compiler, the flags and
-  CasADi's version, so a changed expression never loads a stale build. Builds are written to a temporary file and renamed,
-  under a per-function lock, so concurrent processes (``--jobs``) build each function once.
+  CasADi's version, so a changed expression never loads a stale build. Builds are written to a
+  temporary file and renamed, under a per-function lock, so concurrent processes (``--jobs``)
+  build each function once.
 - First use on a machine compiles about 10 functions per cable count (10-20 s); later runs load them.
 - The generated code performs the virtual machine's operations in the same order, so answers agree
   with the uncompiled functions (tests compare both).
