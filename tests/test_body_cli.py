@@ -51,6 +51,16 @@ def test_ik_json_of_a_spatial_rigid_robot(capsys):
     assert all(c["H"] >= 0 for c in d["cables"])  # in space H is the horizontal tension's magnitude
 
 
+def test_ik_json_of_an_unreached_rigid_target(capsys):
+    """A verdict other than 'reached' prints its JSON too (it raised in the rotation of no angles)."""
+    code, out, err = cli(["ik", "scenarios/cogiro8.yaml", "--target", "0", "4", "1", "--json"], capsys)
+    assert "Traceback" not in err
+    d = json.loads(out)
+    assert d["status"] == "unreachable" and code != 0
+    assert d["position"] is None and d["orientation"] is None and d["rotation_matrix"] is None
+    assert "certificate" in d["proof"]
+
+
 def test_orientation_follows_from_equilibrium_with_two_planar_cables(tmp_path, capsys):
     s = _write(tmp_path, RIGID2)
     code, out, _ = cli(["ik", s, "--target", "2.0", "1.0", "--json"], capsys)

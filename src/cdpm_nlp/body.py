@@ -37,7 +37,9 @@ def n_angles(dim: int) -> int:
 
 def rotation(angles, dim: int) -> np.ndarray:
     """Rotation matrix from radians: planar R(theta); spatial Rz(yaw) Ry(pitch) Rx(roll), the
-    product written out (the solvers call this at every step)."""
+    product written out (the solvers call this at every step). None or no angles: the identity."""
+    if angles is None:
+        return np.eye(dim)
     a = np.asarray(angles, dtype=float).ravel()
     if dim == 2:
         c, s = math.cos(a[0]) if a.size else 1.0, math.sin(a[0]) if a.size else 0.0

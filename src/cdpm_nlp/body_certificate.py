@@ -9,7 +9,9 @@ with at most its cap T_i. So its pull is f_i = s_i e_i + v_i e_z with (s_i, v_i)
                                                               horizontal direction to the anchor)
 
 (a relaxation: |f_i| <= T_i implies it), cut by the convex hull of the pulls of at least the
-minimum end tension. The platform is balanced only if the wrench b of its
+minimum end tension. With a sag bound Lambda_i <= Lambda_max the pull is also confined to a strip
+c_i s - lo_i <= v <= c_i s - hi_i below the chord, set by the cable's weight (``strip``): for a
+light cable held well above its weight, a strip far narrower than the weight. The platform is balanced only if the wrench b of its
 weight (forces, and moments about the centre of mass for a rigid platform) lies in the sum of the
 sets A_i C_i, A_i the wrench of a unit pull. That sum is convex. When b lies outside it, a
 direction y with y.b > sum_i max_{C_i} y.A_i(s, v) proves it, and each maximum is exact: a linear
@@ -18,6 +20,7 @@ projection of b onto the sum (IPOPT on a small convex QP), but only the exact ch
 """
 from __future__ import annotations
 
+import math
 import threading
 from functools import lru_cache
 
@@ -44,28 +47,72 @@ def _wrench_columns(robot: BodyRobot, P: np.ndarray, angles) -> tuple[np.ndarray
     return wrench(robot, angles, e), wrench(robot, angles, z), slope
 
 
-def _halfplanes(T: float, c: float, tmin: float) -> list[tuple[float, float, float]]:
+def _far_crossing(c: float, d: float, t: float) -> np.ndarray:
+    """The crossing with s >= 0 of the line v = c s - d (|d| < t) and the circle of radius t."""
+    k = 1.0 + c * c
+    s1 = (c * d + math.sqrt(max(k * t * t - d * d, 0.0))) / k
+    return np.array([s1, c * s1 - d])
+
+
+def _halfplanes(T: float, c: float, tmin: float, lo: float = np.inf, hi: float = 0.0) -> list[tuple[float, float, float]]:
     """Cable i's relaxed set of pulls (s, v) as half-planes a s + b v <= k: 0 <= s <= T,
-    -T <= v <= T, v <= c s (the chord), and, with a minimum end tension, the far side of the line
-    through the points at distance tmin on the set's two edges (the convex hull of the pulls of
-    magnitude >= tmin: the edges are the straight-down ray and the chord's ray, less than half a
-    turn apart, so the origin lies on the near side)."""
-    out = [(-1.0, 0.0, 0.0), (1.0, 0.0, T), (0.0, -1.0, T), (0.0, 1.0, T), (-c, 1.0, 0.0)]
-    if tmin > 0:
-        p1 = np.array([0.0, -tmin])
-        p2 = tmin * np.array([1.0, c]) / np.hypot(1.0, c)
-        nrm = np.array([p2[1] - p1[1], p1[0] - p2[0]])  # normal of the line p1-p2
-        if nrm @ p1 < 0:
+    -T <= v <= T, and the strip c s - lo <= v <= c s - hi below the chord (c its slope; lo = inf,
+    hi = 0 without a sag bound: the cone of chords); with a minimum end tension, the far side of
+    the line through the points at distance tmin on the set's two near edges (the convex hull of
+    the pulls of magnitude >= tmin: the set less the disk of radius tmin, whose near part is a
+    polygon with every vertex in that disk)."""
+    out = [(-1.0, 0.0, 0.0), (1.0, 0.0, T), (0.0, -1.0, T), (0.0, 1.0, T), (-c, 1.0, -hi)]
+    if np.isfinite(lo):
+        out.append((c, -1.0, lo))
+    if tmin > 0 and hi < tmin:
+        p2 = _far_crossing(c, hi, tmin)
+        p1 = _far_crossing(c, lo, tmin) if lo < tmin else np.array([0.0, -tmin])  # else on the straight-down edge
+        if np.linalg.norm(p2 - p1) > 1e-6 * tmin:
+            nrm = np.array([p2[1] - p1[1], p1[0] - p2[0]])  # normal of the line p1-p2
+        else:  # a thin strip: the pulls lie along the chord's direction
+            nrm = np.array([1.0, c]) / math.sqrt(1.0 + c * c)
+        if nrm @ (p1 + p2) < 0:
             nrm = -nrm
-        out.append((-nrm[0], -nrm[1], -float(nrm @ p1)))  # nrm . x >= nrm . p1
+        off = min(float(nrm @ p1), float(nrm @ p2))
+        out.append((-nrm[0], -nrm[1], -off))  # nrm . x >= off
     return out
 
 
-def _polygon_max(gs: float, gv: float, T: float, c: float, tmin: float) -> float:
+def strip(robot: BodyRobot, P: np.ndarray, tmax: np.ndarray, tmin: np.ndarray, lambda_max: float):
+    """(lo, hi) [N] per cable: its pull's vertical component v lies in [c s - lo, c s - hi].
+
+    Along a cable from its attachment point (arclength S of the unstretched cable), the tangent's
+    slope is u(S) = (v + w S) / H (the weight hung below S; H = s the horizontal pull), and the
+    chord's slope c is u's mean weighted by cos(psi) d(sigma)/dS = H/T(S) + H/EA > 0. So
+    c = (v + w L0 m) / H with m the weighted mean of S/L0, and m in [1/(1 + sqrt q), sqrt q/(1 + sqrt q)]
+    when the weights vary by at most the factor q (the extremes put the largest weight on one end
+    of the cable). T(S) varies by at most w L0 along the cable, and T >= tmin at the attachment,
+    so q <= tmin / (tmin - w L0) when w L0 < tmin. With L0 <= Lambda_max l and, the stretched
+    cable being no shorter than its chord, L0 >= l / (1 + tmax/EA):
+    lo = w Lambda_max l sqrt q/(1 + sqrt q), hi = w l / (1 + tmax/EA) / (1 + sqrt q); without a sag bound
+    or a useful floor, lo = w Lambda_max l (or inf), hi = 0."""
+    l = np.linalg.norm(P - robot.anchors, axis=1)
+    w = robot.weight_per_length
+    n = robot.n
+    lo, hi = np.full(n, np.inf), np.zeros(n)
+    if not math.isfinite(lambda_max):
+        return lo, hi
+    top = w * lambda_max * l
+    low = w * l / (1.0 + tmax / robot.EA)
+    for i in range(n):
+        if tmin[i] > top[i]:
+            rq = math.sqrt(tmin[i] / (tmin[i] - top[i]))
+            lo[i], hi[i] = top[i] * rq / (1.0 + rq), low[i] / (1.0 + rq)
+        else:
+            lo[i] = top[i]
+    return lo, hi
+
+
+def _polygon_max(gs: float, gv: float, T: float, c: float, tmin: float, lo: float = np.inf, hi: float = 0.0) -> float:
     """max of gs s + gv v over the cable's relaxed set (s = 0, |v| <= T for a vertical cable)."""
     if np.isnan(c):
         return abs(gv) * T
-    hp = _halfplanes(T, c, tmin)
+    hp = _halfplanes(T, c, tmin, lo, hi)
     best = -np.inf
     for i in range(len(hp)):
         for j in range(i):
@@ -85,7 +132,8 @@ def _projection(rows: int, n: int, _thread: int) -> ca.Function:
     E, Z, b = ca.SX.sym("E", rows, n), ca.SX.sym("Z", rows, n), ca.SX.sym("b", rows)
     c, na, nb = ca.SX.sym("c", n), ca.SX.sym("na", n), ca.SX.sym("nb", n)
     res = ca.mtimes(E, s) + ca.mtimes(Z, v) - b
-    g = ca.vertcat(v - c * s, na * s + nb * v)  # <= 0 (the chord); >= k (the minimum tension's cut)
+    # v - c s <= -hi; >= k (the minimum tension's cut); c s - v <= lo (``strip``)
+    g = ca.vertcat(v - c * s, na * s + nb * v, c * s - v)
     return ca.nlpsol(f"body_certificate_{rows}_{n}", "ipopt",
                      {"x": ca.vertcat(s, v), "p": ca.vertcat(ca.vec(E), ca.vec(Z), b, c, na, nb),
                       "f": ca.sumsqr(res), "g": g},
@@ -93,9 +141,10 @@ def _projection(rows: int, n: int, _thread: int) -> ca.Function:
                       "ipopt.max_iter": 200, "error_on_fail": False})
 
 
-def capped_cone_proof(robot: BodyRobot, position, angles, tmax: np.ndarray, tmin: np.ndarray | None = None) -> str | None:
+def capped_cone_proof(robot: BodyRobot, position, angles, tmax: np.ndarray, tmin: np.ndarray | None = None,
+                      lambda_max: float = math.inf) -> str | None:
     """A reason no lengths hold the platform at this pose within the caps ``tmax`` and the minimum
-    end tensions ``tmin`` [N], or None."""
+    end tensions ``tmin`` [N], with every aspect ratio at most ``lambda_max`` (inf: any), or None."""
     T = np.asarray(tmax, dtype=float)
     tmin = np.zeros(robot.n) if tmin is None else np.asarray(tmin, dtype=float)
     if not np.all(np.isfinite(T)):
@@ -112,15 +161,17 @@ def capped_cone_proof(robot: BodyRobot, position, angles, tmax: np.ndarray, tmin
     c = np.where(vertical, 0.0, slope)
     lbx = np.concatenate([np.zeros(n), -Ts])
     ubx = np.concatenate([np.where(vertical, 0.0, Ts), Ts])
-    ubg = np.concatenate([np.where(vertical, np.inf, 0.0), np.full(n, np.inf)])
     na, nb, lbk = np.zeros(n), np.zeros(n), np.full(n, -np.inf)
     tms = tmin / W
+    lo, hi = strip(robot, P, T, tmin, lambda_max)
+    lo, hi = np.where(vertical, np.inf, lo / W), np.where(vertical, 0.0, hi / W)
     for i in range(n):
-        if not vertical[i] and tms[i] > 0:
-            a_, b_, k_ = _halfplanes(Ts[i], c[i], tms[i])[-1]
+        if not vertical[i] and tms[i] > hi[i]:
+            a_, b_, k_ = _halfplanes(Ts[i], c[i], tms[i], lo[i], hi[i])[-1]
             na[i], nb[i], lbk[i] = -a_, -b_, -k_
-    lbg = np.concatenate([np.full(n, -np.inf), lbk])
+    lbg = np.concatenate([np.full(n, -np.inf), lbk, np.full(n, -np.inf)])
     solver = _projection(E.shape[0], n, threading.get_ident())
+    ubg = np.concatenate([np.where(vertical, np.inf, -hi), np.full(n, np.inf), lo])
     sol = solver(x0=np.zeros(2 * n), p=np.concatenate([E.ravel(order="F"), Z.ravel(order="F"), b, c, na, nb]),
                  lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     x = np.array(sol["x"]).ravel()
@@ -128,11 +179,13 @@ def capped_cone_proof(robot: BodyRobot, position, angles, tmax: np.ndarray, tmin
     if not np.all(np.isfinite(y)) or np.linalg.norm(y) <= 1e-7:
         return None
     gs, gv = y @ E, y @ Z
-    support = sum(_polygon_max(gs[i], gv[i], Ts[i], slope[i], tms[i]) for i in range(n))
+    support = sum(_polygon_max(gs[i], gv[i], Ts[i], slope[i], tms[i], lo[i], hi[i]) for i in range(n))
     gap = float(y @ b - support)
     if gap > MARGIN * np.linalg.norm(y) * (1.0 + float(np.sum(Ts))):
         what = "forces and moments" if robot.rigid else "forces"
+        band = "" if not math.isfinite(lambda_max) else (
+            f", and with every Lambda <= {lambda_max:g} within a strip below it set by the cable's weight")
         return (f"no cable pulls within their tension bounds balance the platform's {what} at this pose "
-                f"(each pull at most its cap and no higher than its chord; separating certificate, gap {gap:.3g} of "
-                f"the weight)")
+                f"(each pull at most its cap and no higher than its chord{band}; separating certificate, gap "
+                f"{gap:.3g} of the weight)")
     return None

@@ -25,7 +25,7 @@ from .body_certificate import capped_cone_proof
 from .body_proof import cone_of_chords
 from .body_ik_nlp import BodyProblemData, build, check_fixed
 from .body_result import BodyInverseResult, cable_states
-from .body_start import cable_guess, straight_tensions
+from .body_start import cable_guess, straight_tensions, structure_matrix
 from .errors import UsageError
 from .fastcall import Packed
 from .robot import InverseSettings
@@ -101,16 +101,27 @@ class BodyInverse:
         if why is not None:
             return _proven(base, why, "capped cone of chords (exact certificate)", t0)
         req = self._best(t, a, math.inf, "max", fx, free, orientation_bound, seed)
+        if req is not None and float(np.max(req["lam"])) <= lam_max * (1 + BOUND_TOL) and self._within(req, lam_max):
+            return self._reached(req, base, t0, optimal=False)
+        # no solution within the sag bound exists when the sag-bounded certificate holds (exact)
+        cert = None if free or math.isinf(lam_max) else capped_cone_proof(r, t, a, self.data.tmax, self.data.tmin,
+                                                                           lam_max)
         if req is None:
+            if cert is not None:
+                return BodyInverseResult(IKStatus.UNREACHABLE, **base,
+                                         reason=f"no lengths within Lambda_max = {lam_max:g} reach it: {cert}",
+                                         proof="sag-bounded cone of chords (exact certificate at this Lambda_max); "
+                                         "no verified min-max Lambda optimum (required Lambda* unknown)",
+                                         solve_time=time.perf_counter() - t0, method="proof")
             return BodyInverseResult(IKStatus.FAILED, **base, reason="no verified solution from any start, and no "
                                      "verified min-max Lambda optimum: no verdict", solver_status=SolverStatus.ERROR,
                                      solve_time=time.perf_counter() - t0, method="multistart")
         need = float(np.max(req["lam"]))
-        if need <= lam_max * (1 + BOUND_TOL) and self._within(req, lam_max):
-            return self._reached(req, base, t0, optimal=False)
+        local = f"min-max Lambda optimum from {req['starts']} starts (local, not certified global)"
         return BodyInverseResult(IKStatus.UNREACHABLE, **base, required_lambda=need,
                                  reason=f"needs Lambda_max >= {need:.6g}",
-                                 proof=f"min-max Lambda optimum from {req['starts']} starts (local, not certified global)",
+                                 proof=local if cert is None else
+                                 f"sag-bounded cone of chords (exact certificate at this Lambda_max); required Lambda*: {local}",
                                  solver_status=req["status"], solve_time=time.perf_counter() - t0,
                                  method="multistart")
 
@@ -123,14 +134,24 @@ class BodyInverse:
         for lam in (st.lambda0, *START_LAMBDAS):
             h, V = cable_guess(r, t, a, tens, lam * l)
             yield h, V, lam * l, a
-        if "dk" not in self._memo:  # the same start for every objective at this target
-            # IPOPT's equilibrium (no Newton): at hard targets a different basin than the straight
-            # starts', often the start that reaches (an unstable equilibrium is as good a start)
+        dk = self._dk_start(t, a, free)
+        if dk is not None:
+            yield dk
+
+    def _dk_start(self, t, a, free: bool):
+        """The DK's equilibrium at lambda0 times the chords (None if it has none), computed once per
+        pose for every objective: IPOPT's equilibrium (no Newton), at hard targets a different
+        basin than the straight starts', often the start that reaches (an unstable equilibrium is
+        as good a start)."""
+        r, st = self.robot, self.settings
+        l = np.linalg.norm(r.attachment_world(t, a) - r.anchors, axis=1)
+        if "dk" not in self._memo:
             self._memo["dk"] = BodyDirect(r).solve(st.lambda0 * l, start=(t, a), newton=False)
         dk = self._memo["dk"]
-        if dk.solved:
-            h = np.array([c.h for c in dk.cables])
-            yield h, np.array([c.V for c in dk.cables]), st.lambda0 * l, dk.angles if free else a
+        if not dk.solved:
+            return None
+        h = np.array([c.h for c in dk.cables])
+        return h, np.array([c.V for c in dk.cables]), st.lambda0 * l, dk.angles if free else a
 
     def _best(self, t, a, lam_max, obj, fx, free, bound, seed=None):
         """The best verified answer over the starts (None if no start gives one); a converged
@@ -138,8 +159,7 @@ class BodyInverse:
         answers are remembered for the last target (a verdict and a sweep ask for the same
         min-max solve), so the same question always gets the same answer."""
         key = (t.tobytes(), np.asarray(a, float).tobytes(), lam_max, obj, fx, free, bound)
-        if self._memo.get("target") != key[:2]:
-            self._memo = {"target": key[:2]}
+        self._at(key[:2])
         if key in self._memo:
             return self._memo[key]
         if seed is None and math.isfinite(lam_max) and self._memo.get((*key[:2], math.inf, *key[3:]), 0) is None:
@@ -156,6 +176,46 @@ class BodyInverse:
         if cand is not None and (best is None or cand["f"] < best["f"]):
             return cand  # verified, though IPOPT did not report convergence
         return best
+
+    def _at(self, pose_key) -> None:
+        """Forget the remembered answers (and the DK start) of another pose."""
+        if self._memo.get("target") != pose_key:
+            self._memo = {"target": pose_key}
+
+    def excluded(self, target, angles=None, lambda_max: float | None = None, screen: bool = False) -> str | None:
+        """The sag-bounded certificate (``capped_cone_proof``): a reason no lengths within
+        ``lambda_max`` and the tension bounds hold the platform at this pose, or None (fixed
+        orientation only: None for a free one). ``screen``: None at once where straight cables
+        with tensions between the floors and the caps balance the platform (the certificate is
+        then not expected to hold; a sweep's cheap filter)."""
+        r, lam_max = self.robot, self.settings.lambda_max if lambda_max is None else float(lambda_max)
+        if r.rigid and r.orientation_from_equilibrium:
+            return None
+        t, a = self._target(target, angles, False)
+        if math.isinf(lam_max) or cone_of_chords(r, t) is not None:
+            return None
+        if screen:
+            A = structure_matrix(r, t, a)
+            b = np.zeros(A.shape[0])
+            b[r.dim - 1] = r.weight
+            tens = straight_tensions(r, t, a, float(np.max(self.data.tmin)))
+            if np.linalg.norm(A @ tens - b) <= 1e-9 * r.weight and np.all(tens <= self.data.tmax):
+                return None
+        return capped_cone_proof(r, t, a, self.data.tmax, self.data.tmin, lam_max)
+
+    def required_from_dk(self, target, angles=None) -> float:
+        """Lambda* as the min-max Lambda optimum without sag bound from the DK start alone (nan when
+        it gives no verified one): a quick estimate for points that ``excluded`` rules out, where
+        the straight-cable starts end in local infeasibility and the DK start is the one that
+        converges (CoGiRo's edges, measured). Local, like every spatial Lambda*."""
+        t, a = self._target(target, angles, False)
+        self._at((t.tobytes(), np.asarray(a, float).tobytes()))
+        fx = check_fixed(self.settings.fixed, self.robot)
+        prob = self.data.data(t, a, math.inf, "max", fx, False, None)
+        nlp = build(self.robot, "max", False, prob["hrank"])
+        dk = self._dk_start(t, a, False)
+        cand = None if dk is None else self._run(nlp, prob, dk, t, a, "max")
+        return float(np.max(cand["lam"])) if cand is not None else math.nan
 
     def _seeded(self, t, a, lam_max, obj, fx, free, bound, seed):
         """One solve from a neighbour's answer, primal-dual when its multipliers fit."""

@@ -3,7 +3,11 @@ required sag Lambda* (the min-max Lambda optimum without sag bound) and the cabl
 tensions and lengths; the reachable volume (area, planar).
 
 The grid is cut into lines along y (one per x, z), each solved with continuation: every point
-starts from its neighbour's answer, falling back to the multistart of ``body_ik``. Lines do not
+starts from its neighbour's answer, falling back to the multistart of ``body_ik``. A point without
+a neighbour's min-max answer, or where straight cables within the tension bounds cannot hold the
+platform, is first tried against the sag-bounded certificate
+(``BodyInverse.excluded``): when it holds, the point is unreachable (exact) and its Lambda* comes
+from the DK start alone (``BodyInverse.required_from_dk``; NaN if that finds none). Lines do not
 depend on the number of workers, so any ``jobs`` gives bit-identical results.
 """
 from __future__ import annotations
@@ -76,6 +80,15 @@ def _line(task):
         if sag is not None:
             cost, warm_sag = sag.at(p, angles, warm_sag)
             err = cost.error
+        nan = np.full(robot.n, np.nan)
+        if solver.excluded(p, angles, lambda_max, screen=warm_max is not None) is not None:
+            # no lengths within Lambda_max reach p (exact); Lambda* from the DK start alone, as the
+            # straight-cable starts end in local infeasibility at such points (BodyInverse docs)
+            need = solver.required_from_dk(p, angles)
+            if not need <= lambda_max * (1 + 1e-9):
+                out.append(("unreachable", need, nan, nan, nan, nan, err))
+                warm_obj = None
+                continue
         m = solver.solve(p, angles, lambda_max=math.inf, objective="max", warm=warm_max)
         need = float(np.max(m.aspect_ratios)) if m.reached else math.nan
         if m.reached and need > lambda_max * (1 + 1e-9) and warm_max is not None:
@@ -97,7 +110,6 @@ def _line(task):
             need = float(res.aspect_ratios.max())  # Lambda* is at most the largest Lambda of any solution
         warm_max = m if m.reached else None
         warm_obj = res if res.reached else None
-        nan = np.full(robot.n, np.nan)
         if res is not None and res.reached:
             out.append((status, need, res.aspect_ratios, np.array([c.tension_end for c in res.cables]),
                         np.array([c.tension_anchor for c in res.cables]), np.array([c.L0 for c in res.cables]), err))

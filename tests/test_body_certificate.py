@@ -1,0 +1,130 @@
+"""The sag-bounded certificate of unreachability (``body_certificate``): its strip bound holds on
+every cable of real equilibria (heavy, sagging, elastic cables), it never excludes an equilibrium
+within its own bounds, and it gives a verdict where the solver's starts end in local infeasibility."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from cdpm_nlp.body import BodyCable, BodyRobot
+from cdpm_nlp.body_certificate import capped_cone_proof, strip
+from cdpm_nlp.body_dk import BodyDirect
+from cdpm_nlp.body_ik import BodyInverse
+from cdpm_nlp.scenario import load_scenario
+from cdpm_nlp.status import IKStatus
+
+
+def _random_robot(rng, dim: int) -> BodyRobot:
+    """A point mass on 3-5 heavy cables from anchors around and above it (spatial), or a planar
+    point mass on 3 cables; cable weights comparable to the payload's, so that sag matters."""
+    n = int(rng.integers(3, 6)) if dim == 3 else 3
+    EA = float(10 ** rng.uniform(4, 7))
+    m = float(10 ** rng.uniform(-1.5, 0.5))
+    if dim == 3:
+        phi = np.sort(rng.uniform(0, 2 * np.pi, n)) + rng.uniform(-0.2, 0.2, n)
+        R = rng.uniform(3, 12)
+        anchors = [(R * math.cos(p), R * math.sin(p), rng.uniform(4, 10)) for p in phi]
+    else:
+        anchors = [(0.0, rng.uniform(2, 5)), (rng.uniform(2, 5), rng.uniform(2, 5)), (rng.uniform(0.5, 4), -2.0)]
+    return BodyRobot(tuple(BodyCable(a, EA, m) for a in anchors), float(10 ** rng.uniform(0, 1.5)))
+
+
+def _equilibria(seed: int, count: int):
+    """(robot, DK result) at random lengths 1.0-1.3 times the chords to a random point."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(200):
+        if len(out) >= count:
+            break
+        dim = 3 if rng.random() < 0.7 else 2
+        robot = _random_robot(rng, dim)
+        p = np.zeros(dim)
+        p[:-1] = rng.uniform(-1.5, 1.5, dim - 1) + (0.0 if dim == 3 else 2.0)
+        p[-1] = rng.uniform(0.0, 2.0)
+        L0 = rng.uniform(1.0, 1.3, robot.n) * np.linalg.norm(p - robot.anchors, axis=1)
+        dk = BodyDirect(robot).solve(L0, start=(p, np.zeros(0)))
+        if dk.solved and all(c.tension_end > 0 and abs(c.H) > 1e-6 * robot.weight for c in dk.cables):
+            out.append((robot, dk))
+    return out
+
+
+def _pulls(robot: BodyRobot, dk):
+    """Per cable: (s, v) of its pull on the platform (horizontal toward the anchor, vertical), and
+    its chord's slope toward the anchor."""
+    P = np.array([c.attachment_world for c in dk.cables])
+    f = np.array([c.force_on_platform for c in dk.cables])
+    d = robot.anchors - P
+    return np.linalg.norm(f[:, :-1], axis=1), f[:, -1], d[:, -1] / np.linalg.norm(d[:, :-1], axis=1)
+
+
+def test_strip_holds_on_every_cable_of_random_equilibria():
+    """v in [c s - lo, c s - hi] for each cable, with the cable's own end tension as the floor, its
+    largest tension as the cap and its own aspect ratio as Lambda_max (the tightest bounds it
+    satisfies); and the strip is tight: its width is a small part of the cable's weight where
+    the floor is well above it."""
+    checked, narrowed = 0, 0
+    for robot, dk in _equilibria(3, 30):
+        P = np.array([c.attachment_world for c in dk.cables])
+        s, v, c = _pulls(robot, dk)
+        for i, cab in enumerate(dk.cables):
+            tmin = np.full(robot.n, cab.tension_end * (1 - 1e-9))
+            tmax = np.full(robot.n, max(cab.tension_end, cab.tension_anchor) * (1 + 1e-9))
+            lo, hi = strip(robot, P, tmax, tmin, cab.aspect_ratio * (1 + 1e-12))
+            tol = 1e-7 * max(cab.tension_end, 1.0)
+            assert c[i] * s[i] - lo[i] - tol <= v[i] <= c[i] * s[i] - hi[i] + tol, (i, s[i], v[i], lo[i], hi[i])
+            w = robot.weight_per_length[i] * cab.L0
+            narrowed += bool(lo[i] - hi[i] < 0.6 * w)
+            checked += 1
+    assert checked >= 80
+    assert narrowed >= 10
+
+
+def test_sag_bounded_certificate_never_excludes_an_equilibrium():
+    """At random equilibria, with caps just above their largest tensions, floors just below their end
+    tensions and Lambda_max just above their largest aspect ratio, the certificate never fires."""
+    checked = 0
+    for robot, dk in _equilibria(5, 30):
+        caps = np.array([max(c.tension_end, c.tension_anchor) for c in dk.cables]) * (1 + 1e-6)
+        floors = np.array([c.tension_end for c in dk.cables]) * (1 - 1e-6)
+        lam = max(c.aspect_ratio for c in dk.cables) * (1 + 1e-9)
+        assert capped_cone_proof(robot, dk.position, dk.angles, caps, floors, lam) is None
+        checked += 1
+    assert checked >= 25
+
+
+@pytest.mark.parametrize("target", [(0.0, 4.0, 1.0), (-5.0, -4.0, 0.5), (4.5, 4.0, 1.5)])
+def test_cogiro_edge_points_get_a_certified_verdict(target):
+    """CoGiRo at the edge of its frame, low: the straight cables' best floor is 67-80 N against the
+    100 N minimum, IPOPT's starts end in local infeasibility; the sag-bounded certificate proves
+    no lengths within Lambda_max reach it (before: 'failed')."""
+    sc = load_scenario("scenarios/cogiro8.yaml")
+    res = BodyInverse(sc.robot, sc.inverse).solve(np.array(target), np.zeros(3))
+    assert res.status is IKStatus.UNREACHABLE
+    assert "certificate" in res.proof
+    # with a sag bound that cannot bind for cables held above 100 N, the same certificate holds
+    d = BodyInverse(sc.robot, sc.inverse).data
+    assert capped_cone_proof(sc.robot, np.array(target), np.zeros(3), d.tmax, d.tmin, 2.0) is not None
+
+
+def test_cogiro_edge_workspace_has_verdicts_and_agrees_with_the_full_solve():
+    """A grid across CoGiRo's low edge (y up to 4 m, z 0.5-2 m; before: a third of it 'failed'):
+    every point gets a verdict, each 'unreachable' one is excluded by the certificate, and each
+    agrees with a one-off solve of its own (which tries every start)."""
+    from cdpm_nlp.body_scenario import BodyGrid
+    from cdpm_nlp.body_workspace import sweep
+
+    sc = load_scenario("scenarios/cogiro8.yaml")
+    grid = BodyGrid(((0.0, 2.0, 2), (3.0, 4.0, 3), (0.5, 1.5, 3)), (0.0, 0.0, 0.0))
+    ws = sweep(sc, grid, jobs=1)
+    assert ws.counts["failed"] == 0
+    assert ws.counts["unreachable"] >= 6
+    one = BodyInverse(sc.robot, sc.inverse)
+    axes = grid.values()
+    for idx in np.ndindex(*grid.shape):
+        p = np.array([axes[k][i] for k, i in enumerate(idx)])
+        res = one.solve(p, np.zeros(3))
+        assert res.status.value == ws.status[idx], (p, res.status, ws.status[idx])
+        if ws.status[idx] == "unreachable":
+            assert one.excluded(p, np.zeros(3)) is not None
