@@ -2,9 +2,11 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from cdpm_nlp import Cable, DirectSolver, InverseSolver, Robot
 from cdpm_nlp.sagcost import SagCostSolver, straight_robot
+from cdpm_nlp.scenario import load_scenario
 
 ANCHORS = [(0.0, 0.0), (0.5, -0.1), (1.25, 0.25), (2.0, 0.15)]
 
@@ -49,3 +51,39 @@ def test_unreachable_straight_target_is_reported_not_raised():
     c, _ = SagCostSolver(_robot(0.5)).at((-1.0, -1.0))  # beside every anchor
     assert np.isnan(c.error) and c.lengths is None and "unreachable" in c.reason
     assert InverseSolver(_robot(0.5)).solve((-1.0, -1.0)).status.value == "unreachable"
+
+
+@pytest.mark.parametrize("name", ["csb", "cogiro8", "crane4"])
+def test_closed_form_straight_lengths_equal_the_straight_ik(name):
+    """Where the least-norm tensions are strictly within their bounds the sag cost uses them in
+    closed form: the lengths and the error equal those of the straight-cable IK (the NLP) within
+    1e-9 m, and the closed form is used at most targets (it is not a dead branch)."""
+    from cdpm_nlp.body_sagcost import BodySagCostSolver
+
+    sc = load_scenario(f"scenarios/{name}.yaml")
+    rng = np.random.default_rng(4)
+    if name == "csb":
+        solver = SagCostSolver(sc.robot, sc.inverse)
+        pts = [(rng.uniform(0.2, 1.8), rng.uniform(-2.0, -0.4)) for _ in range(12)]
+        closed = [solver._closed_form(p) is not None for p in pts]
+        args = [(p,) for p in pts]
+    else:
+        solver = BodySagCostSolver(sc.robot, sc.inverse)
+        lo, hi = (np.array([-3.0, -2.0, 1.0]), np.array([3.0, 2.0, 3.0])) if name == "cogiro8" else \
+            (np.array([10.0, 10.0, 5.0]), np.array([50.0, 40.0, 20.0]))
+        pts = [rng.uniform(lo, hi) for _ in range(8)]
+        closed = [solver._closed_form(p, None) is not None for p in pts]
+        args = [(p, None) for p in pts]
+    assert sum(closed) >= len(pts) // 2
+    for a, c in zip(args, closed):
+        fast, _ = solver.at(*a)
+        keep = solver._closed_form
+        solver._closed_form = lambda *x: None
+        try:
+            slow, _ = solver.at(*a)
+        finally:
+            solver._closed_form = keep
+        assert (fast.lengths is None) == (slow.lengths is None)
+        if fast.lengths is not None:
+            np.testing.assert_allclose(fast.lengths, slow.lengths, atol=1e-9)
+            assert abs(fast.error - slow.error) < 1e-9

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import newton
 from .body_dk import parameters
 from .body_ik_nlp import build
 from .body_result import BodyInverseResult
@@ -62,11 +63,8 @@ def pose_rates(solver, res: BodyInverseResult, velocity, angle_rate=None) -> tup
     a1, a2 = (np.asarray(o).ravel() for o in solver._sens(nlp)(x, lam_e, prob["p"], dp))
     Jf = J[np.ix_(ei, fi)]
     K = np.block([[HL[np.ix_(fi, fi)], Jf.T], [Jf, np.zeros((ei.size, ei.size))]])
-    try:
-        sol = np.linalg.solve(K, -np.concatenate([a1[fi], a2[ei]]))
-    except np.linalg.LinAlgError:
-        return None
-    if not np.all(np.isfinite(sol)) or np.linalg.cond(K) > 1e14:
+    sol = newton.regular_solve(K, -np.concatenate([a1[fi], a2[ei]]))
+    if sol is None:
         return None
     dx = np.zeros(x.size)
     dx[fi] = sol[:fi.size]

@@ -7,8 +7,10 @@ minimum-2-norm distribution (the 'tension' objective of ``body_ik`` on the weigh
 held, no sag bound). Given to the winches of the real robot (heavy, sagging cables), they put the
 platform where its direct problem says (``body_dk``, started at the target pose): the differences
 are the position error [m] and, for a rigid platform, the rotation error [deg] (the angle of
-R_dk R_target^T). Both solves are this tool's own, verified as every answer is; the planar point
-mass has its own module (``sagcost``), with the same definition.
+R_dk R_target^T). Both solves are this tool's own, verified as every answer is; where the
+least-norm tensions lie strictly within their bounds they are the straight IK's optimum in closed
+form (``sagcost.least_norm_tensions``). The planar point mass has its own module (``sagcost``),
+with the same definition.
 """
 from __future__ import annotations
 
@@ -21,7 +23,9 @@ from .body import BodyRobot, rotation
 from .body_dk import BodyDirect
 from .body_ik import BodyInverse
 from .body_result import _num
+from .body_start import structure_matrix
 from .robot import InverseSettings
+from .sagcost import least_norm_tensions, tension_bounds
 
 
 @dataclass(frozen=True)
@@ -70,6 +74,20 @@ class BodySagCostSolver:
         self._ik = BodyInverse(straight_body(robot), replace(s, lambda_max=math.inf, objective="tension", fixed=()),
                                compiled=compiled)
         self._dk = BodyDirect(robot)
+        self._bounds = tension_bounds(robot.cables, s, robot.weight)
+
+    def _closed_form(self, target, angles):
+        """The straight model's lengths at the pose from ``least_norm_tensions``, or None."""
+        r = self.robot
+        if r.orientation_from_equilibrium:
+            return None
+        a = np.zeros(r.n_angles) if angles is None else np.asarray(angles, dtype=float)
+        l = np.linalg.norm(r.attachment_world(np.asarray(target, dtype=float), a) - r.anchors, axis=1)
+        A = structure_matrix(r, target, a)
+        b = np.zeros(A.shape[0])
+        b[r.dim - 1] = r.weight
+        T = least_norm_tensions(A, b, *self._bounds)
+        return None if T is None else (l / (1 + T / r.EA), a)
 
     def at(self, target, angles=None, warm=None) -> tuple[BodySagCost, object]:
         """The sag cost at the pose (target [m], angles [rad]; None: zero or, where the
@@ -79,11 +97,15 @@ class BodySagCostSolver:
         nan = math.nan
         free = r.orientation_from_equilibrium
         w_ik, w_dk = warm if warm is not None else (None, None)
-        res = self._ik.solve(target, None if free else angles, warm=w_ik)
-        if not res.reached:
-            return BodySagCost(None, None, None, nan, nan, f"straight-cable IK {res.status.value}: {res.reason}"), None
-        L0 = np.array([c.L0 for c in res.cables])
-        goal_angles = np.asarray(res.angles, dtype=float)
+        closed = self._closed_form(target, angles)
+        if closed is not None:
+            (L0, goal_angles), res = closed, w_ik
+        else:
+            res = self._ik.solve(target, None if free else angles, warm=w_ik)
+            if not res.reached:
+                return BodySagCost(None, None, None, nan, nan, f"straight-cable IK {res.status.value}: {res.reason}"), None
+            L0 = np.array([c.L0 for c in res.cables])
+            goal_angles = np.asarray(res.angles, dtype=float)
         dk = self._dk.solve(L0, start=(np.asarray(target, dtype=float), goal_angles), guess=w_dk)
         if not dk.solved:
             return (BodySagCost(L0, None, None, nan, nan, f"DK of the straight-cable lengths failed: {dk.message}"),

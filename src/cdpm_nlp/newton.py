@@ -261,3 +261,16 @@ def solve_active_set(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet, cha
         pending = [a for a in (r.next_active, *r.alternatives) if a is not None] + pending
     r.iterations = iters
     return r
+
+
+def regular_solve(K: np.ndarray, rhs: np.ndarray, cond_max: float = 1e14) -> np.ndarray | None:
+    """K^-1 rhs, or None where K is singular or its 1-norm condition number exceeds ``cond_max``
+    (computed from the inverse: a fifth of an SVD's cost on the KKT matrices of this package)."""
+    try:
+        Ki = np.linalg.inv(K)
+    except np.linalg.LinAlgError:
+        return None
+    sol = Ki @ rhs
+    if not np.all(np.isfinite(sol)) or np.abs(K).sum(axis=0).max() * np.abs(Ki).sum(axis=0).max() > cond_max:
+        return None
+    return sol

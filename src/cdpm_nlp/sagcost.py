@@ -6,7 +6,10 @@ with the tensions T_i of its minimum-2-norm distribution (the 'tension' objectiv
 Given to the winches of the real robot (heavy, sagging cables), they put the end-effector where the
 direct problem says: the difference from the target is the position error of ignoring sag.
 Both solves are this tool's own (the same IK on a weightless copy, the DK of the real robot), so
-the numbers carry the same verification.
+the numbers carry the same verification. Where the least-norm tensions T = A^+ b (A the unit
+chord directions, and for a rigid platform their moments; b the weight) lie strictly within every
+cable's bounds, they are that IK's optimum in closed form (the tension objective is then a convex
+QP whose bounds are inactive) and are used directly, after a check of the balance A T = b.
 """
 from __future__ import annotations
 
@@ -38,6 +41,31 @@ class SagCost:
                 "sag_error_m": None if not math.isfinite(self.error) else self.error, "reason": self.reason}
 
 
+def least_norm_tensions(A: np.ndarray, b: np.ndarray, tmin: np.ndarray, tmax: np.ndarray) -> np.ndarray | None:
+    """The minimum-2-norm tensions T [N] with A T = b, or None unless every T_i lies strictly inside
+    [tmin_i, tmax_i] (then it is the optimum of min |T|^2 under the bounds too) and the balance
+    holds to 1e-10 of |b|."""
+    if A.shape[0] > A.shape[1]:
+        return None
+    try:  # a T = A^T y that balances is the least-norm one (it lies in A's row space)
+        T = A.T @ np.linalg.solve(A @ A.T, b)
+    except np.linalg.LinAlgError:
+        return None
+    if not (np.all(np.isfinite(T)) and np.all(T > tmin * (1 + 1e-9)) and np.all(T < tmax * (1 - 1e-9))):
+        return None
+    if np.linalg.norm(A @ T - b) > 1e-10 * np.linalg.norm(b):
+        return None
+    return T
+
+
+def tension_bounds(cables, settings: InverseSettings, weight: float) -> tuple[np.ndarray, np.ndarray]:
+    """(tmin, tmax) [N] per cable as the inverse problem sets them (tmax: the cable's cap, else the
+    default cap max_strain * EA, held whether or not the target is inside the anchors' hull)."""
+    tmin = np.array([settings.min_tension_ratio * weight if c.min_tension is None else c.min_tension for c in cables])
+    tmax = np.array([settings.max_strain * c.EA if c.max_tension is None else c.max_tension for c in cables])
+    return tmin, tmax
+
+
 def straight_robot(robot: Robot) -> Robot:
     """The robot with weightless cables (a straight-cable model), everything else the same."""
     return replace(robot, cables=tuple(replace(c, mass_per_length=0.0) for c in robot.cables),
@@ -55,6 +83,7 @@ class SagCostSolver:
         self._ik = InverseSolver(straight_robot(robot),
                                  replace(s, lambda_max=math.inf, objective="tension", fixed=(), global_search="never"))
         self._dk = DirectSolver(robot)
+        self._bounds = tension_bounds(robot.cables, s, robot.weight)
 
     def _start(self, t):
         """(H, V, L0) of straight cables at t with the least-norm tensions (held to the minimum):
@@ -68,18 +97,30 @@ class SagCostSolver:
         T = np.maximum(T, 2 * self._ik.settings.min_tension_ratio * r.weight)
         return T * d[:, 0] / l, T * (-d[:, 1]) / l, l / (1 + T / r.EA)
 
+    def _closed_form(self, t):
+        """(H, V, L0) of the straight model at t from ``least_norm_tensions``, or None."""
+        d = np.asarray(t) - self.robot.anchors
+        l = np.hypot(*d.T)
+        if np.any(l <= 0):
+            return None
+        T = least_norm_tensions((-d / l[:, None]).T, np.array([0.0, self.robot.weight]), *self._bounds)
+        return None if T is None else (T * d[:, 0] / l, T * (-d[:, 1]) / l, l / (1 + T / self.robot.EA))
+
     def at(self, target, warm=None) -> tuple[SagCost, object]:
         """The sag cost at ``target`` and a warm start for the next target (a neighbour's)."""
         t = (float(target[0]), float(target[1]))
-        r = self._ik.solve(t, required=False, warm=warm if warm is not None else self._start(t))
-        if not r.reached:
-            return SagCost(t, None, None, math.nan, f"straight-cable IK {r.status.value}: {r.reason}"), None
-        L0 = r.raw[2]
+        raw = self._closed_form(t)
+        if raw is None:
+            r = self._ik.solve(t, required=False, warm=warm if warm is not None else self._start(t))
+            if not r.reached:
+                return SagCost(t, None, None, math.nan, f"straight-cable IK {r.status.value}: {r.reason}"), None
+            raw, warm = r.raw, r.warm
+        L0 = raw[2]
         # the heavy cables' forces, seeded with the straight cables' (the same lengths, a nearby point)
-        H, V = r.raw[0], r.raw[1] + self.robot.weight_per_length * L0
+        H, V = raw[0], raw[1] + self.robot.weight_per_length * L0
         d = self._dk.solve(L0, trial=t, guess=(H, V))
         if not d.solved:
             d = self._dk.solve(L0, trial=t)
         if not d.solved:
-            return SagCost(t, L0, None, math.nan, f"DK of the straight-cable lengths failed: {d.message}"), r.warm
-        return SagCost(t, L0, d.position, float(np.hypot(*(d.position - np.asarray(t))))), r.warm
+            return SagCost(t, L0, None, math.nan, f"DK of the straight-cable lengths failed: {d.message}"), warm
+        return SagCost(t, L0, d.position, float(np.hypot(*(d.position - np.asarray(t))))), warm

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import newton
 from .ik_result import InverseResult
 
 
@@ -81,11 +82,8 @@ def length_rates(solver, result: InverseResult, velocity) -> np.ndarray | None:
     a1, a2 = (np.asarray(o).ravel() for o in local._nlp[obj].sens(x, np.where(eq, lam, 0.0), prob["p"], dp))
     K = np.block([[HL[np.ix_(fi, fi)], J[np.ix_(ei, fi)].T], [J[np.ix_(ei, fi)], np.zeros((ei.size, ei.size))]])
     rhs = -np.concatenate([a1[fi] + HL[np.ix_(fi, Fi)] @ dxB[Fi], a2[ei] + J[np.ix_(ei, Fi)] @ dxB[Fi]])
-    try:
-        sol = np.linalg.solve(K, rhs)
-    except np.linalg.LinAlgError:
-        return None
-    if not np.all(np.isfinite(sol)) or np.linalg.cond(K) > 1e14:
+    sol = newton.regular_solve(K, rhs)
+    if sol is None:
         return None
     dx = dxB.copy()
     dx[fi] = sol[:fi.size]
