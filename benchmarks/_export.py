@@ -1,4 +1,6 @@
-"""The C export for a controller (``cdpm-nlp export``): the compiled step per sample on CSB.
+"""The C export for a controller (``cdpm-nlp export``): the compiled step per sample on CSB, and
+(``bench_export_body``) on the spatial 8-cable robot CoGiRo (a circle of radius 0.5 m around
+(0, 0, 2) m at orientation zero, the same step lengths and runs).
 
 The export (objective sum, the scenario's sag bound) is compiled with the system C compiler
 (``cc -O2 -std=c99``) together with a small driver that steps 10,000 times along a circle of radius
@@ -65,6 +67,52 @@ int main(int argc, char **argv) {
 """
 
 
+BODY_GOAL_US = 100.0  # per sample, the spatial 8-cable scenario (the issue's goal)
+BODY_CIRCLE = dict(centre=(0.0, 0.0, 2.0), radius=0.5)
+
+BODY_DRIVER = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include "@P@.h"
+#define NS @NS@
+
+static double elapsed(struct timespec a, struct timespec b) { return (b.tv_sec - a.tv_sec) * 1e9 + (b.tv_nsec - a.tv_nsec); }
+
+int main(int argc, char **argv) {
+  static double tg[NS + 1][@M@_NQ];
+  double cx, cy, r, step, L0[@M@_N], te[@M@_N], ta[@M@_N];
+  struct timespec w0, w1, c0, c1;
+  long its = 0;
+  int k, failed = 0;
+  @P@_state s;
+  if (argc != 5) return 2;
+  cx = atof(argv[1]); cy = atof(argv[2]); r = atof(argv[3]); step = atof(argv[4]);
+  @P@_init(&s);
+  for (k = 0; k <= NS; ++k) { /* from the export's start (cx + r, cy, ...), counter-clockwise */
+    memcpy(tg[k], s.pose, sizeof tg[k]);
+    tg[k][0] = cx + r * cos(k * step / r);
+    tg[k][1] = cy + r * sin(k * step / r);
+  }
+  for (k = 1; k <= 200 && k <= NS; ++k) @P@_step(tg[k], &s, L0, te, ta);
+  @P@_init(&s);
+  clock_gettime(CLOCK_MONOTONIC, &w0);
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c0);
+  for (k = 1; k <= NS; ++k) {
+    if (@P@_step(tg[k], &s, L0, te, ta) != @M@_OK) { failed++; @P@_init(&s); }
+    its += s.iterations;
+  }
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c1);
+  clock_gettime(CLOCK_MONOTONIC, &w1);
+  printf("%.1f %.1f %d %.4f\n", elapsed(w0, w1) / NS, elapsed(c0, c1) / NS, failed, (double)its / NS);
+  return 0;
+}
+"""
+
+
 def _compiler() -> str | None:
     import os
 
@@ -74,16 +122,35 @@ def _compiler() -> str | None:
 def bench_export(sc, runs: int = 3) -> dict:
     """ns per sample of the compiled step (median of ``runs`` runs per step length), or a note
     when no C compiler is found."""
+    cx, cy = CIRCLE["centre"]
+    r = CIRCLE["radius"]
+    return _bench(sc, lambda: export.build_export(sc, objective="sum", start=(cx + r, cy)), DRIVER, CIRCLE, GOAL_US,
+                  runs)
+
+
+def bench_export_body(sc, runs: int = 3) -> dict:
+    """The same on a body robot (``export_body``; CoGiRo in ``make bench``)."""
+    from cdpm_nlp import export_body
+
+    cx, cy, cz = BODY_CIRCLE["centre"]
+    r = BODY_CIRCLE["radius"]
+    return _bench(sc, lambda: export_body.build_export(sc, objective="sum", start=(cx + r, cy, cz),
+                                                       orientation=[0.0] * sc.robot.n_angles if sc.robot.rigid
+                                                       else None),
+                  BODY_DRIVER, BODY_CIRCLE, BODY_GOAL_US, runs)
+
+
+def _bench(sc, build, driver: str, circle: dict, goal: float, runs: int) -> dict:
     cc = _compiler()
-    out = {"scenario": sc.name, "objective": "sum", "samples": SAMPLES, "circle": CIRCLE, "flags": " ".join(FLAGS),
-           "goal_us_per_sample": GOAL_US, "runs": runs}
+    out = {"scenario": sc.name, "objective": "sum", "samples": SAMPLES, "circle": circle, "flags": " ".join(FLAGS),
+           "goal_us_per_sample": goal, "runs": runs}
     if cc is None:
         out["skipped"] = "no C compiler"
         return out
-    cx, cy = CIRCLE["centre"]
-    r = CIRCLE["radius"]
+    cx, cy = circle["centre"][:2]
+    r = circle["radius"]
     t0 = time.perf_counter()
-    ex = export.build_export(sc, objective="sum", start=(cx + r, cy))
+    ex = build()
     out["generate_s"] = time.perf_counter() - t0
     version = subprocess.run([cc, "--version"], capture_output=True, text=True).stdout.splitlines()
     out["compiler"] = version[0] if version else cc
@@ -92,7 +159,7 @@ def bench_export(sc, runs: int = 3) -> dict:
         d = Path(tmp)
         for name, text in ex.files.items():
             (d / name).write_text(text)
-        (d / "bench.c").write_text(DRIVER.replace("@P@", ex.prefix).replace("@M@", ex.prefix.upper())
+        (d / "bench.c").write_text(driver.replace("@P@", ex.prefix).replace("@M@", ex.prefix.upper())
                                    .replace("@NS@", str(SAMPLES)))
         t0 = time.perf_counter()
         subprocess.run([cc, *FLAGS, str(d / "bench.c"), str(d / f"{ex.prefix}.c"), "-o", str(d / "bench"), "-lm"],
@@ -116,7 +183,7 @@ def bench_export(sc, runs: int = 3) -> dict:
     steps = [out[f"step_{s * 1e3:g}mm"] for s in STEPS_M]
     out["us_per_sample"] = max(v["us_per_sample_median"] for v in steps)
     out["cpu_us_per_sample"] = max(v["cpu_us_per_sample_median"] for v in steps)
-    out["goal_met"] = out["cpu_us_per_sample"] <= GOAL_US
+    out["goal_met"] = out["cpu_us_per_sample"] <= goal
     out["note"] = ("time per sample of the generated <prefix>_step (certified Newton step on the previous active "
                    "set) in a C loop, no Python; us_per_sample: the larger wall-clock median of the two step "
                    "lengths; cpu_us_per_sample: the same in this process's CPU time, which leaves out the time "
@@ -132,5 +199,6 @@ if __name__ == "__main__":  # python benchmarks/_export.py: this part alone
     from _common import ROOT  # noqa: F401  (this checkout's src/ first)
     from cdpm_nlp import load_scenario
 
-    print(json.dumps(bench_export(load_scenario(Path(__file__).resolve().parents[1] / "scenarios" / "csb.yaml")),
-                     indent=2))
+    scen = Path(__file__).resolve().parents[1] / "scenarios"
+    print(json.dumps(bench_export(load_scenario(scen / "csb.yaml")), indent=2))
+    print(json.dumps(bench_export_body(load_scenario(scen / "cogiro8.yaml")), indent=2))

@@ -113,6 +113,10 @@ def spatial_goals(sp: dict) -> list[dict]:
                 "goal": f">= {GOAL_PATH_SPS:g}", "met": pa["path_command"]["median_samples_per_s"] >= GOAL_PATH_SPS})
     out.append({"name": "Spatial 8-cable path, the same with --no-sag-cost [samples/s]",
                 "value": pa["no_sag_cost"]["median_samples_per_s"], "goal": "context", "met": None})
+    ex = sp.get("export", {})
+    if "cpu_us_per_sample" in ex:
+        out.append(g("Spatial 8-cable exported C step (cc -O2) per sample, CPU [us]", ex["cpu_us_per_sample"],
+                     ex["goal_us_per_sample"], ex["goal_us_per_sample"]))
     w = sp["workspace"]
     name = f"Spatial 8-cable workspace {'x'.join(map(str, w['grid']))}, jobs 2 [s]"
     if w["grid"] == [21, 17, 9]:

@@ -35,7 +35,7 @@ from _dk import bench_dk  # noqa: E402
 from _ik import bench_ik, bench_trajectory  # noqa: E402
 from _lower_bound import bench_lower_bound  # noqa: E402
 from _paths import bench_paths  # noqa: E402
-from _export import bench_export  # noqa: E402
+from _export import bench_export, bench_export_body  # noqa: E402
 from _report import goals, report  # noqa: E402
 from _spatial import bench_spatial, spatial_goals  # noqa: E402
 from _targets import nearest_neighbour_path, select_targets  # noqa: E402
@@ -137,6 +137,11 @@ def main(argv=None) -> int:
     res["spatial"] = {"cogiro8": bench_spatial(load_scenario(ROOT / "scenarios" / "cogiro8.yaml"),
                                                n_targets=10 if quick else 40, grid_full=not quick)}
     res["cpu_load"]["cogiro8"] = m.read()
+    say("[cogiro8] C export: the compiled step per sample (cc -O2) ...")
+    m = CpuMeter()
+    res["spatial"]["cogiro8"]["export"] = bench_export_body(load_scenario(ROOT / "scenarios" / "cogiro8.yaml"),
+                                                            runs=1 if quick else 3)
+    res["cpu_load"]["cogiro8_export"] = m.read()
     res["targets"] = goals(res, sweep_key, full_grid=(grid.nx, grid.ny) == (41, 41))
     res["targets"] += spatial_goals(res["spatial"]["cogiro8"])
     res["machine"]["loadavg_end"] = list(os.getloadavg()) if hasattr(os, "getloadavg") else None

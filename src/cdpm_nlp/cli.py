@@ -79,11 +79,6 @@ def _planar_only(args, sc, flags) -> None:
             raise UsageError(f"--{f.replace('_', '-')}: {sc.name} is a point-mass robot (no orientation)")
 
 
-def _not_for_body(sc, command: str) -> None:
-    if _body(sc):
-        raise UsageError(f"{command}: not supported for spatial or rigid-platform robots yet ({sc.name})")
-
-
 def cmd_validate(args) -> int:
     from .scenario import load_scenario
 
@@ -473,18 +468,32 @@ def cmd_export(args) -> int:
     from .scenario import load_scenario
 
     sc = load_scenario(args.scenario)
-    _not_for_body(sc, "export")
+    body = _body(sc)
+    if not body:
+        if args.orientation is not None:
+            raise UsageError("--orientation: a point-mass robot has no orientation")
+        if args.start is not None and len(args.start) != 2:
+            raise UsageError(f"--start: expected 2 coordinates X Y, got {len(args.start)}")
+    else:
+        from .export_body import start_pose
+
+        start_pose(sc, args.start, args.orientation)  # bad input fails before any work
     out = Path(args.out)
     _check_out(out, files_of(sc.name))
     say = _say(args)
     _announce_compiling(args)
     say("solving the start target, generating C...")
-    ex, paths = export_c(sc, out, objective=args.objective, start=args.start, lambda_max=args.lambda_max,
-                         iterations=DEFAULT_ITERATIONS if args.iterations is None else args.iterations)
+    kw = dict(objective=args.objective, start=args.start, lambda_max=args.lambda_max,
+              iterations=DEFAULT_ITERATIONS if args.iterations is None else args.iterations)
+    if body:
+        kw["orientation"] = args.orientation
+    ex, paths = export_c(sc, out, **kw)
     if not args.quiet:
         b = ex.baked
+        where = ", ".join(f"{v:g}" for v in ex.start)
         print(f"{sc.name}: C export, objective {b.objective}, Lambda_max {b.lambda_max:g}, at most {ex.iterations} "
-              f"Newton iterations per step, state from the solution at ({ex.start[0]:g}, {ex.start[1]:g}) m")
+              f"Newton iterations per step, state from the solution at ({where})"
+              + (" (position [m], angles [rad])" if body and sc.robot.rigid else " m"))
         print(f"wrote {len(paths)} files to {out}/: {', '.join(p.name for p in paths)}")
     return EXIT_OK
 

@@ -268,16 +268,22 @@ def build_parser() -> argparse.ArgumentParser:
                        "--out shows how to call it.\n" + CABLES,
                        epilog=_epilog("cdpm-nlp export scenarios/csb.yaml --out build/csb",
                                       "cdpm-nlp export scenarios/csb.yaml --out build/csb --objective tension "
-                                      "--iterations 6 --start 0.8 -1.2"))
+                                      "--iterations 6 --start 0.8 -1.2",
+                                      "cdpm-nlp export scenarios/cogiro8.yaml --out build/cogiro8 --start 0 0 2 "
+                                      "--orientation 0 0 5"))
     x.add_argument("scenario", help=SCENARIO)
     x.add_argument("--out", required=True, metavar="DIR", help="output folder for the .c, .h and README.txt")
     x.add_argument("--objective", choices=("sum", "max", "tension"), default=None,
                    help="the solution of the family the code follows (default: the scenario's, else sum)")
     x.add_argument("--iterations", type=positive_int, default=None, metavar="K",
                    help="Newton iterations at most per step (default 4; steps of a few mm need 2-3)")
-    x.add_argument("--start", nargs=2, type=finite, default=None, metavar=("X", "Y"),
-                   help="start target [m] whose solution initialises the state (default: the scenario's first "
-                        "target off every anchor's vertical, else below the anchors' centre)")
+    x.add_argument("--start", nargs="+", type=finite, default=None, metavar="X",
+                   help="start target X Y (planar) or X Y Z (spatial) [m] whose solution initialises the state "
+                        "(default: the scenario's first target (off every anchor's vertical, planar point mass), "
+                        "else below the anchors' centre)")
+    x.add_argument("--orientation", nargs="+", type=finite, default=None, metavar="DEG",
+                   help="rigid platform: orientation of the start pose, THETA (planar) or ROLL PITCH YAW [deg] "
+                        "(default: the first target's, else zero)")
     x.add_argument("--lambda-max", type=positive, default=None,
                    help="sag bound compiled into the code (default: the scenario's, else 1.1)")
     x.add_argument("--quiet", action="store_true", help=QUIET + ", no summary on stdout")

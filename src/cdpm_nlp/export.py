@@ -180,12 +180,16 @@ def prep_function(b: Baked, name: str) -> ca.Function:
 
 
 def eval_function(b: Baked, name: str) -> ca.Function:
+    """(x, lam_g[rows], p) -> (grad f, g[rows], J[rows, :], Hessian of the Lagrangian) of ``ik_nlp``'s
+    NLP (``kkt_eval_function``)."""
+    return kkt_eval_function(build_nlp(b.n, b.objective).kkt[0], b.nx, b.ng, b.np_, b.rows, name)
+
+
+def kkt_eval_function(fn, nx: int, ng: int, npar: int, rows: np.ndarray, name: str) -> ca.Function:
     """(x, lam_g[rows], p) -> (grad f, g[rows], J[rows, :], Hessian of the Lagrangian), dense
-    (column-major), on the rows that can be active (``Baked.rows``; the others have lam = 0), from
-    the NLP's own ``newton.kkt_function``: the same expressions as the Python Newton method, with
-    common subexpressions merged (the same values, fewer operations)."""
-    fn = build_nlp(b.n, b.objective).kkt[0]
-    nx, ng, npar, rows = b.nx, b.ng, b.np_, b.rows
+    (column-major), on the rows that can be active (the others have lam = 0), from an NLP's own
+    ``newton.kkt_function`` ``fn``: the same expressions as the Python Newton method, with common
+    subexpressions merged (the same values, fewer operations)."""
     x, lam, p = ca.SX.sym("x", nx), ca.SX.sym("lam_g", rows.size), ca.SX.sym("p", npar)
     full = [ca.SX(0.0)] * ng
     for k, j in enumerate(rows):
@@ -598,15 +602,23 @@ def build_export(scenario, objective: str | None = None, iterations: int = DEFAU
 
 
 def export_c(scenario, out, **kw) -> tuple[Export, list[Path]]:
-    """Write the export of ``build_export(scenario, **kw)`` into folder ``out`` (each file
-    atomically, once all are generated); returns it and the paths written."""
+    """Write the export of ``build_export(scenario, **kw)`` (``export_body.build_export`` for a
+    spatial or rigid-platform scenario) into folder ``out`` (each file atomically, once all are
+    generated); returns it and the paths written."""
     from .io import folder_problem, write_text
 
     out = Path(out)
     why = folder_problem(out, files_of(scenario.name))
     if why is not None:
         raise UsageError(f"--out: {why}")
-    ex = build_export(scenario, **kw)
+    from .body_scenario import BodyScenario
+
+    if isinstance(scenario, BodyScenario):
+        from .export_body import build_export as build_body_export
+
+        ex = build_body_export(scenario, **kw)
+    else:
+        ex = build_export(scenario, **kw)
     return ex, [write_text(out / name, text) for name, text in ex.files.items()]
 
 
