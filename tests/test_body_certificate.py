@@ -128,3 +128,41 @@ def test_cogiro_edge_workspace_has_verdicts_and_agrees_with_the_full_solve():
         assert res.status.value == ws.status[idx], (p, res.status, ws.status[idx])
         if ws.status[idx] == "unreachable":
             assert one.excluded(p, np.zeros(3)) is not None
+
+
+def test_fixed_cable_proof_is_exact_both_ways():
+    """A prescribed cable's forces at a pose are those of its unique shape: at random equilibria,
+    with that cable prescribed at its own Lambda, bounds just around its own tensions never fire
+    the proof, and a floor just above its end tension (or a cap just below its largest tension)
+    always does."""
+    from cdpm_nlp.body_certificate import fixed_cable_proof
+
+    checked = 0
+    for robot, dk in _equilibria(9, 20):
+        k = checked % robot.n
+        c = dk.cables[k]
+        fixed = ((k + 1, c.aspect_ratio),)
+        te, tbig = c.tension_end, max(c.tension_end, c.tension_anchor)
+        lo, hi = np.full(robot.n, te * (1 - 1e-4)), np.full(robot.n, tbig * (1 + 1e-4))
+        assert fixed_cable_proof(robot, dk.position, dk.angles, fixed, lo, hi) is None
+        floor = lo.copy()
+        floor[k] = te * (1 + 1e-4)
+        why = fixed_cable_proof(robot, dk.position, dk.angles, fixed, floor, hi)
+        assert why is not None and f"cable {k + 1}," in why and "below its minimum" in why
+        cap = hi.copy()
+        cap[k] = tbig * (1 - 1e-4)
+        why = fixed_cable_proof(robot, dk.position, dk.angles, fixed, lo, cap)
+        assert why is not None and "above its cap" in why
+        checked += 1
+    assert checked >= 15
+
+
+def test_a_slack_prescribed_cable_is_unreachable_with_the_reason():
+    """CoGiRo with cable 3 prescribed slightly slack (Lambda 1.00016 where the optimum has 0.99967):
+    its end tension at (0, 0, 2) m is 70.6 N, below the 100 N floor. Before: 'failed'."""
+    sc = load_scenario("scenarios/cogiro8.yaml")
+    res = BodyInverse(sc.robot, sc.inverse).solve(np.array([0.0, 0.0, 2.0]), np.zeros(3), fixed=((3, 1.00016),))
+    assert res.status is IKStatus.UNREACHABLE and res.required_lambda is None
+    assert "cable 3" in res.reason and "below its minimum" in res.reason
+    ok = BodyInverse(sc.robot, sc.inverse).solve(np.array([0.0, 0.0, 2.0]), np.zeros(3), fixed=((3, 0.9997),))
+    assert ok.reached  # taut enough: reached

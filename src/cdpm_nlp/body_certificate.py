@@ -189,3 +189,48 @@ def capped_cone_proof(robot: BodyRobot, position, angles, tmax: np.ndarray, tmin
                 f"(each pull at most its cap and no higher than its chord{band}; separating certificate, gap "
                 f"{gap:.3g} of the weight)")
     return None
+
+
+def fixed_cable_proof(robot: BodyRobot, position, angles, fixed, tmin: np.ndarray, tmax: np.ndarray) -> str | None:
+    """A reason no lengths hold the platform at this pose because a prescribed cable cannot keep its
+    tension bounds, or None. A cable's shape for given ends and unstretched length is unique (its
+    complementary energy is strictly convex: ``cable.complementary_energy``), so a prescribed
+    Lambda fixes the cable's forces at the pose whatever the other cables do: when that cable's end
+    tension is below its floor, or its largest tension above its cap (by 1e-6 relative, far above
+    the verified solve's error), the pose is out of reach at every Lambda_max."""
+    if not fixed:
+        return None
+    from .body_check import cable_ends
+    from .body_dk import _dk_problem, parameters, scales
+    from .body_start import cable_guess, straight_tensions
+
+    r = robot
+    ang = np.zeros(r.n_angles) if angles is None else np.asarray(angles, dtype=float)
+    P = r.attachment_world(position, ang)
+    l = np.linalg.norm(P - r.anchors, axis=1)
+    L0 = l.copy()
+    for i, lam in fixed:
+        L0[i - 1] = lam * l[i - 1]
+    Lr, Fr = scales(r, L0)
+    h, V = cable_guess(r, position, ang, straight_tensions(r, position, ang, 1e-3 * r.weight), L0)
+    u0 = np.column_stack([h, V]).ravel() / Fr
+    p = np.concatenate([parameters(r, Lr, Fr), L0 / Lr, np.asarray(position, float) / Lr, ang])
+    cables = _dk_problem(r.dim, r.n, r.rigid, threading.get_ident())[2]
+    sol = cables(x0=u0, p=p, lbg=0, ubg=0)
+    u = np.array(sol["x"]).ravel().reshape(r.n, r.dim) * Fr
+    h, V = u[:, :-1], u[:, -1]
+    ends = cable_ends(r, h, V, L0)
+    w = r.weight_per_length
+    for i, lam in fixed:
+        k = i - 1
+        if not np.linalg.norm(ends[k] - P[k]) <= 1e-9 * max(l[k], 1.0):
+            continue  # not verified: no claim
+        h2 = float(np.sum(h[k] ** 2))
+        te, ta = math.sqrt(h2 + (w[k] * L0[k] - V[k]) ** 2), math.sqrt(h2 + V[k] ** 2)
+        if te < tmin[k] * (1 - 1e-6):
+            return (f"cable {i}, prescribed at Lambda = {lam:g}, has end tension {te:.6g} N at this pose, below its "
+                    f"minimum {tmin[k]:.6g} N (a cable's forces for given ends and length are unique)")
+        if max(te, ta) > tmax[k] * (1 + 1e-6):
+            return (f"cable {i}, prescribed at Lambda = {lam:g}, has tension {max(te, ta):.6g} N at this pose, above "
+                    f"its cap {tmax[k]:.6g} N (a cable's forces for given ends and length are unique)")
+    return None

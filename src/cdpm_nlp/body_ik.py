@@ -21,7 +21,7 @@ from . import newton
 from .body import BodyRobot
 from .body_check import check, position_tol
 from .body_dk import BodyDirect, parameters, scales, stiffness
-from .body_certificate import capped_cone_proof
+from .body_certificate import capped_cone_proof, fixed_cable_proof
 from .body_proof import cone_of_chords
 from .body_ik_nlp import BodyProblemData, build, check_fixed
 from .body_result import BodyInverseResult, cable_states
@@ -100,6 +100,9 @@ class BodyInverse:
         why = None if free else capped_cone_proof(r, t, a, self.data.tmax, self.data.tmin)
         if why is not None:
             return _proven(base, why, "capped cone of chords (exact certificate)", t0)
+        why = None if free else fixed_cable_proof(r, t, a, fx, self.data.tmin, self.data.tmax)
+        if why is not None:
+            return _proven(base, why, "prescribed cable's unique shape (exact)", t0)
         req = self._best(t, a, math.inf, "max", fx, free, orientation_bound, seed)
         if req is not None and float(np.max(req["lam"])) <= lam_max * (1 + BOUND_TOL) and self._within(req, lam_max):
             return self._reached(req, base, t0, optimal=False)

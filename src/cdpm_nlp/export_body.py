@@ -325,7 +325,8 @@ def build_export(scenario, objective: str | None = None, iterations: int = DEFAU
     res = BodyInverse(r, settings).solve(pos, ang if r.rigid else None, objective=obj, lambda_max=lm)
     if not res.reached or not res.optimal or res.duals is None or res.duals[3] is None:
         why = res.reason or ("not certified optimal" if res.reached else res.status.value)
-        raise UsageError(f"--start: the pose {list(pos)} is not reached with a certified active set ({why}); "
+        where = ", ".join(f"{v:g}" for v in pos)
+        raise UsageError(f"--start: the pose ({where}) is not reached with a certified active set ({why}); "
                          "choose another start inside the workspace")
     b = bake(r, settings, obj, lm, fx, pos, ang)
     state = state_of(res)
