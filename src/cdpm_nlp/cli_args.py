@@ -259,7 +259,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     x = sub.add_parser("export", help="standalone C for a controller: the certified IK Newton step",
                        description="Write standalone C (C99, the C standard library and libm only) for a "
-                       "controller: cdpm_<name>.h and .c with a function that takes a target and the previous "
+                       "controller: cdpm_<name>.h and .c with a function that takes a target (a pose: position, then "
+                       "angles in radians, for spatial robots and rigid platforms) and the previous "
                        "solution and returns the cable lengths L0, the tensions and a status, by a few Newton "
                        "iterations on the previous solution's active set, certified as the Python solver "
                        "certifies its answers. The status says when to fall back to the Python tool: the active "

@@ -523,12 +523,13 @@ def default_start(scenario) -> tuple[float, float]:
 
 @dataclass(frozen=True)
 class Export:
-    """What ``export_c`` produced: the files' text by name, the prefix, the start solution."""
+    """What ``export_c`` produced: the files' text by name, the prefix, the start solution (``start``:
+    the target [m], or for a body robot the pose: position [m], then angles [rad])."""
 
     files: dict[str, str]
     prefix: str
-    baked: Baked
-    start: tuple[float, float]
+    baked: Baked  # export_body.BodyBaked for a body robot
+    start: tuple[float, ...]
     state: dict
     iterations: int
 
