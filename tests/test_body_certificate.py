@@ -166,3 +166,25 @@ def test_a_slack_prescribed_cable_is_unreachable_with_the_reason():
     assert "cable 3" in res.reason and "below its minimum" in res.reason
     ok = BodyInverse(sc.robot, sc.inverse).solve(np.array([0.0, 0.0, 2.0]), np.zeros(3), fixed=((3, 0.9997),))
     assert ok.reached  # taut enough: reached
+
+
+def test_certified_lambda_bound_never_exceeds_a_verified_lambda_star():
+    """The certified lower bound of Lambda* (bisection on the certificate) is at most every verified
+    min-max Lambda optimum the solver finds at CoGiRo's edge (local optima, all above any true
+    minimum): a bound above one would be an unsound certificate. It is at least Lambda_max, and the
+    certificate holds at it."""
+    from cdpm_nlp.body_certificate import certified_lambda_bound
+
+    sc = load_scenario("scenarios/cogiro8.yaml")
+    ik = BodyInverse(sc.robot, sc.inverse)
+    d = ik.data
+    checked = 0
+    for t in ([0.0, -4.0, 1.0], [0.0, 4.0, 0.5], [-3.5, 3.5, 0.5]):
+        t = np.array(t)
+        res = ik.solve(t, np.zeros(3))
+        assert res.status is IKStatus.UNREACHABLE and res.required_lambda is not None
+        bound = certified_lambda_bound(sc.robot, t, np.zeros(3), d.tmax, d.tmin, sc.inverse.lambda_max)
+        assert bound is not None and sc.inverse.lambda_max <= bound <= res.required_lambda
+        assert capped_cone_proof(sc.robot, t, np.zeros(3), d.tmax, d.tmin, bound) is not None
+        checked += 1
+    assert checked == 3

@@ -59,6 +59,7 @@ def test_ik_json_of_an_unreached_rigid_target(capsys):
     assert d["status"] == "unreachable" and code != 0
     assert d["position"] is None and d["orientation"] is None and d["rotation_matrix"] is None
     assert "certificate" in d["proof"]
+    assert d["required_lambda"] is None and d["required_lambda_lower_bound"] > d["lambda_max"]
 
 
 def test_orientation_follows_from_equilibrium_with_two_planar_cables(tmp_path, capsys):

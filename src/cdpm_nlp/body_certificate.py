@@ -234,3 +234,25 @@ def fixed_cable_proof(robot: BodyRobot, position, angles, fixed, tmin: np.ndarra
             return (f"cable {i}, prescribed at Lambda = {lam:g}, has tension {max(te, ta):.6g} N at this pose, above "
                     f"its cap {tmax[k]:.6g} N (a cable's forces for given ends and length are unique)")
     return None
+
+
+def certified_lambda_bound(robot: BodyRobot, position, angles, tmax: np.ndarray, tmin: np.ndarray,
+                           lambda_max: float, top: float = 1e3, rel: float = 1e-3) -> float | None:
+    """The largest Lambda (to ``rel``, at most ``top``) at which ``capped_cone_proof`` still holds,
+    from a ``lambda_max`` where it holds (None where it does not): a certified lower bound of the
+    required Lambda*, since the relaxed pull sets grow with Lambda_max (the strip widens on both
+    sides), so the certificate holding at some Lambda holds below it."""
+    def holds(lam: float) -> bool:
+        return capped_cone_proof(robot, position, angles, tmax, tmin, lam) is not None
+
+    if not math.isfinite(lambda_max) or not holds(lambda_max):
+        return None
+    lo, hi = lambda_max, 2.0 * lambda_max
+    while hi <= top and holds(hi):
+        lo, hi = hi, 2.0 * hi
+    if hi > top:
+        return lo
+    while hi - lo > rel * lo:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if holds(mid) else (lo, mid)
+    return lo

@@ -21,7 +21,7 @@ from . import newton
 from .body import BodyRobot
 from .body_check import check, position_tol
 from .body_dk import BodyDirect, parameters, scales, stiffness
-from .body_certificate import capped_cone_proof, fixed_cable_proof
+from .body_certificate import capped_cone_proof, certified_lambda_bound, fixed_cable_proof
 from .body_proof import cone_of_chords
 from .body_ik_nlp import BodyProblemData, build, check_fixed
 from .body_result import BodyInverseResult, cable_states
@@ -111,8 +111,10 @@ class BodyInverse:
                                                                            lam_max)
         if req is None:
             if cert is not None:
-                return BodyInverseResult(IKStatus.UNREACHABLE, **base,
-                                         reason=f"no lengths within Lambda_max = {lam_max:g} reach it: {cert}",
+                bound = certified_lambda_bound(r, t, a, self.data.tmax, self.data.tmin, lam_max)
+                more = "" if bound is None else f"; certified: no lengths with every Lambda <= {bound:.4g} reach it"
+                return BodyInverseResult(IKStatus.UNREACHABLE, **base, required_lambda_bound=bound,
+                                         reason=f"no lengths within Lambda_max = {lam_max:g} reach it{more}: {cert}",
                                          proof="sag-bounded cone of chords (exact certificate at this Lambda_max); "
                                          "no verified min-max Lambda optimum (required Lambda* unknown)",
                                          solve_time=time.perf_counter() - t0, method="proof")

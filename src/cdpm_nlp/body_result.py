@@ -116,7 +116,9 @@ class BodyDirectResult:
 class BodyInverseResult:
     """Outcome of an inverse solve at a target pose. cables and position only when reached.
     required_lambda: the smallest Lambda_max found to reach the target (min-max Lambda solve);
-    ``proof`` says what an 'unreachable' rests on."""
+    required_lambda_bound: where that is unknown but the sag-bounded certificate holds, a certified
+    lower bound of it (no lengths with every Lambda below it reach the target); ``proof`` says
+    what an 'unreachable' rests on."""
 
     status: IKStatus
     target: tuple[float, ...]
@@ -142,6 +144,7 @@ class BodyInverseResult:
     optimal: bool = True
     free_orientation: bool = False
     duals: tuple | None = field(default=None, repr=False)  # the NLP's multipliers, for warm starts
+    required_lambda_bound: float | None = None
 
     @property
     def reached(self) -> bool:
@@ -166,6 +169,7 @@ class BodyInverseResult:
              "free_orientation": self.free_orientation,
              "lambda_max": _num(self.lambda_max), "objective": self.objective,
              "fixed": {str(i): lam for i, lam in self.fixed}, "required_lambda": _num(self.required_lambda),
+             "required_lambda_lower_bound": _num(self.required_lambda_bound),
              **pose_dict(r, self.position, ang if self.reached else None),
              "stable": self.stable,
              "stiffness_eigenvalues": None if self.stiffness_eigenvalues is None
