@@ -31,14 +31,16 @@ DRIVER = r"""
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 #include <time.h>
 #include "@P@.h"
 #define NS @NS@
+#define NQ @NQ@ /* a target's (planar point mass) or a pose's entries */
 
 static double elapsed(struct timespec a, struct timespec b) { return (b.tv_sec - a.tv_sec) * 1e9 + (b.tv_nsec - a.tv_nsec); }
 
 int main(int argc, char **argv) {
-  static double tg[NS + 1][2];
+  static double tg[NS + 1][NQ];
   double cx, cy, r, step, L0[@M@_N], te[@M@_N], ta[@M@_N];
   struct timespec w0, w1, c0, c1;
   long its = 0;
@@ -46,12 +48,13 @@ int main(int argc, char **argv) {
   @P@_state s;
   if (argc != 5) return 2;
   cx = atof(argv[1]); cy = atof(argv[2]); r = atof(argv[3]); step = atof(argv[4]);
-  for (k = 0; k <= NS; ++k) { /* from the export's start (cx + r, cy), counter-clockwise */
+  @P@_init(&s);
+  for (k = 0; k <= NS; ++k) { /* from the export's start (cx + r, cy, ...), counter-clockwise */
+    memcpy(tg[k], @START@, sizeof tg[k]);
     tg[k][0] = cx + r * cos(k * step / r);
     tg[k][1] = cy + r * sin(k * step / r);
   }
-  @P@_init(&s); /* warm-up: caches, branch predictors */
-  for (k = 1; k <= 200 && k <= NS; ++k) @P@_step(tg[k], &s, L0, te, ta);
+  for (k = 1; k <= 200 && k <= NS; ++k) @P@_step(tg[k], &s, L0, te, ta); /* warm-up: caches, branch predictors */
   @P@_init(&s);
   clock_gettime(CLOCK_MONOTONIC, &w0);
   clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c0);
@@ -70,49 +73,6 @@ int main(int argc, char **argv) {
 BODY_GOAL_US = 100.0  # per sample, the spatial 8-cable scenario (the issue's goal)
 BODY_CIRCLE = dict(centre=(0.0, 0.0, 2.0), radius=0.5)
 
-BODY_DRIVER = r"""
-#define _POSIX_C_SOURCE 199309L
-#include <math.h>
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
-#include <time.h>
-#include "@P@.h"
-#define NS @NS@
-
-static double elapsed(struct timespec a, struct timespec b) { return (b.tv_sec - a.tv_sec) * 1e9 + (b.tv_nsec - a.tv_nsec); }
-
-int main(int argc, char **argv) {
-  static double tg[NS + 1][@M@_NQ];
-  double cx, cy, r, step, L0[@M@_N], te[@M@_N], ta[@M@_N];
-  struct timespec w0, w1, c0, c1;
-  long its = 0;
-  int k, failed = 0;
-  @P@_state s;
-  if (argc != 5) return 2;
-  cx = atof(argv[1]); cy = atof(argv[2]); r = atof(argv[3]); step = atof(argv[4]);
-  @P@_init(&s);
-  for (k = 0; k <= NS; ++k) { /* from the export's start (cx + r, cy, ...), counter-clockwise */
-    memcpy(tg[k], s.pose, sizeof tg[k]);
-    tg[k][0] = cx + r * cos(k * step / r);
-    tg[k][1] = cy + r * sin(k * step / r);
-  }
-  for (k = 1; k <= 200 && k <= NS; ++k) @P@_step(tg[k], &s, L0, te, ta);
-  @P@_init(&s);
-  clock_gettime(CLOCK_MONOTONIC, &w0);
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c0);
-  for (k = 1; k <= NS; ++k) {
-    if (@P@_step(tg[k], &s, L0, te, ta) != @M@_OK) { failed++; @P@_init(&s); }
-    its += s.iterations;
-  }
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c1);
-  clock_gettime(CLOCK_MONOTONIC, &w1);
-  printf("%.1f %.1f %d %.4f\n", elapsed(w0, w1) / NS, elapsed(c0, c1) / NS, failed, (double)its / NS);
-  return 0;
-}
-"""
-
-
 def _compiler() -> str | None:
     import os
 
@@ -124,8 +84,8 @@ def bench_export(sc, runs: int = 3) -> dict:
     when no C compiler is found."""
     cx, cy = CIRCLE["centre"]
     r = CIRCLE["radius"]
-    return _bench(sc, lambda: export.build_export(sc, objective="sum", start=(cx + r, cy)), DRIVER, CIRCLE, GOAL_US,
-                  runs)
+    return _bench(sc, lambda: export.build_export(sc, objective="sum", start=(cx + r, cy)), "2", "s.target",
+                  CIRCLE, GOAL_US, runs)
 
 
 def bench_export_body(sc, runs: int = 3) -> dict:
@@ -137,10 +97,12 @@ def bench_export_body(sc, runs: int = 3) -> dict:
     return _bench(sc, lambda: export_body.build_export(sc, objective="sum", start=(cx + r, cy, cz),
                                                        orientation=[0.0] * sc.robot.n_angles if sc.robot.rigid
                                                        else None),
-                  BODY_DRIVER, BODY_CIRCLE, BODY_GOAL_US, runs)
+                  "@M@_NQ", "s.pose", BODY_CIRCLE, BODY_GOAL_US, runs)
 
 
-def _bench(sc, build, driver: str, circle: dict, goal: float, runs: int) -> dict:
+def _bench(sc, build, nq: str, start: str, circle: dict, goal: float, runs: int) -> dict:
+    """The timing of an export: ``nq`` a target's or pose's entries (C), ``start`` the state's field
+    holding the start's (the circle's other coordinates)."""
     cc = _compiler()
     out = {"scenario": sc.name, "objective": "sum", "samples": SAMPLES, "circle": circle, "flags": " ".join(FLAGS),
            "goal_us_per_sample": goal, "runs": runs}
@@ -159,8 +121,8 @@ def _bench(sc, build, driver: str, circle: dict, goal: float, runs: int) -> dict
         d = Path(tmp)
         for name, text in ex.files.items():
             (d / name).write_text(text)
-        (d / "bench.c").write_text(driver.replace("@P@", ex.prefix).replace("@M@", ex.prefix.upper())
-                                   .replace("@NS@", str(SAMPLES)))
+        (d / "bench.c").write_text(DRIVER.replace("@NQ@", nq).replace("@START@", start).replace("@P@", ex.prefix)
+                                   .replace("@M@", ex.prefix.upper()).replace("@NS@", str(SAMPLES)))
         t0 = time.perf_counter()
         subprocess.run([cc, *FLAGS, str(d / "bench.c"), str(d / f"{ex.prefix}.c"), "-o", str(d / "bench"), "-lm"],
                        check=True, capture_output=True, text=True, timeout=600)

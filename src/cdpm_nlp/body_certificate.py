@@ -28,7 +28,8 @@ import casadi as ca
 import numpy as np
 
 from .body import BodyRobot
-from .body_check import wrench
+from .body_check import cable_ends, wrench
+from .body_dk import cables_alone, scales
 
 MARGIN = 1e-9
 
@@ -200,10 +201,6 @@ def fixed_cable_proof(robot: BodyRobot, position, angles, fixed, tmin: np.ndarra
     the verified solve's error), the pose is out of reach at every Lambda_max."""
     if not fixed:
         return None
-    from .body_check import cable_ends
-    from .body_dk import _dk_problem, parameters, scales
-    from .body_start import cable_guess, straight_tensions
-
     r = robot
     ang = np.zeros(r.n_angles) if angles is None else np.asarray(angles, dtype=float)
     P = r.attachment_world(position, ang)
@@ -212,12 +209,7 @@ def fixed_cable_proof(robot: BodyRobot, position, angles, fixed, tmin: np.ndarra
     for i, lam in fixed:
         L0[i - 1] = lam * l[i - 1]
     Lr, Fr = scales(r, L0)
-    h, V = cable_guess(r, position, ang, straight_tensions(r, position, ang, 1e-3 * r.weight), L0)
-    u0 = np.column_stack([h, V]).ravel() / Fr
-    p = np.concatenate([parameters(r, Lr, Fr), L0 / Lr, np.asarray(position, float) / Lr, ang])
-    cables = _dk_problem(r.dim, r.n, r.rigid, threading.get_ident())[2]
-    sol = cables(x0=u0, p=p, lbg=0, ubg=0)
-    u = np.array(sol["x"]).ravel().reshape(r.n, r.dim) * Fr
+    u = cables_alone(r, L0, position, ang, Lr, Fr)[2].reshape(r.n, r.dim) * Fr  # verified below
     h, V = u[:, :-1], u[:, -1]
     ends = cable_ends(r, h, V, L0)
     w = r.weight_per_length

@@ -68,6 +68,22 @@ def stiffness(robot: BodyRobot, x: np.ndarray, p: np.ndarray, Lr: float, Fr: flo
     return 0.5 * (K + K.T)
 
 
+def cables_alone(robot: BodyRobot, L0, position, angles, Lr: float, Fr: float):
+    """(x0, p, u, ok): the scaled DK start at the pose with straight-cable forces, the DK parameters,
+    and the cables' forces u (scaled) with their ends held at the pose (ok: IPOPT succeeded).
+    Each cable's shape for given ends and length is unique (its complementary energy is strictly
+    convex), so u are the forces of the pose's cables, whatever holds the platform."""
+    r = robot
+    pos, ang = np.asarray(position, dtype=float), np.asarray(angles, dtype=float)
+    h, V = cable_guess(r, pos, ang, straight_tensions(r, pos, ang, 1e-3 * r.weight), L0)
+    u0 = np.column_stack([h, V]).ravel() / Fr
+    x0 = np.concatenate([pos / Lr, ang, u0])
+    p = np.concatenate([parameters(r, Lr, Fr), np.asarray(L0, dtype=float) / Lr])
+    cables = _dk_problem(r.dim, r.n, r.rigid, threading.get_ident())[2]
+    cs = cables(x0=u0, p=np.concatenate([p, x0[:r.dof]]), lbg=0, ubg=0)
+    return x0, p, np.array(cs["x"]).ravel(), bool(cables.stats().get("success", False))
+
+
 def _start_position(robot: BodyRobot, L0: np.ndarray) -> np.ndarray:
     """Least squares of |a_i - p - b_i| = L0_i (straight cables), from below the anchors' centroid."""
     a = robot.anchors - robot.attachments
@@ -110,22 +126,16 @@ class BodyDirect:
             out = self._newton(L0, guess, Lr, Fr)
             if out is not None:
                 return out
-        t = straight_tensions(r, pos, ang, 1e-3 * r.weight)
-        h, V = cable_guess(r, pos, ang, t, L0)
-        u0 = np.column_stack([h, V]).ravel() / Fr
-        x0 = np.concatenate([pos / Lr, ang, u0])
-        p = np.concatenate([parameters(r, Lr, Fr), L0 / Lr])
-        solver, _, cables, _ = _dk_problem(r.dim, r.n, r.rigid, threading.get_ident())
-        # first the cables alone with their ends at the start pose (each cable's shape for given ends
-        # and length is unique): the start then holds the forces of that pose, not straight-cable ones
-        cs = cables(x0=u0, p=np.concatenate([p, x0[:r.dof]]), lbg=0, ubg=0)
-        if cables.stats().get("success", False):
-            x0 = np.concatenate([x0[:r.dof], np.array(cs["x"]).ravel()])
+        x0, p, u, ok = cables_alone(r, L0, pos, ang, Lr, Fr)
+        # the start then holds the forces of the start pose, not straight-cable ones
+        if ok:
+            x0 = np.concatenate([x0[:r.dof], u])
             # then Newton on the whole system from there (a start near its equilibrium converges in
             # a few steps); IPOPT when it does not
             out = self._newton_x(x0, p, L0, Lr, Fr, max_iter=15) if newton else None
             if out is not None:
                 return out
+        solver = _dk_problem(r.dim, r.n, r.rigid, threading.get_ident())[0]
         sol = solver(x0=x0, p=p, lbg=0, ubg=0)
         check_interrupted()
         stats = solver.stats()

@@ -31,7 +31,7 @@ from .body_model import Statics
 from .errors import UsageError
 from .fastcall import pack
 from .ik_nlp import _ipopt_options, _ipopt_warm_options
-from .robot import OBJECTIVES, InverseSettings
+from .robot import OBJECTIVES, InverseSettings, tension_bounds
 
 
 # IPOPT iterations per start: converging starts take 10-40; a failing one would otherwise spend 300
@@ -135,10 +135,7 @@ class BodyProblemData:
         self.robot, self.settings = robot, settings
         cab = robot.cables
         self.no_max = np.array([c.max_tension is None for c in cab])
-        self.tmax = np.where(self.no_max, settings.max_strain * robot.EA,
-                             [np.inf if c.max_tension is None else c.max_tension for c in cab])
-        self.tmin = np.array([settings.min_tension_ratio * robot.weight if c.min_tension is None
-                              else c.min_tension for c in cab])
+        self.tmin, self.tmax = tension_bounds(cab, settings, robot.weight)
 
     def data(self, target, angles, lambda_max: float, objective: str, fixed, free: bool,
              angle_bound: float | None) -> dict:

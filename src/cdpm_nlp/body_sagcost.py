@@ -24,8 +24,8 @@ from .body_dk import BodyDirect
 from .body_ik import BodyInverse
 from .body_result import _num
 from .body_start import structure_matrix
-from .robot import InverseSettings
-from .sagcost import least_norm_tensions, tension_bounds
+from .robot import InverseSettings, tension_bounds
+from .sagcost import least_norm_tensions
 
 
 @dataclass(frozen=True)

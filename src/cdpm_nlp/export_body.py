@@ -231,10 +231,7 @@ int @P@_step(const double pose[XNQ], @P@_state *state, double L0_out[XN], double
     for (i = 0; i < XN; ++i) v = fmax(v, L0[i] / sc[2 + i]);
     x[XNX - 1] = v;
   }
-  for (k = 0; k < XNR; ++k) { /* the multipliers, predicted as the variables */
-    int row = @P@_row[k];
-    lam[k] = state->lam_g[row] + s * (state->lam_g[row] - state->prev_lam_g[row]);
-  }
+  @P@_predict_lam(state->lam_g, state->prev_lam_g, s, lam);
   status = @P@_newton(p, lbx, ubx, state->x_at, state->g_at, x, lam, &state->residual, &state->iterations);
   state->status = status;
   if (status == 0) { /* the new solution; the old one becomes the previous */

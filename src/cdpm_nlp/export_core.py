@@ -282,6 +282,16 @@ static void @P@_assemble(int m, const int *sel, const double *gf, const double *
   }
 }
 
+/* The possible rows' multipliers predicted as the variables: the secant (factor s) through the
+ * state's last two, lam_g and prev_lam_g (by NLP row). */
+static void @P@_predict_lam(const double *lam_g, const double *prev_lam_g, double s, double *lam) {
+  int k;
+  for (k = 0; k < XNR; ++k) {
+    int row = @P@_row[k];
+    lam[k] = lam_g[row] + s * (lam_g[row] - prev_lam_g[row]);
+  }
+}
+
 /* Newton's method on the KKT system of an active set, then newton.solve's certification.
  * x_at, g_at: the active set by NLP variable and row (-1 at the lower bound, +1 at the upper, 0 free
  * or inactive); x (XNX, scaled): the start, within the bounds (the fixed variables are set here);

@@ -30,7 +30,7 @@ from . import cable, newton
 from .errors import UsageError
 from .fastcall import pack
 from .reachability import in_hull_interior
-from .robot import OBJECTIVES, InverseSettings, Robot
+from .robot import OBJECTIVES, InverseSettings, Robot, tension_bounds
 
 POSITION_TOL = 1e-9  # m
 
@@ -146,11 +146,9 @@ class ProblemData:
         cab = robot.cables
         self._tmax_given = np.array([np.inf if c.max_tension is None else c.max_tension for c in cab])
         self._no_max = np.array([c.max_tension is None for c in cab])
-        self._tmin = np.array([settings.min_tension_ratio * robot.weight if c.min_tension is None
-                               else c.min_tension for c in cab])
+        self._tmin, self._tmax_strain = tension_bounds(cab, settings, robot.weight)
         self._floored = self._tmin > 0
         self._anchors_cm = robot.anchors.T.ravel()  # column-major, as the parameter vector holds them
-        self._tmax_strain = np.where(self._no_max, settings.max_strain * robot.EA, self._tmax_given)
 
     def data(self, target: np.ndarray, lambda_max: float, objective: str,
                  fixed: tuple[tuple[int, float], ...], trust_cap: float | None = None,

@@ -254,6 +254,15 @@ class InverseSettings:
         object.__setattr__(self, "fixed", fixed)
 
 
+def tension_bounds(cables, settings: InverseSettings, weight: float) -> tuple[np.ndarray, np.ndarray]:
+    """(tmin, tmax) [N] per cable of the inverse problem: each cable's min_tension, else
+    min_tension_ratio times the weight carried ``weight``; its max_tension, else the default cap
+    max_strain * EA (the planar problem applies that default only inside the anchors' hull)."""
+    tmin = np.array([settings.min_tension_ratio * weight if c.min_tension is None else c.min_tension for c in cables])
+    tmax = np.array([settings.max_strain * c.EA if c.max_tension is None else c.max_tension for c in cables])
+    return tmin, tmax
+
+
 @dataclass(frozen=True)
 class WorkspaceGrid:
     """A rectangular grid of targets: x from x0 to x1 in nx points, y likewise [m]."""

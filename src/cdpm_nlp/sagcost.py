@@ -20,7 +20,7 @@ import numpy as np
 
 from .direct import DirectSolver
 from .inverse import InverseSolver
-from .robot import InverseSettings, Robot
+from .robot import InverseSettings, Robot, tension_bounds
 
 
 @dataclass(frozen=True)
@@ -56,14 +56,6 @@ def least_norm_tensions(A: np.ndarray, b: np.ndarray, tmin: np.ndarray, tmax: np
     if np.linalg.norm(A @ T - b) > 1e-10 * np.linalg.norm(b):
         return None
     return T
-
-
-def tension_bounds(cables, settings: InverseSettings, weight: float) -> tuple[np.ndarray, np.ndarray]:
-    """(tmin, tmax) [N] per cable as the inverse problem sets them (tmax: the cable's cap, else the
-    default cap max_strain * EA, held whether or not the target is inside the anchors' hull)."""
-    tmin = np.array([settings.min_tension_ratio * weight if c.min_tension is None else c.min_tension for c in cables])
-    tmax = np.array([settings.max_strain * c.EA if c.max_tension is None else c.max_tension for c in cables])
-    return tmin, tmax
 
 
 def straight_robot(robot: Robot) -> Robot:
