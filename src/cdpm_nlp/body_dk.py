@@ -48,6 +48,19 @@ def _dk_problem(dim: int, n: int, rigid: bool, _thread: int):
     return solver, blocks, cables, newton
 
 
+@lru_cache(maxsize=None)
+def _dk_compiled(dim: int, n: int, rigid: bool, _thread: int):
+    """``_dk_problem`` with its Newton and stiffness functions compiled (``jit``: once per shape, cached
+    on disk), for paths and sweeps."""
+    solver, blocks, cables, newton = _dk_problem(dim, n, rigid, _thread)
+    return (solver, Packed(blocks.function, blocks.shapes, compile=True), cables,
+            Packed(newton.function, newton.shapes, compile=True))
+
+
+def _functions(robot: BodyRobot, compiled: bool):
+    return (_dk_compiled if compiled else _dk_problem)(robot.dim, robot.n, robot.rigid, threading.get_ident())
+
+
 def scales(robot: BodyRobot, L0) -> tuple[float, float]:
     """(length, force) scales: the span and the total weight carried."""
     return robot.span, robot.weight + float(np.sum(robot.weight_per_length * L0))
@@ -58,9 +71,11 @@ def parameters(robot: BodyRobot, Lr: float, Fr: float) -> np.ndarray:
                            robot.com / Lr, robot.weight_per_length * Lr / Fr, robot.EA / Fr, [robot.weight / Fr]])
 
 
-def stiffness(robot: BodyRobot, x: np.ndarray, p: np.ndarray, Lr: float, Fr: float) -> np.ndarray:
-    """Hessian of the potential energy over the pose [N/m, N/rad, N m/rad], from the scaled solution."""
-    _, blocks, _, _ = _dk_problem(robot.dim, robot.n, robot.rigid, threading.get_ident())
+def stiffness(robot: BodyRobot, x: np.ndarray, p: np.ndarray, Lr: float, Fr: float,
+              compiled: bool = False) -> np.ndarray:
+    """Hessian of the potential energy over the pose [N/m, N/rad, N m/rad], from the scaled solution
+    (``compiled``: its functions compiled, ``_dk_compiled``)."""
+    blocks = _functions(robot, compiled)[1]
     Cq, Cu, Qq, Qu = (np.atleast_2d(b) for b in blocks(x, p))
     Ks = -(Qq - Qu @ np.linalg.solve(Cu, Cq))
     D = np.diag([1 / Lr] * robot.dim + [1.0] * robot.n_angles)
@@ -103,16 +118,22 @@ def _start_position(robot: BodyRobot, L0: np.ndarray) -> np.ndarray:
 class BodyDirect:
     """Direct solver for one body robot (the IPOPT problem is built once per robot shape)."""
 
-    def __init__(self, robot: BodyRobot) -> None:
+    def __init__(self, robot: BodyRobot, *, compiled: bool = False) -> None:
+        """``compiled``: the Newton and stiffness functions compiled to C (``jit``; a second or two
+        once per robot shape), for paths and sweeps."""
         self.robot = robot
+        self.compiled = compiled
 
-    def solve(self, L0, start=None, guess: BodyDirectResult | None = None, newton: bool = True) -> BodyDirectResult:
+    def solve(self, L0, start=None, guess: BodyDirectResult | None = None, newton: bool = True,
+              describe: bool = True) -> BodyDirectResult:
         """Equilibrium for unstretched lengths L0 [m]; start: (position [m], angles [rad]) or None;
         guess: a solved neighbour (nearby lengths), from which Newton's method on the square system
         is tried first (continuation along a path or a grid). From ``start``: the cables alone at
         the start pose, then (``newton``) Newton's method on the whole system, else (or when that
         fails) IPOPT. Where a rigid platform has several equilibria the two can find different ones:
-        Newton the one nearest the start (measured: a stable one where IPOPT's was unstable)."""
+        Newton the one nearest the start (measured: a stable one where IPOPT's was unstable).
+        ``describe=False``: no per-cable states in the result (``forces`` only; verified and
+        classified all the same), for loops that need the pose alone."""
         r = self.robot
         L0 = np.asarray(L0, dtype=float)
         if L0.shape != (r.n,) or not np.all(np.isfinite(L0)) or np.any(L0 <= 0):
@@ -123,7 +144,7 @@ class BodyDirect:
             pos, ang = np.asarray(start[0], dtype=float), np.asarray(start[1], dtype=float)
         Lr, Fr = scales(r, L0)
         if guess is not None and guess.solved:
-            out = self._newton(L0, guess, Lr, Fr)
+            out = self._newton(L0, guess, Lr, Fr, describe=describe)
             if out is not None:
                 return out
         x0, p, u, ok = cables_alone(r, L0, pos, ang, Lr, Fr)
@@ -132,7 +153,7 @@ class BodyDirect:
             x0 = np.concatenate([x0[:r.dof], u])
             # then Newton on the whole system from there (a start near its equilibrium converges in
             # a few steps); IPOPT when it does not
-            out = self._newton_x(x0, p, L0, Lr, Fr, max_iter=15) if newton else None
+            out = self._newton_x(x0, p, L0, Lr, Fr, max_iter=15, describe=describe) if newton else None
             if out is not None:
                 return out
         solver = _dk_problem(r.dim, r.n, r.rigid, threading.get_ident())[0]
@@ -140,21 +161,22 @@ class BodyDirect:
         check_interrupted()
         stats = solver.stats()
         return self._result(np.array(sol["x"]).ravel(), p, L0, Lr, Fr, from_ipopt(stats.get("return_status", "")),
-                            int(stats.get("iter_count", 0)), "ipopt")
+                            int(stats.get("iter_count", 0)), "ipopt", describe)
 
-    def _newton(self, L0, guess: BodyDirectResult, Lr: float, Fr: float, max_iter: int = 12):
+    def _newton(self, L0, guess: BodyDirectResult, Lr: float, Fr: float, max_iter: int = 12, describe: bool = True):
         """Newton's method from a neighbour's equilibrium (``_newton_x``)."""
         r = self.robot
-        u = np.column_stack([np.array([c.h for c in guess.cables]), [c.V for c in guess.cables]])
+        u = guess.forces if guess.forces is not None else np.column_stack(
+            [np.array([c.h for c in guess.cables]), [c.V for c in guess.cables]])
         x = np.concatenate([guess.position / Lr, guess.angles, u.ravel() / Fr])
-        return self._newton_x(x, np.concatenate([parameters(r, Lr, Fr), L0 / Lr]), L0, Lr, Fr, max_iter)
+        return self._newton_x(x, np.concatenate([parameters(r, Lr, Fr), L0 / Lr]), L0, Lr, Fr, max_iter, describe)
 
-    def _newton_x(self, x, p, L0, Lr: float, Fr: float, max_iter: int = 12):
+    def _newton_x(self, x, p, L0, Lr: float, Fr: float, max_iter: int = 12, describe: bool = True):
         """Newton's method on compatibility and balance (the square system) from the scaled x,
         each step halved until the residual norm falls; the verified result, or None (then IPOPT
         decides)."""
         r = self.robot
-        newton = _dk_problem(r.dim, r.n, r.rigid, threading.get_ident())[3]
+        newton = _functions(r, self.compiled)[3]
         g, J = newton(x, p)
         nrm = float(np.linalg.norm(g))
         for it in range(1, max_iter + 1):
@@ -177,10 +199,10 @@ class BodyDirect:
             x, g, J, nrm = x - d, g1, J1, n1
         else:
             return None
-        res = self._result(x, p, L0, Lr, Fr, SolverStatus.CONVERGED, it, "newton")
+        res = self._result(x, p, L0, Lr, Fr, SolverStatus.CONVERGED, it, "newton", describe)
         return res if res.solved else None
 
-    def _result(self, x, p, L0, Lr, Fr, status, iterations: int, method: str) -> BodyDirectResult:
+    def _result(self, x, p, L0, Lr, Fr, status, iterations: int, method: str, describe: bool = True) -> BodyDirectResult:
         """The result at the scaled solution x: verified independently, with its stability."""
         r = self.robot
         q = x[:r.dof]
@@ -189,9 +211,10 @@ class BodyDirect:
         h, V = u[:, :-1], u[:, -1]
         ver = check(r, position, angles, h, V, L0)
         solved = ver.ok(position_tol(r))
-        K = stiffness(r, x, p, Lr, Fr) if solved else np.full((r.dof, r.dof), np.nan)
+        K = stiffness(r, x, p, Lr, Fr, self.compiled) if solved else np.full((r.dof, r.dof), np.nan)
         eig = np.linalg.eigvalsh(K) if solved else np.full(r.dof, np.nan)
         msg = "" if solved else f"no verified equilibrium found from the start pose (IPOPT: {status.value})"
-        cables = cable_states(r, position, angles, h, V, L0) if solved else ()
+        cables = cable_states(r, position, angles, h, V, L0) if solved and describe else ()
         return BodyDirectResult("solved" if solved else "failed", position, angles, cables,
-                                bool(solved and np.all(eig > 0)), eig, ver, iterations, method, msg, r)
+                                bool(solved and np.all(eig > 0)), eig, ver, iterations, method, msg, r,
+                                forces=u if solved else None)

@@ -42,6 +42,35 @@ def _proven(base: dict, why: str, proof: str, t0: float) -> BodyInverseResult:
                              solve_time=time.perf_counter() - t0, method="proof")
 
 
+def _seed(res: BodyInverseResult) -> tuple:
+    c = res.cables
+    return np.array([x.h for x in c]), np.array([x.V for x in c]), np.array([x.L0 for x in c]), res.angles, res.duals
+
+
+def _predicted(warm: BodyInverseResult, previous: BodyInverseResult | None, t, a) -> tuple:
+    """The seed (h, V, L0, angles, duals) of ``warm``, extrapolated along a straight chain of
+    commanded poses previous -> warm -> (t, a) (a secant predictor: the start error falls from the
+    step to its square, and Newton saves an iteration), else ``warm``'s own."""
+    seed = _seed(warm)
+    if previous is None or not previous.reached or previous.duals is None or warm.duals is None \
+            or previous.duals[0] != warm.duals[0]:
+        return seed
+    if warm.angles is None or previous.angles is None:
+        return seed
+    pose = lambda r: np.concatenate([r.target, np.zeros(0) if r.target_angles is None else r.target_angles])  # noqa: E731
+    p0, p1 = pose(previous), pose(warm)
+    d1, d2 = p1 - p0, np.concatenate([t, a]) - p1
+    n1, n2 = float(np.linalg.norm(d1)), float(np.linalg.norm(d2))
+    if n1 == 0 or n2 == 0 or n2 > 2 * n1 or float(d1 @ d2) < 0.999 * n1 * n2:
+        return seed
+    k = n2 / n1
+    old = _seed(previous)
+    h, V, L0, ang = (x1 + k * (x1 - x0) for x1, x0 in zip(seed[:4], old[:4]))
+    duals = seed[4]
+    lam = duals[1] + k * (duals[1] - old[4][1])
+    return h, V, L0, ang, (duals[0], lam, *duals[2:])
+
+
 class BodyInverse:
     """Inverse solver for one body robot and its settings; reuse it for many targets."""
 
@@ -74,10 +103,12 @@ class BodyInverse:
 
     def solve(self, target, angles=None, *, lambda_max: float | None = None, objective: str | None = None,
               fixed=None, free_orientation: bool = False, orientation_bound: float | None = None,
-              warm: BodyInverseResult | None = None) -> BodyInverseResult:
+              warm: BodyInverseResult | None = None,
+              previous: BodyInverseResult | None = None) -> BodyInverseResult:
         """Lengths and tensions that put the platform at ``target`` [m] with ``angles`` [rad]
         (None: zero; ignored with a free orientation), within the sag bound. ``warm``: a reached
-        answer at a neighbouring pose, tried first (continuation along a grid or a path)."""
+        answer at a neighbouring pose, tried first (continuation along a grid or a path);
+        ``previous``: the answer before ``warm`` on a path, for a secant prediction of the start."""
         r, st = self.robot, self.settings
         lam_max = st.lambda_max if lambda_max is None else float(lambda_max)
         obj = st.objective if objective is None else objective
@@ -90,9 +121,7 @@ class BodyInverse:
         why = cone_of_chords(r, t)
         if why is not None:
             return _proven(base, why, "cone of chords (exact)", t0)
-        seed = None if warm is None or not warm.reached else (
-            np.array([c.h for c in warm.cables]), np.array([c.V for c in warm.cables]),
-            np.array([c.L0 for c in warm.cables]), warm.angles, warm.duals)
+        seed = None if warm is None or not warm.reached else _predicted(warm, previous, t, a)
         best = self._best(t, a, lam_max, obj, fx, free, orientation_bound, seed)
         if best is not None:
             return self._reached(best, base, t0, optimal=True)
@@ -297,7 +326,9 @@ class BodyInverse:
         if cand is not None:
             cand["iterations"] = r.iterations
             cand["method"] = "newton"
-            cand["duals"] = ((obj, prob["lbg"].size, prob["lbx"].size), r.lam_g, r.lam_x, r.active)
+            # the fifth entry: what the rates need at this point (``body_rates``), kept from Newton
+            cand["duals"] = ((obj, prob["lbg"].size, prob["lbx"].size), r.lam_g, r.lam_x, r.active,
+                             (r.kkt, r.x, prob["p"], prob["Lr"], prob["hrank"]))
         return cand
 
     def _cold(self, nlp, prob, start, t, a, obj, tie: bool = False):
@@ -406,7 +437,7 @@ class BodyInverse:
         t, ang, h, V, L0 = cand["target"], cand["angles"], cand["h"], cand["V"], cand["L0"]
         Lr, Fr = scales(r, L0)
         x = np.concatenate([t / Lr, ang, np.column_stack([h, V]).ravel() / Fr])
-        K = stiffness(r, x, np.concatenate([parameters(r, Lr, Fr), L0 / Lr]), Lr, Fr)
+        K = stiffness(r, x, np.concatenate([parameters(r, Lr, Fr), L0 / Lr]), Lr, Fr, self.compiled)
         eig = np.linalg.eigvalsh(K)
         return BodyInverseResult(IKStatus.REACHED, **base, cables=cable_states(r, t, ang, h, V, L0),
                                  position=t, angles=ang, verification=cand["ver"], stable=bool(np.all(eig > 0)),

@@ -55,14 +55,15 @@ def solve_body_path(robot: BodyRobot, settings: InverseSettings | None, samples:
     rate = np.full((K, n), np.nan)
     ang_out = np.full((K, na), np.nan)
     picks = set(np.unique(np.round(np.linspace(0, K - 1, min(CONFIGURATIONS, K))).astype(int)).tolist())
-    shown, prev, w_sag = [], None, None
+    shown, prev, before, w_sag = [], None, None, None
     progress = _Progress(say, K)
     t_start = time.perf_counter()
     for k in range(K):
         t0 = time.perf_counter()
         p = samples.position[k]
         a = None if cmd is None else cmd[k]
-        res = solver.solve(p, a, objective=obj, warm=prev if prev is not None and prev.reached else None,
+        chained = prev is not None and prev.reached
+        res = solver.solve(p, a, objective=obj, warm=prev if chained else None, previous=before if chained else None,
                            free_orientation=free, orientation_bound=orientation_bound)
         _record(arr, k, res)
         if res.reached:
@@ -76,7 +77,7 @@ def solve_body_path(robot: BodyRobot, settings: InverseSettings | None, samples:
                 arr["sag_error"][k] = cost.error
             if k in picks:
                 shown.append(res)
-        prev = res
+        prev, before = res, prev
         arr["sample_time"][k] = time.perf_counter() - t0
         progress(k + 1)
         check_interrupted()

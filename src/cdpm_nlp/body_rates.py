@@ -33,42 +33,51 @@ def pose_rates(solver, res: BodyInverseResult, velocity, angle_rate=None) -> tup
     r = solver.robot
     if not res.reached or res.duals is None or len(res.duals) < 4 or res.duals[3] is None:
         return None
-    key, lam, _, act = res.duals
+    key, lam, _, act = res.duals[:4]
     obj, free = res.objective, res.free_orientation
-    t = np.asarray(res.position, dtype=float)
-    ang = np.asarray(res.angles, dtype=float) if res.angles is not None else np.zeros(0)
-    prob = solver.data.data(t, ang, res.lambda_max, obj, res.fixed, free, None)
-    if key != (obj, prob["lbg"].size, prob["lbx"].size) or act.x_lo.size != prob["lbx"].size:
-        return None
-    c = res.cables
-    x = solver.data.x0(prob, np.array([s.h for s in c]), np.array([s.V for s in c]), np.array([s.L0 for s in c]),
-                       ang)
-    lbx, ubx, lbg, ubg = prob["lbx"], prob["ubx"], prob["lbg"], prob["ubg"]
-    fixed = act.x_lo | act.x_hi | (lbx == ubx)
-    eq = (lbg == ubg) | act.g_lo | act.g_hi
-    fi, ei = np.flatnonzero(~fixed), np.flatnonzero(eq)
-    if ei.size > fi.size:
-        return None
-    nlp = build(r, obj, free, prob["hrank"])
+    at = res.duals[4] if len(res.duals) > 4 else None
+    if at is not None:  # a Newton answer: its KKT matrix at the solution, with the NLP's data there
+        (K, fi, ei), x, p, Lr, hrank = at
+        eq = np.zeros(lam.size, bool)
+        eq[ei] = True
+    else:
+        t = np.asarray(res.position, dtype=float)
+        ang = np.asarray(res.angles, dtype=float) if res.angles is not None else np.zeros(0)
+        prob = solver.data.data(t, ang, res.lambda_max, obj, res.fixed, free, None)
+        if key != (obj, prob["lbg"].size, prob["lbx"].size) or act.x_lo.size != prob["lbx"].size:
+            return None
+        c = res.cables
+        x = solver.data.x0(prob, np.array([s.h for s in c]), np.array([s.V for s in c]),
+                           np.array([s.L0 for s in c]), ang)
+        p, Lr, hrank = prob["p"], prob["Lr"], prob["hrank"]
+        lbx, ubx, lbg, ubg = prob["lbx"], prob["ubx"], prob["lbg"], prob["ubg"]
+        fixed = act.x_lo | act.x_hi | (lbx == ubx)
+        eq = (lbg == ubg) | act.g_lo | act.g_hi
+        fi, ei = np.flatnonzero(~fixed), np.flatnonzero(eq)
+        if ei.size > fi.size:
+            return None
+        K = None
+    nlp = build(r, obj, free, hrank)
     lam_e = np.where(eq, np.asarray(lam, dtype=float), 0.0)
-    _, _, J, HL = solver._kkt(nlp)(x, prob["p"], lam_e)
+    if K is None:
+        _, _, J, HL = solver._kkt(nlp)(x, p, lam_e)
+        Jf = J[np.ix_(ei, fi)]
+        K = np.block([[HL[np.ix_(fi, fi)], Jf.T], [Jf, np.zeros((ei.size, ei.size))]])
     # the parameter vector: [robot (scaled, body_dk.parameters), target / Lr, angles, tension
     # scales, end_higher, basis]
     n, dim, na = r.n, r.dim, r.n_angles
     k0 = parameters(r, 1.0, 1.0).size
-    dp = np.zeros(prob["p"].size)
-    dp[k0:k0 + dim] = np.asarray(velocity, dtype=float).reshape(dim) / prob["Lr"]
+    dp = np.zeros(p.size)
+    dp[k0:k0 + dim] = np.asarray(velocity, dtype=float).reshape(dim) / Lr
     if angle_rate is not None and na and not free:
         dp[k0 + dim:k0 + dim + na] = np.asarray(angle_rate, dtype=float).reshape(na)
-    a1, a2 = (np.asarray(o).ravel() for o in solver._sens(nlp)(x, lam_e, prob["p"], dp))
-    Jf = J[np.ix_(ei, fi)]
-    K = np.block([[HL[np.ix_(fi, fi)], Jf.T], [Jf, np.zeros((ei.size, ei.size))]])
+    a1, a2 = (np.asarray(o).ravel() for o in solver._sens(nlp)(x, lam_e, p, dp))
     sol = newton.regular_solve(K, -np.concatenate([a1[fi], a2[ei]]))
     if sol is None:
         return None
     dx = np.zeros(x.size)
     dx[fi] = sol[:fi.size]
-    dL0 = dx[n * dim:n * dim + n] * prob["Lr"]
+    dL0 = dx[n * dim:n * dim + n] * Lr
     if free:
         dang = dx[n * dim + n:n * dim + n + na]
     else:

@@ -64,13 +64,11 @@ def cable_states(robot: BodyRobot, position, angles, h, V, L0) -> tuple[BodyCabl
     f = forces_on_platform(robot, h, V, L0)
     Hmag = np.linalg.norm(h, axis=1)
     ta, te, length, _ = _states(robot.n)(Hmag, V, L0, robot.weight_per_length, robot.EA)
-    out = []
-    for i in range(robot.n):
-        H = float(h[i, 0]) if robot.dim == 2 else float(Hmag[i])
-        out.append(BodyCableState(H, tuple(float(v) for v in h[i]), float(V[i]), float(L0[i]), float(length[i]),
-                                  float(te[i]), float(ta[i]), float(L0[i] / chord[i]), tuple(float(v) for v in P[i]),
-                                  tuple(float(v) for v in f[i])))
-    return tuple(out)
+    Hs = (h[:, 0] if robot.dim == 2 else Hmag).tolist()
+    hs, Ps, fs = h.tolist(), P.tolist(), f.tolist()  # Python floats in one pass each (a hot path)
+    return tuple(BodyCableState(*row) for row in zip(Hs, map(tuple, hs), V.tolist(), L0.tolist(), length.tolist(),
+                                                      te.tolist(), ta.tolist(), (L0 / chord).tolist(),
+                                                      map(tuple, Ps), map(tuple, fs)))
 
 
 def pose_dict(robot: BodyRobot, position, angles) -> dict:
@@ -98,6 +96,7 @@ class BodyDirectResult:
     method: str
     message: str = ""
     robot: BodyRobot | None = field(default=None, repr=False)
+    forces: np.ndarray | None = field(default=None, repr=False)  # (n, dim) per cable (h, V) [N] when solved
 
     @property
     def solved(self) -> bool:

@@ -65,6 +65,24 @@ def rotation_angle_deg(R1: np.ndarray, R2: np.ndarray) -> float:
     return math.degrees(math.acos(c))
 
 
+def _predicted(dk, chain, t: np.ndarray):
+    """The DK guess at the pose ``t``: ``dk``, the equilibrium at the last pose ``chain[0]``,
+    extrapolated along a straight chain of poses (``chain[1]``: the pose before and its
+    equilibrium), a secant predictor as ``body_ik._predicted``; else ``dk`` itself."""
+    if dk is None or chain is None or chain[1] is None:
+        return dk
+    t1, (t0, dk0) = chain[0], chain[1]
+    if dk0 is None or not dk0.solved or dk0.forces is None or dk.forces is None:
+        return dk
+    d1, d2 = t1 - t0, t - t1
+    n1, n2 = float(np.linalg.norm(d1)), float(np.linalg.norm(d2))
+    if n1 == 0 or n2 == 0 or n2 > 2 * n1 or float(d1 @ d2) < 0.999 * n1 * n2:
+        return dk
+    k = n2 / n1
+    return replace(dk, position=dk.position + k * (dk.position - dk0.position),
+                   angles=dk.angles + k * (dk.angles - dk0.angles), forces=dk.forces + k * (dk.forces - dk0.forces))
+
+
 class BodySagCostSolver:
     """Straight-cable lengths and the pose they really give, for poses of one body robot."""
 
@@ -73,7 +91,7 @@ class BodySagCostSolver:
         self.robot = robot
         self._ik = BodyInverse(straight_body(robot), replace(s, lambda_max=math.inf, objective="tension", fixed=()),
                                compiled=compiled)
-        self._dk = BodyDirect(robot)
+        self._dk = BodyDirect(robot, compiled=compiled)
         self._bounds = tension_bounds(robot.cables, s, robot.weight)
 
     def _closed_form(self, target, angles):
@@ -96,7 +114,7 @@ class BodySagCostSolver:
         r = self.robot
         nan = math.nan
         free = r.orientation_from_equilibrium
-        w_ik, w_dk = warm if warm is not None else (None, None)
+        w_ik, w_dk, chain = warm if warm is not None else (None, None, None)
         closed = self._closed_form(target, angles)
         if closed is not None:
             (L0, goal_angles), res = closed, w_ik
@@ -106,10 +124,11 @@ class BodySagCostSolver:
                 return BodySagCost(None, None, None, nan, nan, f"straight-cable IK {res.status.value}: {res.reason}"), None
             L0 = np.array([c.L0 for c in res.cables])
             goal_angles = np.asarray(res.angles, dtype=float)
-        dk = self._dk.solve(L0, start=(np.asarray(target, dtype=float), goal_angles), guess=w_dk)
+        t = np.asarray(target, dtype=float)
+        dk = self._dk.solve(L0, start=(t, goal_angles), guess=_predicted(w_dk, chain, t), describe=False)
         if not dk.solved:
             return (BodySagCost(L0, None, None, nan, nan, f"DK of the straight-cable lengths failed: {dk.message}"),
-                    (res, None))
+                    (res, None, None))
         err = float(np.linalg.norm(dk.position - np.asarray(target, dtype=float)))
         rot = rotation_angle_deg(rotation(dk.angles, r.dim), rotation(goal_angles, r.dim)) if r.rigid else 0.0
-        return BodySagCost(L0, dk.position, dk.angles, err, rot), (res, dk)
+        return BodySagCost(L0, dk.position, dk.angles, err, rot), (res, dk, (t, None if chain is None or w_dk is None else (chain[0], w_dk)))

@@ -154,7 +154,7 @@ def state_of(result) -> dict:
     if not getattr(result, "reached", False) or result.duals is None or len(result.duals) < 4 \
             or result.duals[3] is None:
         raise UsageError("state: needs a reached inverse result with its certified active set")
-    _, lam_g, _, act = result.duals
+    _, lam_g, _, act = result.duals[:4]
     c = result.cables
     u = np.concatenate([[*s.h, s.V] for s in c])
     ang = np.zeros(0) if result.angles is None or not result.robot.rigid else np.asarray(result.angles, float)

@@ -36,9 +36,11 @@ except ImportError:  # pragma: no cover - not POSIX
 import casadi as ca
 
 FLAGS = ("-O1", "-shared", "-fPIC")
-# large functions (the KKT systems of body robots: ~1 MB of C) build at -O0: about 2 s instead of 20,
-# still 4x faster than the virtual machine
-QUICK_FLAGS = ("-O0", "-shared", "-fPIC")
+# large functions (the KKT systems of body robots: ~0.7 MB of C) build at -Og: about 6 s instead of
+# 20 at -O1, as fast as -O1 (CoGiRo's KKT function: 10.5 us per call, -O0 21.7 us, -O1 11.1 us) and
+# half -O0's code size, which is what a warm solve after other work pays for (measured: CoGiRo's
+# warm IK 1.55-2.2 ms at -O0, 1.31-1.35 ms at -Og, each after cold solves and a DK)
+QUICK_FLAGS = ("-Og", "-shared", "-fPIC")
 _lock = threading.Lock()
 _memo: dict[tuple[int, bool], tuple[ca.Function, ca.Function]] = {}
 _stats = {"compiled": 0, "loaded": 0, "failed": 0, "last_error": ""}

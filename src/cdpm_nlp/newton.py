@@ -61,6 +61,9 @@ class NewtonResult:
     next_active: ActiveSet | None = None  # the active set the failed checks point to, if any
     active: ActiveSet | None = None  # the active set of a certified solution
     alternatives: tuple[ActiveSet, ...] = ()  # further candidates after next_active, best first
+    # of a certified solution: the KKT matrix of its active set at x, [[Hess L, J_A'], [J_A, 0]] over
+    # (free variables, active rows), with those index arrays (for the rates, ``body_rates``)
+    kkt: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
 
 def kkt_function(name: str, X: ca.SX, p: ca.SX, f: ca.SX, G: ca.SX):
@@ -232,7 +235,7 @@ def solve(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet,
             ev = np.linalg.eigvalsh(Z.T @ HF @ Z)
             if ev[0] <= 1e-12 * max(1.0, abs(ev[-1])):
                 return NewtonResult(x, lam, lam_x, False, it, "reduced Hessian not positive definite")
-    return NewtonResult(x, lam, lam_x, True, it, active=act)
+    return NewtonResult(x, lam, lam_x, True, it, active=act, kkt=(M.ravel(order="F").take(pick), fi, ei))
 
 
 def _key(act: ActiveSet) -> bytes:
