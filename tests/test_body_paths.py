@@ -50,6 +50,12 @@ def test_exact_rates_match_finite_differences(kind, objective):
     assert np.max(np.abs(dL0 - fd)) <= 1e-6 * np.max(np.abs(fd)) + 1e-9
     if free:
         np.testing.assert_allclose(dang, (ap - am) / (2 * h), rtol=1e-5, atol=1e-8)
+    # a Newton answer's rates come from its own KKT matrix at the solution: the same rates
+    rn = ik.solve(p, a, objective=objective, warm=res, free_orientation=free)
+    assert rn.method == "newton" and len(rn.duals) == 5
+    dL0n, dangn = pose_rates(ik, rn, v, w)
+    assert np.max(np.abs(dL0n - dL0)) <= 1e-9 * np.max(np.abs(dL0)) + 1e-12
+    np.testing.assert_allclose(dangn, dang, rtol=1e-9, atol=1e-12)
 
 
 def test_closed_circle_returns_to_its_first_lengths_and_no_step_is_flagged():
@@ -150,3 +156,22 @@ def test_a_rigid_planar_platform_on_two_cables_finds_its_orientation_along_a_pat
     run = solve_body_path(robot, None, sample_path(spec, 20.0), spec=spec, sag_cost=False, compiled=False)
     assert run.free and run.counts["reached"] == len(run.status) and not run.flagged
     assert np.all(np.isfinite(run.angles)) and np.ptp(run.angles) > 0
+
+
+def test_the_sag_column_of_a_path_equals_one_off_sag_costs():
+    """Along a path the straight-cable DK starts from the last two samples' equilibria (a secant
+    predictor) and the IK from the last two answers: the same numbers as solves from scratch."""
+    from cdpm_nlp.body_sagcost import BodySagCostSolver
+
+    sc = load_scenario(COGIRO)
+    spec = PathSpec("segment", "line", 0.5, 2.0, points=((-0.5, 0.2, 1.8), (0.5, -0.1, 2.3)))
+    samples = sample_path(spec, 50.0)
+    run = solve_body_path(sc.robot, sc.inverse, samples, spec=spec, sag_cost=True, compiled=False)
+    assert run.counts["reached"] == len(samples)
+    one = BodySagCostSolver(sc.robot, sc.inverse)
+    ik = BodyInverse(sc.robot, sc.inverse)
+    for k in (2, len(samples) // 2, len(samples) - 1):
+        p = samples.position[k]
+        assert abs(one.at(p)[0].error - run.sag_error[k]) <= 1e-9
+        L0 = [c.L0 for c in ik.solve(p).cables]
+        assert np.max(np.abs(np.array(L0) - run.L0[k])) <= 1e-9
