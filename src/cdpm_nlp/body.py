@@ -201,6 +201,14 @@ class BodyRobot(CableArrays):
         }
 
 
+def from_planar(robot) -> BodyRobot:
+    """A planar point-mass ``robot.Robot`` as a BodyRobot: the same cables (anchors, EA, mass per
+    length, tension bounds) joined at a point-mass platform of the end-effector's mass."""
+    cables = tuple(BodyCable(tuple(float(v) for v in c.anchor), c.EA, c.mass_per_length, None, c.max_tension,
+                             c.min_tension) for c in robot.cables)
+    return BodyRobot(cables, robot.end_effector_mass, None, robot.gravity, robot.name)
+
+
 def angles_from_degrees(values, robot: BodyRobot, field: str = "--orientation") -> np.ndarray:
     """Validated orientation in radians from degrees (UsageError for the wrong count)."""
     from .errors import UsageError

@@ -165,11 +165,26 @@ class BodyDirect:
 
     def _newton(self, L0, guess: BodyDirectResult, Lr: float, Fr: float, max_iter: int = 12, describe: bool = True):
         """Newton's method from a neighbour's equilibrium (``_newton_x``)."""
-        r = self.robot
         u = guess.forces if guess.forces is not None else np.column_stack(
             [np.array([c.h for c in guess.cables]), [c.V for c in guess.cables]])
-        x = np.concatenate([guess.position / Lr, guess.angles, u.ravel() / Fr])
-        return self._newton_x(x, np.concatenate([parameters(r, Lr, Fr), L0 / Lr]), L0, Lr, Fr, max_iter, describe)
+        return self._from(L0, guess.position, guess.angles, u, Lr, Fr, max_iter, describe)
+
+    def _from(self, L0, position, angles, forces, Lr: float, Fr: float, max_iter: int = 12, describe: bool = True):
+        x = np.concatenate([np.asarray(position, dtype=float) / Lr, np.asarray(angles, dtype=float),
+                            np.asarray(forces, dtype=float).ravel() / Fr])
+        return self._newton_x(x, np.concatenate([parameters(self.robot, Lr, Fr), L0 / Lr]), L0, Lr, Fr, max_iter,
+                              describe)
+
+    def continued(self, L0, position, angles, forces, describe: bool = True) -> BodyDirectResult | None:
+        """The equilibrium for lengths L0 [m] by Newton's method alone, from a nearby one: pose
+        (position [m], angles [rad]) and per cable (h, V) [N] (``BodyDirectResult.forces``), as
+        along a path; verified, or None (then ``solve`` decides)."""
+        r = self.robot
+        L0 = np.asarray(L0, dtype=float)
+        if L0.shape != (r.n,) or not np.all(np.isfinite(L0)) or np.any(L0 <= 0):
+            raise UsageError(f"lengths: expected {r.n} finite values > 0 (one per cable)")
+        Lr, Fr = scales(r, L0)
+        return self._from(L0, position, angles, forces, Lr, Fr, describe=describe)
 
     def _newton_x(self, x, p, L0, Lr: float, Fr: float, max_iter: int = 12, describe: bool = True):
         """Newton's method on compatibility and balance (the square system) from the scaled x,

@@ -58,12 +58,9 @@ def _predicted(warm: BodyInverseResult, previous: BodyInverseResult | None, t, a
     if warm.angles is None or previous.angles is None:
         return seed
     pose = lambda r: np.concatenate([r.target, np.zeros(0) if r.target_angles is None else r.target_angles])  # noqa: E731
-    p0, p1 = pose(previous), pose(warm)
-    d1, d2 = p1 - p0, np.concatenate([t, a]) - p1
-    n1, n2 = float(np.linalg.norm(d1)), float(np.linalg.norm(d2))
-    if n1 == 0 or n2 == 0 or n2 > 2 * n1 or float(d1 @ d2) < 0.999 * n1 * n2:
+    k = newton.secant_factor(pose(previous), pose(warm), np.concatenate([t, a]))
+    if k is None:
         return seed
-    k = n2 / n1
     old = _seed(previous)
     h, V, L0, ang = (x1 + k * (x1 - x0) for x1, x0 in zip(seed[:4], old[:4]))
     duals = seed[4]

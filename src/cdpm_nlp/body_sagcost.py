@@ -24,6 +24,7 @@ from .body_dk import BodyDirect
 from .body_ik import BodyInverse
 from .body_result import _num
 from .body_start import structure_matrix
+from .newton import secant_factor
 from .robot import InverseSettings, tension_bounds
 from .sagcost import least_norm_tensions
 
@@ -74,11 +75,9 @@ def _predicted(dk, chain, t: np.ndarray):
     t1, (t0, dk0) = chain[0], chain[1]
     if dk0 is None or not dk0.solved or dk0.forces is None or dk.forces is None:
         return dk
-    d1, d2 = t1 - t0, t - t1
-    n1, n2 = float(np.linalg.norm(d1)), float(np.linalg.norm(d2))
-    if n1 == 0 or n2 == 0 or n2 > 2 * n1 or float(d1 @ d2) < 0.999 * n1 * n2:
+    k = secant_factor(t0, t1, t)
+    if k is None:
         return dk
-    k = n2 / n1
     return replace(dk, position=dk.position + k * (dk.position - dk0.position),
                    angles=dk.angles + k * (dk.angles - dk0.angles), forces=dk.forces + k * (dk.forces - dk0.forces))
 

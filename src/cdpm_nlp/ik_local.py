@@ -44,7 +44,14 @@ class LocalSolver:
         self._nlp = {obj: build_nlp(robot.n, obj) for obj in OBJECTIVES}
         self._kkt = {obj: newton.KKT(*nlp.kkt) for obj, nlp in self._nlp.items()}
         self._gjac = {obj: Packed(*nlp.g_jac) for obj, nlp in self._nlp.items()}
+        self._sens: dict[str, Packed] = {}
         self._last_start = None
+
+    def sens(self, objective: str) -> Packed:
+        """The NLP's parametric sensitivity (``ik_nlp._Nlp.sens``), compiled on first use (rates)."""
+        if objective not in self._sens:
+            self._sens[objective] = Packed(*self._nlp[objective].sens)
+        return self._sens[objective]
 
     def warm_start(self, target, lambda0: float | None = None):
         """DK solution (H, V, L0) at lambda0 times the chords to the target: the paper's start.
@@ -82,8 +89,11 @@ class LocalSolver:
             r = self._warm_newton(target, objective, lambda_max, fixed, start, trust_cap, prob,
                                   CONTINUATION_DEPTH)
             if r.ok:
-                return self.finish(SolverStatus.CONVERGED, prob, r.x, r.lam_g, r.lam_x, r.iterations, "newton",
-                                    r.active)
+                sol = self.finish(SolverStatus.CONVERGED, prob, r.x, r.lam_g, r.lam_x, r.iterations, "newton",
+                                  r.active)
+                if trust_cap is None and branch is None and not prob["vertical"].any():
+                    sol.kkt = (r.kkt, r.x)
+                return sol
         else:
             # cold start: Newton from a guessed active set, corrected by the certification's
             # findings; accepted only when certified (first and second order), else IPOPT
@@ -269,7 +279,8 @@ class LocalSolver:
         prev = None
         if isinstance(start, WarmStart) and start.fits(objective, fixed, lambda_max):
             prev = (start.target, start.raw, start.lam_g)
-        return WarmStart(sol.raw, objective, fixed, lambda_max, sol.lam_g, sol.lam_x, act, tuple(target), prev)
+        return WarmStart(sol.raw, objective, fixed, lambda_max, sol.lam_g, sol.lam_x, act, tuple(target), prev,
+                         kkt=None if sol.kkt is None or sol.kkt[0] is None else (*sol.kkt, sol.prob))
 
     def _polish(self, nlp: _Nlp, prob: dict, x: np.ndarray) -> np.ndarray:
         """Minimum-norm Newton corrections onto the equality constraints and the active inequality

@@ -68,7 +68,7 @@ class _Nlp:
     kkt: tuple  # newton.kkt_function: one Newton iteration's KKT matrix, right-hand side and residual
     n: int
     objective: str
-    sens: ca.Function  # (x, lam_g, p, dp) -> (d(grad L)/dp dp, dg/dp dp): the parametric sensitivity
+    sens: tuple  # packed (x, lam_g, p, dp) -> (d(grad L)/dp dp, dg/dp dp): the parametric sensitivity
 
 
 def build_nlp(n: int, objective: str) -> _Nlp:
@@ -134,7 +134,7 @@ def _build_nlp(n: int, objective: str, _thread: int) -> _Nlp:
     kkt = newton.kkt_function(f"ik_kkt_{objective}_{n}", X, p, f, G)
     lam, dp = ca.SX.sym("lam_g", G.shape[0]), ca.SX.sym("dp", p.shape[0])
     grad_l = ca.gradient(f, X) + ca.mtimes(ca.jacobian(G, X).T, lam)
-    sens = ca.Function(f"ik_sens_{objective}_{n}", [X, lam, p, dp], [ca.jtimes(grad_l, p, dp), ca.jtimes(G, p, dp)])
+    sens = pack(f"ik_sens_{objective}_{n}", [X, lam, p, dp], [ca.jtimes(grad_l, p, dp), ca.jtimes(G, p, dp)])
     return _Nlp(solver, solver_warm, g_jac, kkt, n, objective, sens)
 
 

@@ -29,6 +29,10 @@ class WarmStart:
     active: newton.ActiveSet
     target: tuple[float, float] = (math.nan, math.nan)
     previous: tuple | None = None  # (target, raw, lam_g) of the solution before it in a chain
+    # of a Newton answer to the plain problem (no trust cap or branch rows, no vertical cable): the
+    # KKT matrix of its active set at the solution (newton.NewtonResult.kkt), its x and problem data,
+    # from which ``sensitivity.length_rates`` takes its rates without rebuilding them
+    kkt: tuple | None = field(default=None, repr=False, compare=False)
 
     def fits(self, objective: str, fixed, lambda_max: float) -> bool:
         """Its multipliers and active set belong to this problem (same objective, prescribed
@@ -41,12 +45,9 @@ class WarmStart:
         if self.previous is None:
             return self.raw, self.lam_g
         t0, raw0, lam0 = self.previous
-        d1 = np.subtract(self.target, t0)
-        d2 = np.subtract(target, self.target)
-        n1, n2 = float(np.hypot(*d1)), float(np.hypot(*d2))
-        if n1 == 0 or n2 == 0 or n2 > 2 * n1 or float(d1 @ d2) < 0.999 * n1 * n2:
+        s = newton.secant_factor(t0, self.target, target)
+        if s is None:
             return self.raw, self.lam_g
-        s = n2 / n1
         raw = tuple(a + s * (a - b) for a, b in zip(self.raw, raw0))
         return raw, self.lam_g + s * (self.lam_g - lam0)
 
@@ -63,6 +64,7 @@ class LocalSolution:
     method: str
     active: newton.ActiveSet | None = None  # known when a Newton method certified it
     feasible: bool = False  # the independent check holds (whether or not optimality was certified)
+    kkt: tuple | None = None  # see WarmStart.kkt: (NewtonResult.kkt, x)
 
 
 @dataclass(frozen=True)

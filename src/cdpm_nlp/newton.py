@@ -238,6 +238,18 @@ def solve(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet,
     return NewtonResult(x, lam, lam_x, True, it, active=act, kkt=(M.ravel(order="F").take(pick), fi, ei))
 
 
+def secant_factor(p0, p1, p2) -> float | None:
+    """The step ratio k = |p2 - p1| / |p1 - p0| of a secant predictor z2 ~ z1 + k (z1 - z0) along a
+    chain of parameters p0 -> p1 -> p2 (targets, poses), or None where the chain is not straight
+    (a turn of more than 2.6 degrees), stalls, or more than doubles its step: there the last
+    solution itself is the better start."""
+    d1, d2 = np.subtract(p1, p0, dtype=float).ravel(), np.subtract(p2, p1, dtype=float).ravel()
+    n1, n2 = float(np.linalg.norm(d1)), float(np.linalg.norm(d2))
+    if n1 == 0 or n2 == 0 or n2 > 2 * n1 or float(d1 @ d2) < 0.999 * n1 * n2:
+        return None
+    return n2 / n1
+
+
 def _key(act: ActiveSet) -> bytes:
     return np.concatenate([act.x_lo, act.x_hi, act.g_lo, act.g_hi]).tobytes()
 

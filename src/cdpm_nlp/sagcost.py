@@ -18,8 +18,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from .body import from_planar
+from .body_dk import BodyDirect
 from .direct import DirectSolver
 from .inverse import InverseSolver
+from .newton import secant_factor
 from .robot import InverseSettings, Robot, tension_bounds
 
 
@@ -75,6 +78,7 @@ class SagCostSolver:
         self._ik = InverseSolver(straight_robot(robot),
                                  replace(s, lambda_max=math.inf, objective="tension", fixed=(), global_search="never"))
         self._dk = DirectSolver(robot)
+        self._body = None  # the continuation DK (``_continued``), made on first use
         self._bounds = tension_bounds(robot.cables, s, robot.weight)
 
     def _start(self, t):
@@ -99,20 +103,46 @@ class SagCostSolver:
         return None if T is None else (T * d[:, 0] / l, T * (-d[:, 1]) / l, l / (1 + T / self.robot.EA))
 
     def at(self, target, warm=None) -> tuple[SagCost, object]:
-        """The sag cost at ``target`` and a warm start for the next target (a neighbour's)."""
+        """The sag cost at ``target`` and a warm start for the next target (a neighbour's: the
+        straight model's answer, and the last equilibria, from which the DK continues)."""
         t = (float(target[0]), float(target[1]))
+        w_ik, chain = warm if warm is not None else (None, None)
         raw = self._closed_form(t)
         if raw is None:
-            r = self._ik.solve(t, required=False, warm=warm if warm is not None else self._start(t))
+            r = self._ik.solve(t, required=False, warm=w_ik if w_ik is not None else self._start(t))
             if not r.reached:
                 return SagCost(t, None, None, math.nan, f"straight-cable IK {r.status.value}: {r.reason}"), None
-            raw, warm = r.raw, r.warm
+            raw, w_ik = r.raw, r.warm
         L0 = raw[2]
-        # the heavy cables' forces, seeded with the straight cables' (the same lengths, a nearby point)
-        H, V = raw[0], raw[1] + self.robot.weight_per_length * L0
-        d = self._dk.solve(L0, trial=t, guess=(H, V))
-        if not d.solved:
-            d = self._dk.solve(L0, trial=t)
-        if not d.solved:
-            return SagCost(t, L0, None, math.nan, f"DK of the straight-cable lengths failed: {d.message}"), warm
-        return SagCost(t, L0, d.position, float(np.hypot(*(d.position - np.asarray(t))))), warm
+        pos, forces = self._continued(L0, np.asarray(t), chain)
+        if pos is None:
+            # the heavy cables' forces, seeded with the straight cables' (the same lengths, a nearby point)
+            H, V = raw[0], raw[1] + self.robot.weight_per_length * L0
+            d = self._dk.solve(L0, trial=t, guess=(H, V))
+            if not d.solved:
+                d = self._dk.solve(L0, trial=t)
+            if not d.solved:
+                return (SagCost(t, L0, None, math.nan, f"DK of the straight-cable lengths failed: {d.message}"),
+                        (w_ik, None))
+            pos, forces = d.position, np.column_stack([[c.H for c in d.cables], [c.V for c in d.cables]])
+        step = (np.asarray(t), pos, forces)
+        return (SagCost(t, L0, pos, float(np.hypot(*(pos - np.asarray(t))))),
+                (w_ik, (step, None if chain is None else chain[0])))
+
+    def _continued(self, L0, t, chain):
+        """(position, per cable (H, V)) of the DK by Newton's method on the whole square system
+        (``body_dk.BodyDirect.continued``: quadratic from a neighbour, where the force-form Newton
+        of ``DirectSolver`` can take tens of steps on light, stretchy cables such as CSB's), from
+        the last equilibrium extrapolated along a straight chain of targets; (None, None) without
+        one or when it does not converge (then ``DirectSolver.solve`` decides)."""
+        if chain is None:
+            return None, None
+        (t1, p1, f1), before = chain
+        p, f = p1, f1
+        k = None if before is None else secant_factor(before[0], t1, t)
+        if k is not None:
+            p, f = p1 + k * (p1 - before[1]), f1 + k * (f1 - before[2])
+        if self._body is None:
+            self._body = BodyDirect(from_planar(self.robot), compiled=True)
+        d = self._body.continued(L0, p, np.zeros(0), f, describe=False)
+        return (None, None) if d is None or not d.solved else (d.position, d.forces)

@@ -58,30 +58,41 @@ def length_rates(solver, result: InverseResult, velocity) -> np.ndarray | None:
     target = np.asarray(result.target, dtype=float)
     v = np.asarray(velocity, dtype=float).reshape(2)
     fx = tuple((i - 1, lam) for i, lam in result.fixed)
-    H, V, L0 = result.raw
-    folded = V - robot.weight_per_length * L0 < 0
-    prob = local.problem.data(target, result.lambda_max, obj, fx, None, folded)
-    x = local.problem.x0(prob, obj, H, V, L0)
     lam = np.asarray(ws.lam_g, dtype=float)
-    act = ws.active
-    if lam.size != prob["lbg"].size or act.x_lo.size != x.size:
-        return None
-    lbx, ubx, lbg, ubg = prob["lbx"], prob["ubx"], prob["lbg"], prob["ubg"]
-    fixed = act.x_lo | act.x_hi | (lbx == ubx)
-    eq = (lbg == ubg) | act.g_lo | act.g_hi
-    free = ~fixed
-    fi, ei, Fi = np.flatnonzero(free), np.flatnonzero(eq), np.flatnonzero(fixed)
-    if ei.size > fi.size:
-        return None
-    _, _, J, HL = local._kkt[obj](x, prob["p"], np.where(eq, lam, 0.0))
-    dp, dlbar, dLr = _dp(prob, robot, target, v, n)
-    # variables at bounds: H, V at 0 stay there; lengths at a bound (a multiple of lbar) follow it
-    dxB = np.zeros(x.size)
     L = np.arange(2 * n, 3 * n)
-    dxB[L] = np.where(fixed[L], x[L] * dlbar / prob["lbar"], 0.0)
-    a1, a2 = (np.asarray(o).ravel() for o in local._nlp[obj].sens(x, np.where(eq, lam, 0.0), prob["p"], dp))
-    K = np.block([[HL[np.ix_(fi, fi)], J[np.ix_(ei, fi)].T], [J[np.ix_(ei, fi)], np.zeros((ei.size, ei.size))]])
-    rhs = -np.concatenate([a1[fi] + HL[np.ix_(fi, Fi)] @ dxB[Fi], a2[ei] + J[np.ix_(ei, Fi)] @ dxB[Fi]])
+    if ws.kkt is not None and np.isin(L, ws.kkt[0][1]).all():
+        # a Newton answer of the plain problem with every length free: its own KKT matrix at the
+        # solution (no variable at a bound moves: dx_B = 0)
+        (K, fi, ei), x, prob = ws.kkt
+        eq = np.zeros(lam.size, bool)
+        eq[ei] = True
+        dp, dlbar, dLr = _dp(prob, robot, target, v, n)
+        a1, a2 = (np.asarray(o).ravel() for o in local.sens(obj)(x, np.where(eq, lam, 0.0), prob["p"], dp))
+        rhs = -np.concatenate([a1[fi], a2[ei]])
+        dxB = np.zeros(x.size)
+    else:
+        H, V, L0 = result.raw
+        folded = V - robot.weight_per_length * L0 < 0
+        prob = local.problem.data(target, result.lambda_max, obj, fx, None, folded)
+        x = local.problem.x0(prob, obj, H, V, L0)
+        act = ws.active
+        if lam.size != prob["lbg"].size or act.x_lo.size != x.size:
+            return None
+        lbx, ubx, lbg, ubg = prob["lbx"], prob["ubx"], prob["lbg"], prob["ubg"]
+        fixed = act.x_lo | act.x_hi | (lbx == ubx)
+        eq = (lbg == ubg) | act.g_lo | act.g_hi
+        free = ~fixed
+        fi, ei, Fi = np.flatnonzero(free), np.flatnonzero(eq), np.flatnonzero(fixed)
+        if ei.size > fi.size:
+            return None
+        _, _, J, HL = local._kkt[obj](x, prob["p"], np.where(eq, lam, 0.0))
+        dp, dlbar, dLr = _dp(prob, robot, target, v, n)
+        # variables at bounds: H, V at 0 stay there; lengths at a bound (a multiple of lbar) follow it
+        dxB = np.zeros(x.size)
+        dxB[L] = np.where(fixed[L], x[L] * dlbar / prob["lbar"], 0.0)
+        a1, a2 = (np.asarray(o).ravel() for o in local.sens(obj)(x, np.where(eq, lam, 0.0), prob["p"], dp))
+        K = np.block([[HL[np.ix_(fi, fi)], J[np.ix_(ei, fi)].T], [J[np.ix_(ei, fi)], np.zeros((ei.size, ei.size))]])
+        rhs = -np.concatenate([a1[fi] + HL[np.ix_(fi, Fi)] @ dxB[Fi], a2[ei] + J[np.ix_(ei, Fi)] @ dxB[Fi]])
     sol = newton.regular_solve(K, rhs)
     if sol is None:
         return None
