@@ -87,3 +87,20 @@ def test_closed_form_straight_lengths_equal_the_straight_ik(name):
         if fast.lengths is not None:
             np.testing.assert_allclose(fast.lengths, slow.lengths, atol=1e-9)
             assert abs(fast.error - slow.error) < 1e-9
+
+
+@pytest.mark.parametrize("name", ["csa", "csb"])
+def test_a_chain_of_targets_gives_the_sag_costs_of_one_off_solves(name):
+    """Along a chain the DK continues from the last two equilibria by Newton's method on the whole
+    square system (a secant predictor); each sample's position equals a cold DK's (the equilibrium
+    of a point mass is unique), on the paper's robots: CSB's light, stretchy cables too."""
+    sc = load_scenario(f"scenarios/{name}.yaml")
+    sag, cold = SagCostSolver(sc.robot, sc.inverse), SagCostSolver(sc.robot, sc.inverse)
+    warm = None
+    for k, s in enumerate(np.linspace(0.0, 1.0, 12)):
+        t = (0.7 + 0.5 * s, -1.0 - 0.2 * s)
+        c, warm = sag.at(t, warm)
+        if k >= 2:
+            assert warm[1] is not None and warm[1][1] is not None  # chained: the continuation ran
+        ref = cold.at(t)[0]
+        assert np.max(np.abs(c.position - ref.position)) <= 1e-9 and abs(c.error - ref.error) <= 1e-9
