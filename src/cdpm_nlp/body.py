@@ -35,20 +35,33 @@ def n_angles(dim: int) -> int:
     return 1 if dim == 2 else 3
 
 
+_LAST_ROTATION: tuple = ((), None)  # the last (key, matrix): a solve asks for one pose's several times
+
+
 def rotation(angles, dim: int) -> np.ndarray:
     """Rotation matrix from radians: planar R(theta); spatial Rz(yaw) Ry(pitch) Rx(roll), the
-    product written out (the solvers call this at every step). None or no angles: the identity."""
+    product written out (the solvers call this at every step). None or no angles: the identity.
+    Read-only (the last one is reused)."""
+    global _LAST_ROTATION
     if angles is None:
         return np.eye(dim)
-    a = np.asarray(angles, dtype=float).ravel()
+    key = (dim, *np.asarray(angles, dtype=float).ravel().tolist())
+    last = _LAST_ROTATION
+    if last[0] == key:
+        return last[1]
+    a = key[1:]
     if dim == 2:
-        c, s = math.cos(a[0]) if a.size else 1.0, math.sin(a[0]) if a.size else 0.0
-        return np.array([[c, -s], [s, c]])
-    r, p, y = (float(v) for v in (a if a.size else (0.0, 0.0, 0.0)))
-    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
+        c, s = (math.cos(a[0]), math.sin(a[0])) if a else (1.0, 0.0)
+        R = np.array([[c, -s], [s, c]])
+    else:
+        r, p, y = a if a else (0.0, 0.0, 0.0)
+        cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+        R = np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                      [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                      [-sp, cp * sr, cp * cr]])
+    R.flags.writeable = False
+    _LAST_ROTATION = (key, R)
+    return R
 
 
 @dataclass(frozen=True)

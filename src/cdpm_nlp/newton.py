@@ -193,9 +193,9 @@ def solve(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet,
     if not fresh:
         _, _, _, (M, r) = evaluate(x, lam)
     # the parts of the last evaluation (views of the buffer, as above: no evaluation follows)
-    HL, J, gf, G = M[:nx, :nx], M[nx:, :nx], -r[:nx], bfull - r[nx:]
-    JE = J[np.ix_(ei, fi)]
-    ff = np.ix_(fi, fi)
+    J, gf, G = M[nx:, :nx], -r[:nx], bfull - r[nx:]
+    Kf = M.ravel(order="F").take(pick)  # the KKT matrix of this active set at x
+    JE = Kf[nf:, :nf]
     # first-order conditions of the full problem; on failure, the active set they suggest
     lam_x = -(gf + J.T @ lam)
     lam_x[free] = 0.0
@@ -217,7 +217,7 @@ def solve(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet,
         return NewtonResult(x, lam, lam_x, False, it, reason, nxt)
     # second-order condition: Hessian of the Lagrangian positive definite on the null space of J_E
     if nf > ne:
-        HF = HL[ff]
+        HF = Kf[:nf, :nf]
         if ne:
             # a basis of the null space of J_E: from a QR factorisation when its diagonal shows full
             # rank clearly (a third of an SVD's cost for the body robots' 30 x 32), else the SVD's
@@ -235,7 +235,7 @@ def solve(kkt, p, x0, lam_g0, lbx, ubx, lbg, ubg, act: ActiveSet,
             ev = np.linalg.eigvalsh(Z.T @ HF @ Z)
             if ev[0] <= 1e-12 * max(1.0, abs(ev[-1])):
                 return NewtonResult(x, lam, lam_x, False, it, "reduced Hessian not positive definite")
-    return NewtonResult(x, lam, lam_x, True, it, active=act, kkt=(M.ravel(order="F").take(pick), fi, ei))
+    return NewtonResult(x, lam, lam_x, True, it, active=act, kkt=(Kf, fi, ei))
 
 
 def secant_factor(p0, p1, p2) -> float | None:
