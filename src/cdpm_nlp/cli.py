@@ -8,75 +8,21 @@ Cables are numbered from 1 everywhere a user reads or writes them.
 from __future__ import annotations
 
 import argparse
-import re
 import sys
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Sequence
 
 import numpy as np
 
 from .cli_args import (EXIT_FAILED, EXIT_INPUT, EXIT_INTERRUPT, EXIT_OK, EXIT_UNREACHABLE, build_parser, finite,
                        positive_int)
+from .cli_common import (_announce_compiling, _body, _check_files, _check_out, _planar_only, _print_cables, _say,
+                         _slug, _write_files)
+from .cli_path import _ik_targets, cmd_path
 from .errors import CdpmError, ScenarioError, UsageError
-from .io import folder_problem, to_json
+from .io import to_json
 
 __all__ = ["main", "build_parser", "EXIT_OK", "EXIT_FAILED", "EXIT_INPUT", "EXIT_UNREACHABLE", "EXIT_INTERRUPT"]
-
-
-def _say(args) -> Callable[[str], None]:
-    """A progress line on stderr, unless --quiet."""
-    if getattr(args, "quiet", False):
-        return lambda _msg: None
-
-    def say(msg: str) -> None:
-        print(msg, file=sys.stderr, flush=True)
-
-    return say
-
-
-def _announce_compiling(args) -> None:
-    """Print a line before the first C compilation of the solver functions (a cold cache)."""
-    from . import jit
-
-    say = _say(args)
-    jit.on_first_compile(lambda: say("compiling solver functions (first use, ~10 s; cached for later runs)..."))
-
-
-def _slug(name: str) -> str:
-    """A scenario name as a folder name (no separators, no '..')."""
-    return re.sub(r"[^a-z0-9._-]+", "-", name.lower()).strip("-.") or "scenario"
-
-
-def _check_out(out: Path, names) -> None:
-    why = folder_problem(out, names)
-    if why is not None:
-        raise UsageError(f"--out: {why}")
-
-
-def _fmt(x: float, width: int = 10) -> str:
-    return f"{x:{width}.6g}"
-
-
-def _print_cables(cables, hname: str = "H [N]") -> None:
-    print(f"  {'cable':>5} {hname:>11} {'V [N]':>11} {'L0 [m]':>11} {'L [m]':>11} "
-          f"{'T_end [N]':>11} {'T_anc [N]':>11} {'Lambda':>9}")
-    for i, c in enumerate(cables, 1):
-        print(f"  {i:>5} {c.H:11.5g} {c.V:11.5g} {c.L0:11.6g} {c.length:11.6g} "
-              f"{c.tension_end:11.5g} {c.tension_anchor:11.5g} {c.aspect_ratio:9.5f}")
-
-
-def _body(sc) -> bool:
-    """A spatial robot or a rigid platform (``body_scenario``)."""
-    from .body_scenario import BodyScenario
-
-    return isinstance(sc, BodyScenario)
-
-
-def _planar_only(args, sc, flags) -> None:
-    """Flags of rigid platforms given for a planar point-mass robot: a usage error."""
-    for f in flags:
-        if getattr(args, f, None) not in (None, False):
-            raise UsageError(f"--{f.replace('_', '-')}: {sc.name} is a point-mass robot (no orientation)")
 
 
 def cmd_validate(args) -> int:
@@ -135,42 +81,6 @@ def cmd_dk(args) -> int:
         print(f"  verification: max position error {res.verification.max_position_error:.2e} m, "
               f"equilibrium error {res.verification.equilibrium_error:.2e} (of the weight)")
     return EXIT_OK if res.solved else EXIT_FAILED
-
-
-def _check_files(args) -> None:
-    """--plot / --csv: the files must be writable, checked before solving (exit 2, nothing written)."""
-    from .io import folder_problem
-
-    for flag, name in (("--plot", args.plot), ("--csv", args.csv)):
-        if name is None:
-            continue
-        p = Path(name)
-        why = folder_problem(p.parent if str(p.parent) else Path("."), (p.name,))
-        if why is None and p.is_dir():
-            why = f"{p} is a folder"
-        if why is not None:
-            raise UsageError(f"{flag}: {why}")
-        if flag == "--plot" and p.suffix.lower() != ".png":
-            raise UsageError(f"--plot: the figure is a PNG file, got {name!r}")
-
-
-CABLE_CSV = ("cable,anchor_x_m,anchor_y_m,H_N,V_N,L0_m,length_m,tension_anchor_N,tension_end_N,lambda")
-
-
-def _write_files(args, robot, cables, raw, position, title: str) -> None:
-    """The --csv and --plot outputs of one solution (written atomically)."""
-    from .io import write_text
-
-    if args.csv is not None:
-        rows = [CABLE_CSV] + [",".join([str(i)] + [repr(float(v)) for v in (*robot.anchors[i - 1], c.H, c.V, c.L0,
-                                                                              c.length, c.tension_anchor,
-                                                                              c.tension_end, c.aspect_ratio)])
-                              for i, c in enumerate(cables, 1)]
-        write_text(args.csv, "\n".join(rows) + "\n")
-    if args.plot is not None:
-        from .plots import solution_figure
-
-        solution_figure(robot, raw, position, Path(args.plot), title)
 
 
 def _fixed(pairs, n: int) -> dict[int, float]:
@@ -244,127 +154,6 @@ def cmd_ik(args) -> int:
             print(f"{sc.name}: target ({tx:g}, {ty:g}) m FAILED: {res.reason} (solver: "
                   f"{res.solver_status.value if res.solver_status else '-'})")
     return {IKStatus.REACHED: EXIT_OK, IKStatus.UNREACHABLE: EXIT_UNREACHABLE}.get(res.status, EXIT_FAILED)
-
-
-def _exit_of(counts: dict) -> int:
-    """0 every target or sample reached, 3 some unreachable (none failed), 1 some failed."""
-    from .path_solve import exit_status
-
-    return {"reached": EXIT_OK, "unreachable": EXIT_UNREACHABLE}.get(exit_status(counts), EXIT_FAILED)
-
-
-def _ik_targets(args, sc, fixed) -> int:
-    """ik --targets FILE.csv: one row per target (targets.csv in --out, else stdout)."""
-    from .io import write_text
-    from .path_report import targets_csv
-    from .path_solve import solve_targets
-    from .paths import PLANAR_AXES, read_targets_csv
-
-    for flag, given in (("--json", args.json), ("--plot", args.plot is not None), ("--csv", args.csv is not None)):
-        if given:
-            raise UsageError(f"{flag}: not with --targets (its output is one CSV row per target)")
-    points = read_targets_csv(args.targets, PLANAR_AXES)  # every row checked before anything is solved
-    out = None
-    if args.out is not None:
-        out = Path(args.out)
-        _check_out(out, ("targets.csv",))
-    say = _say(args)
-    _announce_compiling(args)
-    say(f"solving {len(points)} targets...")
-    run = solve_targets(sc.robot, sc.inverse, points, objective=args.objective, lambda_max=args.lambda_max,
-                        fixed=fixed, sag_cost=not args.no_sag_cost, say=say)
-    text = targets_csv(run, PLANAR_AXES)
-    c = run.counts
-    if out is not None:
-        write_text(out / "targets.csv", text)
-        if not args.quiet:
-            print(f"{sc.name}: {len(points)} targets: {c['reached']} reached, {c['unreachable']} unreachable, "
-                  f"{c['failed']} failed; wrote {out / 'targets.csv'}")
-    else:
-        sys.stdout.write(text)
-        say(f"{len(points)} targets: {c['reached']} reached, {c['unreachable']} unreachable, {c['failed']} failed")
-    return _exit_of(c)
-
-
-def path_samples(args, sc, read_csv=None):
-    """(name, source, spec, samples, rate [Hz] or None, extra) of the PATH argument: a scenario path
-    or a CSV file; ``read_csv(file) -> (samples, extra)`` reads a CSV path (default: the planar
-    columns t, x, y; extra None)."""
-    from .paths import DEFAULT_RATE, PLANAR_AXES, check_rate, read_path_csv, sample_path
-
-    text = args.path
-    if text.lower().endswith(".csv") or "/" in text or "\\" in text:
-        if args.rate is not None:
-            raise UsageError("--rate: a CSV path is solved at its own times t (give --rate only for a scenario path)")
-        samples, extra = read_csv(text) if read_csv is not None else (read_path_csv(text, PLANAR_AXES), None)
-        return _slug(Path(text).stem), text, None, samples, None, extra
-    if text not in sc.paths:
-        known = ", ".join(sc.paths) if sc.paths else "none"
-        raise UsageError(f"PATH: no path named {text!r} in the scenario (its paths: {known}); a CSV file "
-                         "needs a name ending in .csv")
-    spec = sc.paths[text]
-    rate = check_rate(DEFAULT_RATE if args.rate is None else args.rate)
-    return text, "scenario", spec, sample_path(spec, rate), rate, None
-
-
-def path_out(args, sc, name: str) -> Path:
-    """The path report's folder, checked: never one holding a reproduction or a workspace report."""
-    from .path_report import PATH_FILES
-    from .report import TIMINGS
-
-    out = Path(args.out) if args.out else Path("results") / f"{_slug(sc.name)}-path-{_slug(name)}"
-    _check_out(out, (*PATH_FILES, TIMINGS))
-    for other, what in (("run.json", "a reproduction written by `cdpm-nlp run`"),
-                        ("workspace.json", "a workspace report")):
-        if (out / other).exists():
-            raise UsageError(f"--out: {out} holds {what} ({other}); the path report would replace its report.md: "
-                             "choose another folder")
-    return out
-
-
-def cmd_path(args) -> int:
-    from .path_report import path_metadata, write_path_report
-    from .path_solve import solve_path
-    from .scenario import load_scenario
-
-    sc = load_scenario(args.scenario)
-    if _body(sc):
-        from . import cli_body_path
-
-        return cli_body_path.path(args, sc, _say(args))
-    _planar_only(args, sc, ("free_orientation", "orientation_bound"))
-    name, source, spec, samples, rate, _ = path_samples(args, sc)
-    out = path_out(args, sc, name)
-    say = _say(args)
-    _announce_compiling(args)
-    T = float(samples.t[-1] - samples.t[0])
-    say(f"path {name}: {len(samples)} samples over {T:.6g} s; solving...")
-    run = solve_path(sc.robot, sc.inverse, samples, name=name, source=source, spec=spec, objective=args.objective,
-                     sag_cost=not args.no_sag_cost, rate_hz=rate, say=say)
-    say(f"writing report to {out}/...")
-    files = write_path_report(sc, run, out)  # written only once every sample is solved
-    if args.json:
-        print(to_json(path_metadata(sc, run), indent=2))
-    elif not args.quiet:
-        print_path_summary(sc.name, name, run, out, files)
-    return _exit_of(run.counts)
-
-
-def print_path_summary(scenario: str, name: str, run, out: Path, files) -> None:
-    """The text summary of a solved path (planar or body robot): counts, stretches, flagged steps."""
-    sm = run.summary()
-    print(f"{scenario} path {name}: {sm['samples']} samples, {sm['reached']} reached, {sm['unreachable']} "
-          f"unreachable, {sm['failed']} failed; {len(sm['flagged_steps'])} flagged steps; "
-          f"{run.wall_time:.2f} s ({sm['samples'] / max(run.wall_time, 1e-12):.0f} samples/s)")
-    for st in sm["stretches"]:
-        print(f"  {st['status']} from t = {st['start_t_s']:.6g} s to {st['end_t_s']:.6g} s "
-              f"({st['samples']} samples): {st['reason']}")
-    for f in sm["flagged_steps"][:10]:
-        print(f"  possible branch jump from t = {f['from_t_s']:.6g} s to {f['to_t_s']:.6g} s "
-              f"(cables {', '.join(map(str, f['cables']))})")
-    if len(sm["flagged_steps"]) > 10:
-        print(f"  ... and {len(sm['flagged_steps']) - 10} more flagged steps (see {out / 'report.md'})")
-    print(f"wrote {len(files)} files to {out}/")
 
 
 def _grid(args, sc):

@@ -71,7 +71,7 @@ def _pose_line(robot, position, angles) -> str:
 
 
 def _print_cables(cables, spatial: bool) -> None:
-    from .cli import _print_cables as table
+    from .cli_common import _print_cables as table
 
     table(cables, "|h| [N]" if spatial else "H [N]")
 
@@ -83,7 +83,7 @@ def _verification(v) -> str:
 
 def dk(args, sc: BodyScenario) -> int:
     from .body_dk import BodyDirect
-    from .cli import _check_files
+    from .cli_common import _check_files
 
     _check_files(args)
     r = sc.robot
@@ -165,7 +165,7 @@ def _ik_targets(args, sc: BodyScenario, fixed) -> int:
 
     from .body_ik import BodyInverse
     from .body_report import targets_csv
-    from .cli import _check_out
+    from .cli_common import _check_out
     from .io import write_text
 
     for flag in ("plot", "csv", "orientation"):
@@ -200,7 +200,7 @@ def _ik_targets(args, sc: BodyScenario, fixed) -> int:
 
 def ik(args, sc: BodyScenario, fixed) -> int:
     from .body_ik import BodyInverse
-    from .cli import _check_files
+    from .cli_common import _check_files
 
     if args.targets is not None:
         return _ik_targets(args, sc, fixed)

@@ -37,7 +37,8 @@ def path(args, sc: BodyScenario, say) -> int:
     """`path` for a body robot: every sample from the previous one, exact rates, branch check."""
     from .body_path import solve_body_path
     from .body_path_report import body_path_metadata, write_body_path_report
-    from .cli import _exit_of, path_out, path_samples, print_path_summary
+    from .cli_common import _exit_of
+    from .cli_path import path_out, path_samples, print_path_summary
 
     r = sc.robot
     if (args.free_orientation or args.orientation_bound is not None) and not r.rigid:
