@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from cdpm_nlp import DirectSolver, InverseSolver, jit, lengths_from_trial
-from cdpm_nlp.direct import _oracle, _state
+from cdpm_nlp.direct_nlp import _oracle, _state
 from cdpm_nlp.fastcall import Packed
 from cdpm_nlp.inverse import build_nlp
 

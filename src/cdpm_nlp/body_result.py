@@ -51,7 +51,7 @@ class BodyCableState:
 def _states(n: int) -> Packed:
     """Tensions, stretched lengths (and flexibilities) of n cables in one call; they depend on the
     horizontal tension only through its magnitude."""
-    from .direct import _state
+    from .direct_nlp import _state
 
     return Packed(*_state(n))
 

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import newton
-from .direct import CableState
+from .direct_result import CableState
 from .robot import Robot
 from .status import IKStatus, SolverStatus
 from .verify import Verification
