@@ -39,7 +39,10 @@ def bench_spatial(sc, n_targets: int = 40, grid_full: bool = True, seed: int = 7
     cold, warm, warm_c, dk, reached = [], [], [], [], 0
     cold_obj = {"max": [], "tension": []}
     methods = {"cold": [], "warm": []}
-    for p in pts:
+    # three passes over the targets (one for the quick run): medians over 3 x 40 solves, which one
+    # slow spell of this shared machine moves less than a single pass
+    passes = 3 if grid_full else 1
+    for p in [q for _ in range(passes) for q in pts]:
         t0 = time.perf_counter()
         res = solver.solve(p)
         cold.append(time.perf_counter() - t0)
@@ -81,7 +84,7 @@ def bench_spatial(sc, n_targets: int = 40, grid_full: bool = True, seed: int = 7
     t0 = time.perf_counter()
     ws = sweep(sc, grid, jobs=2)
     wall = time.perf_counter() - t0
-    return {"targets": n_targets, "reached": reached, "ik_cold": _stats(cold),
+    return {"targets": n_targets, "passes": passes, "reached": reached // passes, "ik_cold": _stats(cold),
             "ik_cold_max": _stats(cold_obj["max"]), "ik_cold_tension": _stats(cold_obj["tension"]),
             "ik_warm_vm": _stats(warm), "ik_warm": _stats(warm_c),
             "methods": {k: {m: v.count(m) for m in set(v)} for k, v in methods.items()},

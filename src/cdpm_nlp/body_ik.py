@@ -404,9 +404,12 @@ class BodyInverse:
         return cand
 
     def _tensions(self, cand):
-        h2 = np.sum(np.asarray(cand["h"]).reshape(self.robot.n, -1) ** 2, axis=1)
-        w = self.robot.weight_per_length
-        return np.sqrt(h2 + cand["V"] ** 2), np.sqrt(h2 + (w * cand["L0"] - cand["V"]) ** 2)
+        """(anchor, end) tensions [N] of a candidate, computed once."""
+        if "tensions" not in cand:
+            h2 = np.sum(np.asarray(cand["h"]).reshape(self.robot.n, -1) ** 2, axis=1)
+            w = self.robot.weight_per_length
+            cand["tensions"] = np.sqrt(h2 + cand["V"] ** 2), np.sqrt(h2 + (w * cand["L0"] - cand["V"]) ** 2)
+        return cand["tensions"]
 
     def _within(self, cand, lam_max: float) -> bool:
         ta, te = self._tensions(cand)
