@@ -19,20 +19,18 @@ import numpy as np
 
 from . import newton
 from .body import BodyRobot
-from .body_check import check, position_tol
-from .body_dk import BodyDirect, parameters, scales, stiffness
+from .body_dk import BodyDirect
 from .body_certificate import capped_cone_proof, certified_lambda_bound, fixed_cable_proof
 from .body_proof import cone_of_chords
+from .body_ik_answer import BOUND_TOL, Answers
 from .body_ik_nlp import BodyProblemData, build, check_fixed
-from .body_result import BodyInverseResult, cable_states
+from .body_result import BodyInverseResult
 from .body_start import cable_guess, straight_tensions, structure_matrix
 from .errors import UsageError
 from .fastcall import Packed
 from .robot import InverseSettings
 from .status import IKStatus, SolverStatus, check_interrupted, from_ipopt
 
-BOUND_TOL = 1e-9  # relative slack of the bounds in the independent check
-ACTIVE_TOL = 1e-7  # relative distance at which a bound is reported active
 START_LAMBDAS = (1.001, 1.02, 1.1)
 
 
@@ -79,6 +77,7 @@ class BodyInverse:
         self.compiled = compiled
         self.settings = settings or InverseSettings()
         self.data = BodyProblemData(robot, self.settings)
+        self.answers = Answers(robot, self.data, compiled)
         self._memo: dict = {}
         self._kkts: dict = {}
 
@@ -121,7 +120,7 @@ class BodyInverse:
         seed = None if warm is None or not warm.reached else _predicted(warm, previous, t, a)
         best = self._best(t, a, lam_max, obj, fx, free, orientation_bound, seed)
         if best is not None:
-            return self._reached(best, base, t0, optimal=True)
+            return self.answers.reached(best, base, t0, optimal=True)
         check_interrupted()
         why = None if free else capped_cone_proof(r, t, a, self.data.tmax, self.data.tmin)
         if why is not None:
@@ -130,8 +129,8 @@ class BodyInverse:
         if why is not None:
             return _proven(base, why, "prescribed cable's unique shape (exact)", t0)
         req = self._best(t, a, math.inf, "max", fx, free, orientation_bound, seed)
-        if req is not None and float(np.max(req["lam"])) <= lam_max * (1 + BOUND_TOL) and self._within(req, lam_max):
-            return self._reached(req, base, t0, optimal=False)
+        if req is not None and float(np.max(req["lam"])) <= lam_max * (1 + BOUND_TOL) and self.answers.within(req, lam_max):
+            return self.answers.reached(req, base, t0, optimal=False)
         # no solution within the sag bound exists when the sag-bounded certificate holds (exact)
         cert = None if free or math.isinf(lam_max) else capped_cone_proof(r, t, a, self.data.tmax, self.data.tmin,
                                                                            lam_max)
@@ -319,7 +318,7 @@ class BodyInverse:
         """The verified candidate of a certified Newton result (None when it is not)."""
         if not r.ok:
             return None
-        cand = self._candidate(prob, r.x, t, a, obj, SolverStatus.CONVERGED)
+        cand = self.answers.candidate(prob, r.x, t, a, obj, SolverStatus.CONVERGED)
         if cand is not None:
             cand["iterations"] = r.iterations
             cand["method"] = "newton"
@@ -371,7 +370,7 @@ class BodyInverse:
         stats = solver.stats()
         x = np.array(sol["x"]).ravel()
         status = from_ipopt(stats.get("return_status", ""))
-        cand = self._candidate(prob, x, t, a, obj, status)
+        cand = self.answers.candidate(prob, x, t, a, obj, status)
         if cand is not None:
             cand["iterations"] = int(stats.get("iter_count", 0))
             lam_g, lam_x = np.array(sol["lam_g"]).ravel(), np.array(sol["lam_x"]).ravel()
@@ -382,67 +381,3 @@ class BodyInverse:
                                          lam_x=lam_x, lam_g=lam_g)
             cand["duals"] = ((obj, prob["lbg"].size, prob["lbx"].size), lam_g, lam_x, active)
         return cand
-
-    def _candidate(self, prob, x, t, a, obj, status):
-        r = self.robot
-        h, V, L0, ang = self.data.unpack(prob, x, a)
-        ver = check(r, t, ang, h, V, L0)
-        if not ver.ok(position_tol(r)):
-            return None
-        P = r.attachment_world(t, ang)
-        lam = L0 / np.linalg.norm(P - r.anchors, axis=1)
-        cand = dict(h=h, V=V, L0=L0, angles=ang, lam=lam, ver=ver, status=status, prob=prob, target=t)
-        if not self._within(cand, prob["lambda_max"]):
-            return None
-        for i, v in prob["fixed"]:
-            if abs(lam[i - 1] - v) > BOUND_TOL * v:
-                return None
-        ta, te = self._tensions(cand)
-        hi = np.where(P[:, -1] > r.anchors[:, -1], te, ta)
-        cand["f"] = {"sum": float(lam.sum()), "max": float(lam.max()),
-                     "tension": float(np.sum((hi / r.weight) ** 2))}[obj]
-        return cand
-
-    def _tensions(self, cand):
-        """(anchor, end) tensions [N] of a candidate, computed once."""
-        if "tensions" not in cand:
-            h2 = np.sum(np.asarray(cand["h"]).reshape(self.robot.n, -1) ** 2, axis=1)
-            w = self.robot.weight_per_length
-            cand["tensions"] = np.sqrt(h2 + cand["V"] ** 2), np.sqrt(h2 + (w * cand["L0"] - cand["V"]) ** 2)
-        return cand["tensions"]
-
-    def _within(self, cand, lam_max: float) -> bool:
-        ta, te = self._tensions(cand)
-        d = self.data
-        ok = np.all(cand["lam"] <= lam_max * (1 + BOUND_TOL))
-        ok &= np.all(np.maximum(ta, te) <= d.tmax * (1 + BOUND_TOL))
-        ok &= np.all(te >= d.tmin * (1 - BOUND_TOL))
-        return bool(ok)
-
-    def _active(self, cand, lam_max: float) -> tuple[str, ...]:
-        ta, te = self._tensions(cand)
-        d, out = self.data, []
-        for i in range(self.robot.n):
-            c = f"cable {i + 1}"
-            if math.isfinite(lam_max) and cand["lam"][i] >= lam_max * (1 - ACTIVE_TOL):
-                out.append(f"{c}: Lambda_max")
-            if math.isfinite(d.tmax[i]) and max(ta[i], te[i]) >= d.tmax[i] * (1 - ACTIVE_TOL):
-                out.append(f"{c}: {'default cap max_strain*EA' if d.no_max[i] else 'max_tension'}")
-            if d.tmin[i] > 0 and te[i] <= d.tmin[i] * (1 + ACTIVE_TOL):
-                out.append(f"{c}: min_tension")
-        return tuple(out)
-
-    def _reached(self, cand, base: dict, t0: float, optimal: bool) -> BodyInverseResult:
-        r = self.robot
-        t, ang, h, V, L0 = cand["target"], cand["angles"], cand["h"], cand["V"], cand["L0"]
-        Lr, Fr = scales(r, L0)
-        x = np.concatenate([t / Lr, ang, np.column_stack([h, V]).ravel() / Fr])
-        K = stiffness(r, x, np.concatenate([parameters(r, Lr, Fr), L0 / Lr]), Lr, Fr, self.compiled)
-        eig = np.linalg.eigvalsh(K)
-        return BodyInverseResult(IKStatus.REACHED, **base, cables=cable_states(r, t, ang, h, V, L0),
-                                 position=t, angles=ang, verification=cand["ver"], stable=bool(np.all(eig > 0)),
-                                 stiffness_eigenvalues=eig, active=self._active(cand, base["lambda_max"]),
-                                 solver_status=cand["status"], iterations=cand["iterations"],
-                                 solve_time=time.perf_counter() - t0, method=cand.get("method", "multistart"),
-                                 optimal=optimal,
-                                 duals=cand.get("duals") if optimal else None)
