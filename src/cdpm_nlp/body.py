@@ -214,11 +214,13 @@ class BodyRobot(CableArrays):
         }
 
 
-def from_planar(robot) -> BodyRobot:
+def from_planar(robot, bounds: bool = True) -> BodyRobot:
     """A planar point-mass ``robot.Robot`` as a BodyRobot: the same cables (anchors, EA, mass per
-    length, tension bounds) joined at a point-mass platform of the end-effector's mass."""
-    cables = tuple(BodyCable(tuple(float(v) for v in c.anchor), c.EA, c.mass_per_length, None, c.max_tension,
-                             c.min_tension) for c in robot.cables)
+    length, and with ``bounds`` their tension bounds) joined at a point-mass platform of the
+    end-effector's mass."""
+    cables = tuple(BodyCable(tuple(float(v) for v in c.anchor), c.EA, c.mass_per_length, None,
+                             c.max_tension if bounds else None, c.min_tension if bounds else None)
+                   for c in robot.cables)
     return BodyRobot(cables, robot.end_effector_mass, None, robot.gravity, robot.name)
 
 

@@ -21,6 +21,7 @@ import numpy as np
 from .body import from_planar
 from .body_dk import BodyDirect
 from .direct import DirectSolver
+from .errors import ScenarioError
 from .inverse import InverseSolver
 from .newton import secant_factor
 from .robot import InverseSettings, Robot, tension_bounds
@@ -143,6 +144,11 @@ class SagCostSolver:
         if k is not None:
             p, f = p1 + k * (p1 - before[1]), f1 + k * (f1 - before[2])
         if self._body is None:
-            self._body = BodyDirect(from_planar(self.robot), compiled=True)
+            try:  # the same robot as a body robot (the DK needs no tension bounds)
+                self._body = BodyDirect(from_planar(self.robot, bounds=False), compiled=True)
+            except ScenarioError:  # a description the body model refuses: no continuation, DirectSolver
+                self._body = False
+        if self._body is False:
+            return None, None
         d = self._body.continued(L0, p, np.zeros(0), f, describe=False)
         return (None, None) if d is None or not d.solved else (d.position, d.forces)
