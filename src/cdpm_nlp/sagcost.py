@@ -144,8 +144,9 @@ class SagCostSolver:
         if k is not None:
             p, f = p1 + k * (p1 - before[1]), f1 + k * (f1 - before[2])
         if self._body is None:
-            try:  # the same robot as a body robot (the DK needs no tension bounds)
-                self._body = BodyDirect(from_planar(self.robot, bounds=False), compiled=True)
+            try:  # the same robot as a body robot (the DK needs no tension bounds); on CasADi's VM:
+                # compiled, a planar robot's small functions gain 0.02 ms per sample, not their build
+                self._body = BodyDirect(from_planar(self.robot, bounds=False), compiled=False)
             except ScenarioError:  # a description the body model refuses: no continuation, DirectSolver
                 self._body = False
         if self._body is False:
