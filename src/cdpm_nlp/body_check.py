@@ -42,13 +42,12 @@ def forces_on_platform(robot: BodyRobot, h, V, L0) -> np.ndarray:
     return np.column_stack([-h, np.asarray(V, dtype=float) - robot.weight_per_length * np.asarray(L0, dtype=float)])
 
 
-def wrench(robot: BodyRobot, angles, f: np.ndarray, R: np.ndarray | None = None) -> np.ndarray:
+def wrench(robot: BodyRobot, angles, f: np.ndarray) -> np.ndarray:
     """(dof x n) wrenches of per-cable forces f (n x dim) applied at the attachment points: the
-    forces, and for a rigid platform their moments about the centre of mass (planar: a scalar).
-    ``R``: the rotation of ``angles``, when the caller has it."""
+    forces, and for a rigid platform their moments about the centre of mass (planar: a scalar)."""
     if not robot.rigid:
         return f.T
-    R = rotation(angles, robot.dim) if R is None else R
+    R = rotation(angles, robot.dim)
     r = (robot.attachments - robot.com) @ R.T
     if robot.dim == 2:
         return np.vstack([f.T, r[:, 0] * f[:, 1] - r[:, 1] * f[:, 0]])
@@ -71,8 +70,7 @@ def check(robot: BodyRobot, position, angles, h, V, L0) -> BodyVerification:
     """Verify a pose with its cable unknowns: ends on the attachments, forces and moments balanced."""
     with np.errstate(all="ignore"):
         ends = cable_ends(robot, h, V, L0)
-        R = rotation(angles, robot.dim) if robot.rigid else None
-        P = np.asarray(position, dtype=float) + (robot.attachments if R is None else robot.attachments @ R.T)
+        P = robot.attachment_world(position, angles)
         err = float(np.max(np.linalg.norm(ends - P, axis=1)))
         f = forces_on_platform(robot, h, V, L0)
         scale = robot.weight + float(np.sum(robot.weight_per_length * np.asarray(L0, dtype=float)))
@@ -81,7 +79,7 @@ def check(robot: BodyRobot, position, angles, h, V, L0) -> BodyVerification:
         eq = float(np.linalg.norm(net) / scale)
         mom = 0.0
         if robot.rigid:
-            m = wrench(robot, angles, f, R)[robot.dim:].sum(axis=1)
+            m = wrench(robot, angles, f)[robot.dim:].sum(axis=1)
             mom = float(np.linalg.norm(m) / (scale * max(robot.size, 1e-300)))
     vals = [v if np.isfinite(v) else float("inf") for v in (err, eq, mom)]
     return BodyVerification(*vals)

@@ -25,6 +25,7 @@ from .body_start import cable_guess, straight_tensions
 from .errors import UsageError
 from .fastcall import Packed
 from .ik_nlp import _ipopt_options
+from .newton import secant_factor
 from .status import SolverStatus, check_interrupted, from_ipopt
 
 
@@ -99,6 +100,20 @@ def cables_alone(robot: BodyRobot, L0, position, angles, Lr: float, Fr: float):
     return x0, p, np.array(cs["x"]).ravel(), bool(cables.stats().get("success", False))
 
 
+def continuation(chain, target) -> tuple | None:
+    """Where a DK continued along a chain of targets starts at ``target``: (position [m], angles
+    [rad], forces (n, dim) [N]) of the last equilibrium, extrapolated along a straight chain
+    (``newton.secant_factor``); None without one. ``chain``: (last, before or None), each
+    (target, position, angles, forces) of a solved equilibrium (``BodyDirect.continued``)."""
+    if chain is None:
+        return None
+    last, before = chain
+    k = None if before is None else secant_factor(before[0], last[0], target)
+    if k is None:
+        return last[1:]
+    return tuple(z1 + k * (z1 - z0) for z1, z0 in zip(last[1:], before[1:]))
+
+
 def _start_position(robot: BodyRobot, L0: np.ndarray) -> np.ndarray:
     """Least squares of |a_i - p - b_i| = L0_i (straight cables), from below the anchors' centroid."""
     a = robot.anchors - robot.attachments
@@ -135,9 +150,7 @@ class BodyDirect:
         ``describe=False``: no per-cable states in the result (``forces`` only; verified and
         classified all the same), for loops that need the pose alone."""
         r = self.robot
-        L0 = np.asarray(L0, dtype=float)
-        if L0.shape != (r.n,) or not np.all(np.isfinite(L0)) or np.any(L0 <= 0):
-            raise UsageError(f"lengths: expected {r.n} finite values > 0 (one per cable)")
+        L0 = self._lengths(L0)
         if start is None:
             pos, ang = _start_position(r, L0), np.zeros(r.n_angles)
         else:
@@ -179,12 +192,16 @@ class BodyDirect:
         """The equilibrium for lengths L0 [m] by Newton's method alone, from a nearby one: pose
         (position [m], angles [rad]) and per cable (h, V) [N] (``BodyDirectResult.forces``), as
         along a path; verified, or None (then ``solve`` decides)."""
-        r = self.robot
-        L0 = np.asarray(L0, dtype=float)
-        if L0.shape != (r.n,) or not np.all(np.isfinite(L0)) or np.any(L0 <= 0):
-            raise UsageError(f"lengths: expected {r.n} finite values > 0 (one per cable)")
-        Lr, Fr = scales(r, L0)
+        L0 = self._lengths(L0)
+        Lr, Fr = scales(self.robot, L0)
         return self._from(L0, position, angles, forces, Lr, Fr, describe=describe)
+
+    def _lengths(self, L0) -> np.ndarray:
+        n = self.robot.n
+        L0 = np.asarray(L0, dtype=float)
+        if L0.shape != (n,) or not np.all(np.isfinite(L0)) or np.any(L0 <= 0):
+            raise UsageError(f"lengths: expected {n} finite values > 0 (one per cable)")
+        return L0
 
     def _newton_x(self, x, p, L0, Lr: float, Fr: float, max_iter: int = 12, describe: bool = True):
         """Newton's method on compatibility and balance (the square system) from the scaled x,

@@ -20,11 +20,10 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .body import BodyRobot, rotation
-from .body_dk import BodyDirect
+from .body_dk import BodyDirect, continuation
 from .body_ik import BodyInverse
 from .body_result import _num
 from .body_start import structure_matrix
-from .newton import secant_factor
 from .robot import InverseSettings, tension_bounds
 from .sagcost import least_norm_tensions
 
@@ -66,22 +65,6 @@ def rotation_angle_deg(R1: np.ndarray, R2: np.ndarray) -> float:
     return math.degrees(math.acos(c))
 
 
-def _predicted(dk, chain, t: np.ndarray):
-    """The DK guess at the pose ``t``: ``dk``, the equilibrium at the last pose ``chain[0]``,
-    extrapolated along a straight chain of poses (``chain[1]``: the pose before and its
-    equilibrium), a secant predictor as ``body_ik._predicted``; else ``dk`` itself."""
-    if dk is None or chain is None or chain[1] is None:
-        return dk
-    t1, (t0, dk0) = chain[0], chain[1]
-    if dk0 is None or not dk0.solved or dk0.forces is None or dk.forces is None:
-        return dk
-    k = secant_factor(t0, t1, t)
-    if k is None:
-        return dk
-    return replace(dk, position=dk.position + k * (dk.position - dk0.position),
-                   angles=dk.angles + k * (dk.angles - dk0.angles), forces=dk.forces + k * (dk.forces - dk0.forces))
-
-
 class BodySagCostSolver:
     """Straight-cable lengths and the pose they really give, for poses of one body robot."""
 
@@ -113,7 +96,7 @@ class BodySagCostSolver:
         r = self.robot
         nan = math.nan
         free = r.orientation_from_equilibrium
-        w_ik, w_dk, chain = warm if warm is not None else (None, None, None)
+        w_ik, chain = warm if warm is not None else (None, None)
         closed = self._closed_form(target, angles)
         if closed is not None:
             (L0, goal_angles), res = closed, w_ik
@@ -124,10 +107,14 @@ class BodySagCostSolver:
             L0 = np.array([c.L0 for c in res.cables])
             goal_angles = np.asarray(res.angles, dtype=float)
         t = np.asarray(target, dtype=float)
-        dk = self._dk.solve(L0, start=(t, goal_angles), guess=_predicted(w_dk, chain, t), describe=False)
+        start = continuation(chain, t)  # from the last equilibria along a path or a grid column
+        dk = None if start is None else self._dk.continued(L0, *start, describe=False)
+        if dk is None:
+            dk = self._dk.solve(L0, start=(t, goal_angles), describe=False)
         if not dk.solved:
             return (BodySagCost(L0, None, None, nan, nan, f"DK of the straight-cable lengths failed: {dk.message}"),
-                    (res, None, None))
-        err = float(np.linalg.norm(dk.position - np.asarray(target, dtype=float)))
+                    (res, None))
+        err = float(np.linalg.norm(dk.position - t))
         rot = rotation_angle_deg(rotation(dk.angles, r.dim), rotation(goal_angles, r.dim)) if r.rigid else 0.0
-        return BodySagCost(L0, dk.position, dk.angles, err, rot), (res, dk, (t, None if chain is None or w_dk is None else (chain[0], w_dk)))
+        step = (t, dk.position, dk.angles, dk.forces)
+        return BodySagCost(L0, dk.position, dk.angles, err, rot), (res, (step, None if chain is None else chain[0]))

@@ -19,11 +19,10 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .body import from_planar
-from .body_dk import BodyDirect
+from .body_dk import BodyDirect, continuation
 from .direct import DirectSolver
 from .errors import ScenarioError
 from .inverse import InverseSolver
-from .newton import secant_factor
 from .robot import InverseSettings, Robot, tension_bounds
 
 
@@ -126,7 +125,7 @@ class SagCostSolver:
                 return (SagCost(t, L0, None, math.nan, f"DK of the straight-cable lengths failed: {d.message}"),
                         (w_ik, None))
             pos, forces = d.position, np.column_stack([[c.H for c in d.cables], [c.V for c in d.cables]])
-        step = (np.asarray(t), pos, forces)
+        step = (np.asarray(t), pos, np.zeros(0), forces)
         return (SagCost(t, L0, pos, float(np.hypot(*(pos - np.asarray(t))))),
                 (w_ik, (step, None if chain is None else chain[0])))
 
@@ -136,13 +135,9 @@ class SagCostSolver:
         of ``DirectSolver`` can take tens of steps on light, stretchy cables such as CSB's), from
         the last equilibrium extrapolated along a straight chain of targets; (None, None) without
         one or when it does not converge (then ``DirectSolver.solve`` decides)."""
-        if chain is None:
+        start = continuation(chain, t)
+        if start is None:
             return None, None
-        (t1, p1, f1), before = chain
-        p, f = p1, f1
-        k = None if before is None else secant_factor(before[0], t1, t)
-        if k is not None:
-            p, f = p1 + k * (p1 - before[1]), f1 + k * (f1 - before[2])
         if self._body is None:
             try:  # the same robot as a body robot (the DK needs no tension bounds); on CasADi's VM:
                 # compiled, a planar robot's small functions gain 0.02 ms per sample, not their build
@@ -151,5 +146,5 @@ class SagCostSolver:
                 self._body = False
         if self._body is False:
             return None, None
-        d = self._body.continued(L0, p, np.zeros(0), f, describe=False)
+        d = self._body.continued(L0, *start, describe=False)
         return (None, None) if d is None or not d.solved else (d.position, d.forces)
