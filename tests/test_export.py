@@ -197,6 +197,23 @@ def test_kkt_pieces_are_those_of_the_newton_method(csb, objective):
         np.testing.assert_allclose(eHL, HL, rtol=1e-12, atol=1e-12)
 
 
+@pytest.mark.parametrize("objective", ["sum", "max"])
+def test_kkt_matrix_is_block_arrowhead_in_the_exported_order(csb, objective):
+    """The C step gathers and refines only a cable block's own and the border's columns: the check
+    behind that accepts the exported order and refuses one where a cable's unknown is put in
+    another cable's block."""
+    from cdpm_nlp.export_core import check_arrowhead
+
+    b = export.bake(csb.robot, csb.inverse, objective, 1.1, (), (0.8, -1.2))
+    ev = export.eval_function(b, "ev")
+    order, block = b.block()
+    check_arrowhead(ev, order, block, b.nx, b.n)
+    wrong = list(block)
+    wrong[order.index(b.n)] = 1  # cable 1's V (variable n) labelled as cable 2's
+    with pytest.raises(RuntimeError, match="block-arrowhead"):
+        check_arrowhead(ev, order, wrong, b.nx, b.n)
+
+
 def test_generated_c_needs_only_the_standard_library(csb):
     ex = export.build_export(csb, start=(0.8, -1.2))
     c, h = ex.files[f"{ex.prefix}.c"], ex.files[f"{ex.prefix}.h"]

@@ -40,7 +40,7 @@ import casadi as ca
 import numpy as np
 
 from .errors import UsageError
-from .export_core import source_head, work_subs
+from .export_core import check_arrowhead, source_head, work_subs
 from .export_text import DRIVER, header_text, readme_text
 from .ik_nlp import POSITION_TOL, ProblemData, build_nlp
 from .robot import OBJECTIVES, normalize_fixed
@@ -283,6 +283,8 @@ def c_source(b: Baked, pre: str, start_state: dict, iterations: int, functions=N
     cg.add(ev)
     generated = cg.dump()
     n, rows = b.n, b.rows
+    order, block = b.block()
+    check_arrowhead(ev, order, block, b.nx, n)
     fixvar = [0] * b.nx
     for i, _ in b.fixed:
         fixvar[2 * n + i] = 1
@@ -291,7 +293,7 @@ def c_source(b: Baked, pre: str, start_state: dict, iterations: int, functions=N
         "@AX@": _arr(b.anchors[:, 0]), "@AY@": _arr(b.anchors[:, 1]), "@W@": _arr(b.w),
         "@SIDE@": _arr(b.side, lambda v: str(int(v))), "@ROWS@": _arr(rows, str),
         "@LBG@": _arr(b.lbg[rows]), "@UBG@": _arr(b.ubg[rows]), "@FIXVAR@": _arr(fixvar, str),
-        "@ORDER@": _arr(b.block()[0], str), "@BLOCK@": _arr(b.block()[1], str),
+        "@ORDER@": _arr(order, str), "@BLOCK@": _arr(block, str),
         "@CHECK_HULL@": str(int(b.check_hull)), "@HULL0@": str(int(b.hull)),
         "@START@": c_state_initializer(start_state), "@POSTOL@": repr(POSITION_TOL), **work_subs(prep, ev),
     }

@@ -32,7 +32,7 @@ from .body_model import rotation_sx
 from .errors import UsageError
 from .export import DEFAULT_ITERATIONS, Export, _arr, _num, kkt_eval_function, slug
 from .export_body_text import header_text, readme_text
-from .export_core import CORE, TABLES, source_head, work_subs
+from .export_core import CORE, TABLES, check_arrowhead, source_head, work_subs
 from .robot import OBJECTIVES
 
 STATE_FIELDS = ("pose", "u", "L0", "lam_g", "x_at", "g_at", "has_prev", "prev_pose", "prev_u", "prev_L0",
@@ -262,6 +262,7 @@ def c_source(b: BodyBaked, pre: str, start_state: dict, iterations: int, functio
     cg.add(ev)
     rows = b.rows
     order, block = b.block()
+    check_arrowhead(ev, order, block, b.nx, b.robot.n)
     subs = {
         "@P@": pre, "@M@": pre.upper(), "@NP@": str(int(prep.size1_out(0))), "@NR@": str(rows.size),
         "@W@": _arr(b.robot.weight_per_length), "@ROWS@": _arr(rows, str), "@LBG@": _arr(b.lbg[rows]),

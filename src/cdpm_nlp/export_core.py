@@ -10,6 +10,7 @@ convergence and certification tolerances); macros XN (cables), XNX, XNG, XNR, XN
 constant arrays of ``TABLES`` (@P@_row, @P@_lbg, @P@_ubg, @P@_fixvar, @P@_order, @P@_block, the start
 state and @P@_init) come first.
 """
+import casadi as ca
 
 
 def work_subs(prep, ev) -> dict[str, str]:
@@ -22,6 +23,27 @@ def work_subs(prep, ev) -> dict[str, str]:
             "@EVAL_ARG@": str(ev.sz_arg()), "@EVAL_RES@": str(ev.sz_res()), "@EVAL_IW@": str(ev.sz_iw()),
             "@EVAL_W@": str(ev.sz_w()), "@PREP_ARG@": str(prep.sz_arg()), "@PREP_RES@": str(prep.sz_res()),
             "@PREP_IW@": str(prep.sz_iw()), "@PREP_W@": str(prep.sz_w())}
+
+
+def check_arrowhead(ev, order, block, nx: int, border: int) -> None:
+    """The C step's assumption about the KKT matrix (``@P@_assemble``, ``@P@_kkt_solve``): in the
+    order ``order`` (KKT unknowns: variables u < nx, then the possible rows nx + k), an unknown of
+    block c < ``border`` couples only with its own block and the border. Checked on the structural
+    nonzeros of ``ev``'s Jacobian and Hessian (``export.kkt_eval_function``'s outputs, re-expanded
+    symbolically); RuntimeError where it does not hold."""
+    args = [ca.SX.sym(ev.name_in(i), ev.sparsity_in(i)) for i in range(ev.n_in())]
+    out = ev(*args)
+    J = ca.sparsify(ca.SX(out[2])).sparsity()  # possible rows x variables
+    H = ca.sparsify(ca.SX(out[3])).sparsity()
+    where = {u: block[k] for k, u in enumerate(order)}
+    def check(pairs, kind):
+        for a, b in pairs:
+            ba, bb = where[a], where[b]
+            if ba != bb and ba != border and bb != border:
+                raise RuntimeError(f"export: the KKT matrix is not block-arrowhead ({kind} entry {a}, {b})")
+    check(zip(*H.get_triplet()), "Hessian")
+    r, c = J.get_triplet()
+    check(((nx + i, j) for i, j in zip(r, c)), "Jacobian")
 
 
 def source_head(pre: str) -> str:
@@ -130,12 +152,15 @@ static void @P@_lu_apply(int m, int nb, const int *bs, const double *A, const in
 }
 
 /* K x = rhs (K m x m, stride XNK, overwritten; rhs holds x): factorised by blocks, else (a pivot
- * outside its block) as one block, then one step of iterative refinement. Returns 0, or -1 when K is
- * singular or the solution not finite. */
+ * outside its block) as one block, then one step of iterative refinement. K is block-arrowhead by
+ * the blocks bs[0..nb] (the last the border; export_core.check_arrowhead): a block's row has
+ * nonzeros only in its block's and the border's columns, which the residual sums over. Returns 0,
+ * or -1 when K is singular or the solution not finite. */
 static int @P@_kkt_solve(int m, int nb, const int *bs, double *K, double *rhs) {
   double K0[XNK * XNK], r[XNK];
-  int perm[XNK], one[2], i, j, k;
-  memcpy(K0, K, sizeof(double) * (size_t)(m * XNK));
+  int perm[XNK], one[2], i, j, k, q, nbk = nb, b0 = bs[nb - 1];
+  const int *bsk = bs;
+  for (i = 0; i < m; ++i) memcpy(K0 + i * XNK, K + i * XNK, sizeof(double) * (size_t)m);
   memcpy(r, rhs, sizeof(double) * (size_t)m);
 #ifdef @M@_GENERAL_LU
   k = 1;
@@ -143,19 +168,23 @@ static int @P@_kkt_solve(int m, int nb, const int *bs, double *K, double *rhs) {
   k = @P@_lu_factor(m, nb, bs, K, perm);
 #endif
   if (k == 1) {
-    memcpy(K, K0, sizeof(double) * (size_t)(m * XNK));
-    one[0] = 0; one[1] = m; nb = 1; bs = one;
-    k = @P@_lu_factor(m, nb, bs, K, perm);
+    for (i = 0; i < m; ++i) memcpy(K + i * XNK, K0 + i * XNK, sizeof(double) * (size_t)m);
+    one[0] = 0; one[1] = m; nbk = 1; bsk = one;
+    k = @P@_lu_factor(m, nbk, bsk, K, perm);
   }
   if (k != 0) return -1;
-  @P@_lu_apply(m, nb, bs, K, perm, rhs);
-  for (i = 0; i < m; ++i) { /* r = rhs - K0 x */
-    const double *Ki = K0 + i * XNK;
-    double v = r[i];
-    for (j = 0; j < m; ++j) v -= Ki[j] * rhs[j];
-    r[i] = v;
+  @P@_lu_apply(m, nbk, bsk, K, perm, rhs);
+  for (q = 0; q < nb; ++q) { /* r = rhs - K0 x over the nonzero columns */
+    const int lo = q < nb - 1 ? bs[q] : 0, hi = q < nb - 1 ? bs[q + 1] : b0;
+    for (i = bs[q]; i < bs[q + 1]; ++i) {
+      const double *Ki = K0 + i * XNK;
+      double v = r[i];
+      for (j = lo; j < hi; ++j) v -= Ki[j] * rhs[j];
+      for (j = b0; j < m; ++j) v -= Ki[j] * rhs[j];
+      r[i] = v;
+    }
   }
-  @P@_lu_apply(m, nb, bs, K, perm, r);
+  @P@_lu_apply(m, nbk, bsk, K, perm, r);
   for (i = 0; i < m; ++i) {
     rhs[i] += r[i];
     if (!isfinite(rhs[i])) return -1;
@@ -164,34 +193,35 @@ static int @P@_kkt_solve(int m, int nb, const int *bs, double *K, double *rhs) {
 }
 
 /* Is HF (nf x nf, row-major) positive definite on the null space of JE (ne x nf, row-major)?
- * A null-space basis from Gaussian elimination of JE with complete pivoting (JE P = L [U1 U2]:
- * Z = P [-U1^-1 U2; I]), orthonormalised (modified Gram-Schmidt, twice); then Cholesky of
- * Z' HF Z - tau I with tau = 1e-12 max(1, |Z' HF Z|_F) (newton.solve: the smallest eigenvalue of
- * the reduced Hessian above 1e-12 max(1, |largest|)). 1: yes, 0: no, -1: JE rank-deficient. */
+ * A null-space basis from Gaussian elimination of JE with column pivoting (row k's pivot is its
+ * largest remaining entry: JE P = L [U1 U2], Z = P [-U1^-1 U2; I]; partial pivoting of JE', which
+ * costs ne nf comparisons where complete pivoting costs ne^2 nf / 3), orthonormalised (modified
+ * Gram-Schmidt, twice); then Cholesky of Z' HF Z - tau I with tau = 1e-12 max(1, |Z' HF Z|_F)
+ * (newton.solve: the smallest eigenvalue of the reduced Hessian above 1e-12 max(1, |largest|)).
+ * 1: yes, 0: no, -1: JE rank-deficient (a pivot below 1e-12 of JE's largest entry). */
 static int @P@_reduced_pd(int nf, int ne, const double *HF, const double *JE) {
   double A[XNX * XNX], Z[XNX * XNX], HZ[XNX * XNX], R[XNX * XNX], s, v, big, u00 = 0.0, tau;
-  int col[XNX], i, j, k, q, pass, pr, pc, nz = nf - ne;
+  int col[XNX], i, j, k, q, pass, pc, nz = nf - ne;
   if (nz <= 0) return 1;
   memcpy(A, JE, sizeof(double) * (size_t)(ne * nf));
   for (j = 0; j < nf; ++j) col[j] = j;
-  for (k = 0; k < ne; ++k) { /* complete pivoting: the largest remaining entry */
-    big = -1.0; pr = k; pc = k;
-    for (i = k; i < ne; ++i)
-      for (j = k; j < nf; ++j) {
-        v = fabs(A[i * nf + j]);
-        if (v > big) { big = v; pr = i; pc = j; }
-      }
-    if (k == 0) u00 = big;
+  for (i = 0; i < ne * nf; ++i) { v = fabs(A[i]); if (v > u00) u00 = v; }
+  for (k = 0; k < ne; ++k) { /* column pivoting: row k's largest remaining entry */
+    double *Ak = A + k * nf;
+    big = -1.0; pc = k;
+    for (j = k; j < nf; ++j) {
+      v = fabs(Ak[j]);
+      if (v > big) { big = v; pc = j; }
+    }
     if (!isfinite(big) || !(big > 1e-12 * u00)) return -1;
-    if (pr != k) for (j = 0; j < nf; ++j) { v = A[k * nf + j]; A[k * nf + j] = A[pr * nf + j]; A[pr * nf + j] = v; }
     if (pc != k) {
       for (i = 0; i < ne; ++i) { v = A[i * nf + k]; A[i * nf + k] = A[i * nf + pc]; A[i * nf + pc] = v; }
       j = col[k]; col[k] = col[pc]; col[pc] = j;
     }
     for (i = k + 1; i < ne; ++i) {
-      double f = A[i * nf + k] / A[k * nf + k];
+      double *Ai = A + i * nf, f = Ai[k] / Ak[k];
       if (f == 0.0) continue;
-      for (j = k + 1; j < nf; ++j) A[i * nf + j] -= f * A[k * nf + j];
+      for (j = k + 1; j < nf; ++j) Ai[j] -= f * Ak[j];
     }
   }
   for (q = 0; q < nz; ++q) { /* column q: z2 = e_q, z1 = -U1^-1 U2 e_q, in the original order */
@@ -263,21 +293,30 @@ static void @P@_evaluate(const double *x, const double *lam, const double *p, do
 }
 
 /* The KKT system of the unknowns sel[0..m-1] (variables u < XNX, rows XNX + k):
- * [[HL_FF, J_EF'], [J_EF, 0]] (dx_F, lam_E) = (-grad f_F, b_E - g_E), row-major with stride XNK. */
-static void @P@_assemble(int m, const int *sel, const double *gf, const double *g, const double *J,
-                         const double *HL, const double *bnd, double *K, double *rhs) {
-  int i, j;
-  for (i = 0; i < m; ++i) {
-    int a = sel[i];
-    double *Ki = K + i * XNK;
-    if (a < XNX) {
-      const double *Ha = HL + a * XNX, *Ja = J + a * XNR; /* column a of HL (symmetric) and of J */
-      for (j = 0; j < m; ++j) Ki[j] = sel[j] < XNX ? Ha[sel[j]] : Ja[sel[j] - XNX];
-      rhs[i] = -gf[a];
-    } else {
-      const int r = a - XNX;
-      for (j = 0; j < m; ++j) Ki[j] = sel[j] < XNX ? J[sel[j] * XNR + r] : 0.0;
-      rhs[i] = bnd[r] - g[r];
+ * [[HL_FF, J_EF'], [J_EF, 0]] (dx_F, lam_E) = (-grad f_F, b_E - g_E), row-major with stride XNK,
+ * block-arrowhead by the blocks bs[0..nb] (@P@_kkt_solve): a block's row is gathered on its block's
+ * and the border's columns, zero elsewhere; a border row on all. */
+static void @P@_assemble(int m, int nb, const int *bs, const int *sel, const double *gf, const double *g,
+                         const double *J, const double *HL, const double *bnd, double *K, double *rhs) {
+  int i, j, q, b0 = bs[nb - 1];
+  for (q = 0; q < nb; ++q) {
+    const int lo = q < nb - 1 ? bs[q] : 0, hi = q < nb - 1 ? bs[q + 1] : b0;
+    for (i = bs[q]; i < bs[q + 1]; ++i) {
+      int a = sel[i];
+      double *Ki = K + i * XNK;
+      if (lo > 0) memset(Ki, 0, sizeof(double) * (size_t)lo);
+      if (b0 > hi) memset(Ki + hi, 0, sizeof(double) * (size_t)(b0 - hi));
+      if (a < XNX) {
+        const double *Ha = HL + a * XNX, *Ja = J + a * XNR; /* column a of HL (symmetric) and of J */
+        for (j = lo; j < hi; ++j) Ki[j] = sel[j] < XNX ? Ha[sel[j]] : Ja[sel[j] - XNX];
+        for (j = b0; j < m; ++j) Ki[j] = sel[j] < XNX ? Ha[sel[j]] : Ja[sel[j] - XNX];
+        rhs[i] = -gf[a];
+      } else {
+        const int r = a - XNX;
+        for (j = lo; j < hi; ++j) Ki[j] = sel[j] < XNX ? J[sel[j] * XNR + r] : 0.0;
+        for (j = b0; j < m; ++j) Ki[j] = sel[j] < XNX ? J[sel[j] * XNR + r] : 0.0;
+        rhs[i] = bnd[r] - g[r];
+      }
     }
   }
 }
@@ -355,7 +394,7 @@ static int @P@_newton(const double *p, const double *lbx, const double *ubx, con
     if (!isfinite(rp) || !isfinite(rd)) { status = 2; break; }
     if (rp <= @STOP_P@ && rd <= @STOP_D@) break; /* newton.solve's convergence test */
     if (it == @M@_ITERATIONS) break;
-    @P@_assemble(m, sel, gf, g, J, HL, bnd, K, rhs);
+    @P@_assemble(m, nb, bs, sel, gf, g, J, HL, bnd, K, rhs);
     if (@P@_kkt_solve(m, nb, bs, K, rhs) != 0) { status = 2; break; }
     for (i = 0; i < m; ++i) {
       if (sel[i] < XNX) x[sel[i]] += rhs[i];
