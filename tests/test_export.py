@@ -202,7 +202,7 @@ def test_kkt_matrix_is_block_arrowhead_in_the_exported_order(csb, objective):
     """The C step gathers and refines only a cable block's own and the border's columns: the check
     behind that accepts the exported order and refuses one where a cable's unknown is put in
     another cable's block."""
-    from cdpm_nlp.export_core import check_arrowhead
+    from cdpm_nlp.export_linalg import check_arrowhead
 
     b = export.bake(csb.robot, csb.inverse, objective, 1.1, (), (0.8, -1.2))
     ev = export.eval_function(b, "ev")

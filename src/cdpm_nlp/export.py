@@ -40,7 +40,8 @@ import casadi as ca
 import numpy as np
 
 from .errors import UsageError
-from .export_core import check_arrowhead, source_head, work_subs
+from .export_core import kkt_eval_function, source_head, work_subs
+from .export_linalg import check_arrowhead
 from .export_text import DRIVER, header_text, readme_text
 from .ik_nlp import POSITION_TOL, ProblemData, build_nlp
 from .robot import OBJECTIVES, normalize_fixed
@@ -110,7 +111,8 @@ class Baked:
         border = list(range(3 * n, self.nx)) + [self.nx + k for k, j in enumerate(rows) if cable_of_row(j) < 0]
         order += border
         block += [n] * len(border)
-        assert sorted(order) == list(range(self.nx + rows.size))
+        if sorted(order) != list(range(self.nx + rows.size)):
+            raise RuntimeError("export: the KKT unknowns are not a partition")  # pragma: no cover
         return order, block
 
 
@@ -186,25 +188,6 @@ def eval_function(b: Baked, name: str) -> ca.Function:
     """(x, lam_g[rows], p) -> (grad f, g[rows], J[rows, :], Hessian of the Lagrangian) of ``ik_nlp``'s
     NLP (``kkt_eval_function``)."""
     return kkt_eval_function(build_nlp(b.n, b.objective).kkt[0], b.nx, b.ng, b.np_, b.rows, name)
-
-
-def kkt_eval_function(fn, nx: int, ng: int, npar: int, rows: np.ndarray, name: str) -> ca.Function:
-    """(x, lam_g[rows], p) -> (grad f, g[rows], J[rows, :], Hessian of the Lagrangian), dense
-    (column-major), on the rows that can be active (the others have lam = 0), from an NLP's own
-    ``newton.kkt_function`` ``fn``: the same expressions as the Python Newton method, with common
-    subexpressions merged (the same values, fewer operations)."""
-    x, lam, p = ca.SX.sym("x", nx), ca.SX.sym("lam_g", rows.size), ca.SX.sym("p", npar)
-    full = [ca.SX(0.0)] * ng
-    for k, j in enumerate(rows):
-        full[j] = lam[k]
-    out = fn(ca.vertcat(x, *full, p, ca.SX.zeros(nx + 2 * ng)))
-    N = nx + ng
-    M = ca.reshape(out[:N * N], N, N)
-    r = out[N * N:N * N + N]
-    sel = [int(j) for j in rows]
-    HL, J = M[:nx, :nx], M[nx:, :nx][sel, :]
-    outs = ca.cse([ca.densify(-r[:nx]), ca.densify(-r[nx:][sel]), ca.densify(J), ca.densify(HL)])
-    return ca.Function(name, [x, lam, p], outs, ["x", "lam_g", "p"], ["grad_f", "g", "jac_g", "hess_lag"])
 
 
 # --------------------------------------------------------------------------- states
@@ -300,7 +283,8 @@ def c_source(b: Baked, pre: str, start_state: dict, iterations: int, functions=N
     driver = DRIVER
     for k, v in subs.items():
         driver = driver.replace(k, v)
-    assert "@" not in driver, "unsubstituted placeholder"
+    if "@" in driver:
+        raise RuntimeError("export: unsubstituted placeholder")  # pragma: no cover
     return source_head(pre) + generated + driver
 
 

@@ -30,9 +30,10 @@ from .body_ik import BodyInverse
 from .body_ik_nlp import BodyProblemData, build, check_fixed, horizontal_basis
 from .body_model import rotation_sx
 from .errors import UsageError
-from .export import DEFAULT_ITERATIONS, Export, _arr, _num, kkt_eval_function, slug
+from .export import DEFAULT_ITERATIONS, Export, _arr, _num, slug
 from .export_body_text import header_text, readme_text
-from .export_core import CORE, TABLES, check_arrowhead, source_head, work_subs
+from .export_core import CORE, TABLES, kkt_eval_function, source_head, work_subs
+from .export_linalg import check_arrowhead
 from .robot import OBJECTIVES
 
 STATE_FIELDS = ("pose", "u", "L0", "lam_g", "x_at", "g_at", "has_prev", "prev_pose", "prev_u", "prev_L0",

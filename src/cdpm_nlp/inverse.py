@@ -14,11 +14,11 @@ from dataclasses import replace
 
 import numpy as np
 
-from . import family
 from .errors import UsageError
 from .ik_local import BOUND_TOL, CONTINUATION_DEPTH, FORCE_TOL, LocalSolver
 from .ik_nlp import POSITION_TOL, build_nlp
-from .ik_result import InverseResult, LocalSolution, Run, WarmStart
+from .ik_result import InverseResult, Run, WarmStart
+from .ik_seeds import SEED_BETTER, FamilySeeds
 from .reachability import lone_cable_proof, proven_sag_bound, reachability_precheck, two_cable_proof
 from .robot import OBJECTIVES, InverseSettings, Robot, normalize_fixed
 from .status import IKStatus, SolverStatus
@@ -27,14 +27,8 @@ __all__ = ["InverseResult", "InverseSolver", "WarmStart", "build_nlp", "reachabi
            "POSITION_TOL", "FORCE_TOL", "BOUND_TOL", "CONTINUATION_DEPTH"]
 
 RESTART_LAMBDA0 = (1.0, 1.05, 1.2, 1.5, 2.0)
-RISK_VERTICAL = 0.02  # |dx|/l below which a cable counts as near its anchor's vertical (see _risky)
 LONE_SCREEN = 0.05  # |dx|/l of the lone cable below which the lone-cable proof is tried
-SEED_BETTER = 1e-4  # ... and one on the answer's own branch when it promises this much better
-SEED_TRUST = 5e-2  # a scanned member is first polished within its own largest Lambda times 1 + this
 SEED_MARGIN = 5e-2  # a scanned member is polished unless its estimated objective is this much worse
-CONFINE_H = 10.0  # a scanned member's cable with |H| below this many minimum end tensions is polished on its branch
-CONFINE_SLACK = 1e-9  # ... kept when its |V - w L0| exceeds this times the force scale at the optimum
-RISK_TENSION = 1.5  # an end tension on (or near) its minimum: the local solve may have stopped at a split of the family
 
 
 class InverseSolver:
@@ -45,7 +39,7 @@ class InverseSolver:
         self.settings = settings or InverseSettings()
         self.local = LocalSolver(robot, self.settings)
         self.direct = self.local.direct
-        self._last_scan = None
+        self.family = FamilySeeds(robot, self.settings, self.local)
 
     def warm_start(self, target, lambda0: float | None = None):
         """DK solution (H, V, L0) at lambda0 times the chords to the target: the paper's start."""
@@ -108,24 +102,24 @@ class InverseSolver:
                 reason = proof[0] if req is None else f"the smallest sag that reaches it, {req:.6g}, exceeds lambda_max"
                 return run.unreachable(reason, req, status, bound=proof[1])
         # (2) the global scan where the local answer may not be the best one, or none was found
-        if run.best is None or self._risky(target, run.best[0], fx) or (required and self._scans()):
-            known = self._branch(run.best[0].raw) if run.best is not None else None
-            for seed, estimate in self._seeds(target, fx, obj, lm):
+        if run.best is None or self.family.risky(target, run.best[0], fx) or (required and self._scans()):
+            known = self.family.branch(run.best[0].raw) if run.best is not None else None
+            for seed, estimate in self.family.seeds(target, fx, obj, lm):
                 if estimate > run.value * (1 + SEED_MARGIN):
                     break  # this branch (and every later one) cannot beat the answer in hand
                 # a member on the answer's own branch is polished only when it promises better: the
                 # answer came from that branch, but a branch can hold more than one local optimum
-                if self._branch(seed) != known or estimate < run.value * (1 - SEED_BETTER):
-                    run.add(self._polish(target, obj, lm, fx, seed, patient=required))
+                if self.family.branch(seed) != known or estimate < run.value * (1 - SEED_BETTER):
+                    run.add(self.family.polish(target, obj, lm, fx, seed, patient=required))
         # (3) other landscapes: the other objective's optimum, artificial tension caps
         witness = None  # a verified solution of the other objective: the target is reachable
         if run.best is None:
             other = "max" if obj == "sum" else "sum"
             alt = self.local.verified(target, other, lm, fx, self.warm_start(target))
             run.iters += alt[0].iterations
-            if not alt[3] and self._scanned(target, fx):  # the other objective from this target's scan
-                for seed, _ in self._seeds(target, fx, other, lm):
-                    alt = self._polish(target, other, lm, fx, seed, patient=required)
+            if not alt[3] and self.family.scanned(target, fx):  # the other objective from this target's scan
+                for seed, _ in self.family.seeds(target, fx, other, lm):
+                    alt = self.family.polish(target, other, lm, fx, seed, patient=required)
                     run.iters += alt[0].iterations
                     if alt[3]:
                         break
@@ -218,94 +212,6 @@ class InverseSolver:
         family whatever the target? Only ``global_search: never`` turns that off."""
         return self.settings.global_search != "never"
 
-    def _risky(self, target, sol: LocalSolution, fx) -> bool:
-        """May a verified local answer not be the global one? Where a cable is near its anchor's
-        vertical the family has a folded branch, and near a cable's minimum end tension the
-        feasible set splits; elsewhere the local answer is kept."""
-        if self.settings.global_search == "never":
-            return False
-        if self.settings.global_search == "always":
-            return True
-        H, V, L0 = sol.raw
-        d = np.asarray(target) - self.robot.anchors
-        near_vertical = np.abs(d[:, 0]) < RISK_VERTICAL * np.hypot(d[:, 0], d[:, 1])
-        te = np.hypot(H, self.robot.weight_per_length * L0 - V)
-        return bool(np.any(near_vertical) or np.any(te < RISK_TENSION * sol.prob["tmin"]))
-
-    def _scanned(self, target, fx) -> bool:
-        """Is the scan of this target at hand (``_scan``'s cache), so that more starts from it are cheap?"""
-        return self._last_scan is not None and self._last_scan[0] == (float(target[0]), float(target[1]), fx)
-
-    def _scan(self, target, fx):
-        """The scan of the solution family at a target (cached for the last target)."""
-        key = (float(target[0]), float(target[1]), fx)
-        if self._scanned(target, fx):
-            return self._last_scan[1]
-        prob = self.local.problem.data(np.asarray(target, dtype=float), math.inf, "sum", fx)
-        r = self.robot
-        fixed_len = [(i, lam * prob["l"][i]) for i, lam in fx]
-        cand = family.scan(r.anchors, target, r.weight_per_length, r.EA, r.weight, prob["tmin"],
-                           prob["tmax"], prob["vertical"], fixed_len, prob["Fr"])
-        self._last_scan = (key, (cand, prob["l"]))
-        return self._last_scan[1]
-
-    def _branch(self, raw) -> tuple:
-        """The branch of the family a solution lies on: the signs of the cables' vertical end forces."""
-        return tuple(np.sign(raw[1] - self.robot.weight_per_length * raw[2]))
-
-    def _seeds(self, target, fx, score: str, lambda_max: float = math.inf):
-        cand, l = self._scan(target, fx)
-        r = self.robot
-        return family.pick(cand, l, r.weight_per_length, score, lambda_max,
-                           end_higher=np.asarray(target, dtype=float)[1] > r.anchors[:, 1], weight=r.weight)
-
-    def _polish(self, target, obj, lm, fx, seed, patient: bool = True):
-        """A scanned member to the exact optimum of its own part of the family: first confined to
-        the member's branch (see ``_confinement``), kept when no confining row is active at the
-        optimum; then, failing that, unconfined. Returns (sol, ver, active, ok) like
-        ``LocalSolver.verified``."""
-        branch = self._confinement(target, seed)
-        if branch is not None:
-            out = self._polish_within(target, obj, lm, fx, seed, patient, branch)
-            fy = out[0].raw[1] - self.robot.weight_per_length * out[0].raw[2]
-            if out[3] and np.all(np.abs(fy[branch != 0]) > CONFINE_SLACK * out[0].prob["Fr"]):
-                return out
-        return self._polish_within(target, obj, lm, fx, seed, patient, None)
-
-    def _confinement(self, target, seed):
-        """The signs of V - w L0 to hold a member's polish to, for the cables where the minimum end
-        tension splits the family (|H| within CONFINE_H minimum end tensions, or near the anchor's
-        vertical): there a step of the NLP can tunnel from the member's branch to the other one."""
-        H, V, L0 = (np.asarray(x, dtype=float) for x in seed)
-        r = self.robot
-        d = np.asarray(target, dtype=float) - r.anchors
-        tmin = self.local.problem.data(np.asarray(target, dtype=float), math.inf, "sum", ())["tmin"]
-        near = (np.abs(H) < CONFINE_H * tmin) | (np.abs(d[:, 0]) < RISK_VERTICAL * np.hypot(d[:, 0], d[:, 1]))
-        branch = np.where(near, np.sign(V - r.weight_per_length * L0), 0.0)
-        return branch if np.any(branch != 0) else None
-
-    def _polish_within(self, target, obj, lm, fx, seed, patient, branch):
-        """``_polish`` on one branch confinement: first within a sag bound just above the member's
-        own largest Lambda (a trust region that keeps the NLP from wandering to a worse part of the
-        family), kept when that bound is inactive at the optimum (then it is a KKT point of the
-        problem itself); otherwise polished without it."""
-        H, V, L0 = seed
-        l = np.hypot(*(np.asarray(target, dtype=float) - self.robot.anchors).T)
-        trust = float(np.max(np.asarray(L0) / l)) * (1 + SEED_TRUST)
-        if trust < lm * (1 - SEED_TRUST):
-            sol, _, _, ok = self.local.verified(target, obj, trust, fx, seed, patient=patient, branch=branch)
-            if ok and float(np.max(sol.raw[2] / sol.prob["l"])) < trust * (1 - 1e-6):
-                orig = self.local.problem.data(np.asarray(target, dtype=float), lm, obj, fx)
-                ver, ok2, active = self.local.check(target, sol.raw, orig)
-                if ok2:
-                    return replace(sol, prob=orig), ver, active, True
-        out = self.local.verified(target, obj, lm, fx, seed, patient=patient, branch=branch)
-        if branch is not None and out[3]:  # judged against the problem itself, not the confined one
-            orig = self.local.problem.data(np.asarray(target, dtype=float), lm, obj, fx)
-            ver, ok2, active = self.local.check(target, out[0].raw, orig)
-            return replace(out[0], prob=orig), ver, active, ok2
-        return out
-
     def _bounded(self, target, obj, lm, fx, factors=(10.0, 1e3)):
         """Solve inside artificial tension caps (factor x the weight carried); when the capped
         optimum has every artificial cap inactive, re-solve the original problem from it.
@@ -341,7 +247,7 @@ class InverseSolver:
 
         Local solves from ``start`` (a solution, whose largest Lambda it can only improve on), or
         from the DK start and the 'sum' optimum without sag bound; where the answer may not be the
-        global one (see ``_risky``) or none converged, also from the best members of each branch
+        global one (see ``FamilySeeds.risky``) or none converged, also from the best members of each branch
         of the scanned solution family; then further DK starts and capped restarts.
         Returns (Lambda*, status, raw) or (None, status, "bounds" when the box is empty else None).
         """
@@ -350,7 +256,7 @@ class InverseSolver:
         def attempt(st, seed=False):
             nonlocal best
             if seed:
-                sol, _, _, ok = self._polish(target, "max", math.inf, fx, st, patient=thorough)
+                sol, _, _, ok = self.family.polish(target, "max", math.inf, fx, st, patient=thorough)
             else:
                 sol, _, _, ok = self.local.verified(target, "max", math.inf, fx, st)
             run.iters += sol.iterations
@@ -370,20 +276,20 @@ class InverseSolver:
             run.iters += alt.iterations
             if alt_ok:
                 attempt(alt.raw)
-        if best is None or thorough or self._risky(target, best[1], fx):
-            known = self._branch(best[1].raw) if best is not None else None
+        if best is None or thorough or self.family.risky(target, best[1], fx):
+            known = self.family.branch(best[1].raw) if best is not None else None
             unpolished = []
-            for seed, estimate in self._seeds(target, fx, "max"):
+            for seed, estimate in self.family.seeds(target, fx, "max"):
                 if best is not None and estimate > best[0] * (1 + SEED_MARGIN):
                     break
-                if self._branch(seed) != known or (best is not None and estimate < best[0] * (1 - SEED_BETTER)):
+                if self.family.branch(seed) != known or (best is not None and estimate < best[0] * (1 - SEED_BETTER)):
                     before = best
                     attempt(seed, seed=True)
                     if best is before:
                         unpolished.append((seed, estimate))
             for seed, estimate in unpolished:  # by way of the 'sum' optimum from the member
                 if best is None or estimate < best[0] * (1 - SEED_MARGIN):
-                    sol, _, _, ok = self._polish(target, "sum", math.inf, fx, seed, patient=thorough)
+                    sol, _, _, ok = self.family.polish(target, "sum", math.inf, fx, seed, patient=thorough)
                     run.iters += sol.iterations
                     if ok:
                         attempt(sol.raw)
