@@ -194,6 +194,22 @@ def test_csa_target_near_the_right_vertical_gets_a_verdict():
     assert not problems, _report(sc.robot, target, lm, problems)
 
 
+def test_required_lambda_of_an_unreachable_target_is_the_global_minimum_on_its_branch():
+    """Audit seed 12 (benchmarks/audit.py): a heavy middle cable, 1e-3 of the span inside the first
+    anchor's vertical. The tool was right to say unreachable at lambda_max 1.1955, but gave Lambda*
+    20.392 (a local min-max optimum reached by way of the 'sum' optimum) where 20.3145 suffices:
+    the scan's best member on that same branch had been skipped, as not promising better. A
+    verdict's search (thorough) now polishes it too."""
+    cab = (Cable((0.0, -0.21174022128433775), 2206.075791373326, 0.0014492341488271483),
+           Cable((0.6351190483600831, 0.15583484890672647), 8497846.03584257, 1.7373301265614316),
+           Cable((3.832043688144983, 0.4464729562795624), 2877.1384564623268, 0.0001955795893418279))
+    robot = Robot(cab, end_effector_mass=0.3775756102903227)
+    target, lm = (0.003832043688144983, -4.321137395276014), 1.1955180038161144
+    fam, problems = _check_against_scan(robot, target, lm)
+    assert not fam.feasible(lm) and 20 < fam.lam_star < 21
+    assert not problems, _report(robot, target, lm, problems)
+
+
 # ------------------------------------------------------------------------------ random robots
 def _robot_case(i: int):
     """Robot i of the seeded set: lambda_max and three targets (random, near a vertical, DK)."""

@@ -107,9 +107,10 @@ class InverseSolver:
             for seed, estimate in self.family.seeds(target, fx, obj, lm):
                 if estimate > run.value * (1 + SEED_MARGIN):
                     break  # this branch (and every later one) cannot beat the answer in hand
-                # a member on the answer's own branch is polished only when it promises better: the
-                # answer came from that branch, but a branch can hold more than one local optimum
-                if self.family.branch(seed) != known or estimate < run.value * (1 - SEED_BETTER):
+                # a member on the answer's own branch is polished when it promises better, or in a
+                # one-off solve whatever its estimate: the answer came from that branch, but a branch
+                # can hold more than one local optimum (the scan's estimate is coarse)
+                if required or self.family.branch(seed) != known or estimate < run.value * (1 - SEED_BETTER):
                     run.add(self.family.polish(target, obj, lm, fx, seed, patient=required))
         # (3) other landscapes: the other objective's optimum, artificial tension caps
         witness = None  # a verified solution of the other objective: the target is reachable
@@ -282,7 +283,9 @@ class InverseSolver:
             for seed, estimate in self.family.seeds(target, fx, "max"):
                 if best is not None and estimate > best[0] * (1 + SEED_MARGIN):
                     break
-                if self.family.branch(seed) != known or (best is not None and estimate < best[0] * (1 - SEED_BETTER)):
+                # (thorough: the answer's own branch too, as in ``solve``'s one-off step (2))
+                if thorough or self.family.branch(seed) != known or \
+                        (best is not None and estimate < best[0] * (1 - SEED_BETTER)):
                     before = best
                     attempt(seed, seed=True)
                     if best is before:
