@@ -104,3 +104,100 @@ def test_a_chain_of_targets_gives_the_sag_costs_of_one_off_solves(name):
             assert warm[1] is not None and warm[1][1] is not None  # chained: the continuation ran
         ref = cold.at(t)[0]
         assert np.max(np.abs(c.position - ref.position)) <= 1e-9 and abs(c.error - ref.error) <= 1e-9
+
+
+@pytest.mark.parametrize("name", ["csa", "csb"])
+def test_many_targets_at_once_give_the_sag_costs_of_one_off_solves(name):
+    """``along`` (every DK of a grid column or a path together, each from its own target) gives
+    each target's one-off sag cost within 1e-9 m; the batch solves every target it takes (those
+    with the straight model in closed form, most of them); the others (a cable at its tension
+    bound, or beside every anchor: no straight solution) fall back to one-off solves."""
+    from cdpm_nlp import dk_batch
+
+    sc = load_scenario(f"scenarios/{name}.yaml")
+    xs = sc.robot.anchors[:, 0]
+    pts = [(x, y) for x in np.linspace(xs.min() + 0.05, xs.max() - 0.05, 7) for y in (-0.4, -1.0, -1.7)]
+    pts.append((xs.min() - 1.0, -1.0))  # beside every anchor: no straight-cable solution
+    calls = []
+    orig = dk_batch.solve_many
+
+    def spy(*a, **k):
+        out = orig(*a, **k)
+        calls.append(out)
+        return out
+
+    import cdpm_nlp.sagcost as module
+
+    module.solve_many = spy
+    try:
+        many = SagCostSolver(sc.robot, sc.inverse).along(pts)
+    finally:
+        module.solve_many = orig
+    assert len(calls) == 1 and calls[0].solved.all() and calls[0].solved.size >= len(pts) // 2
+    for t, c in zip(pts, many):
+        ref = SagCostSolver(sc.robot, sc.inverse).at(t)[0]
+        if np.isnan(ref.error):
+            assert np.isnan(c.error) and c.reason == ref.reason
+            continue
+        assert np.max(np.abs(c.position - ref.position)) <= 1e-9 and abs(c.error - ref.error) <= 1e-9
+        assert np.max(np.abs(c.lengths - ref.lengths)) <= 1e-12 * np.max(ref.lengths)
+
+
+def test_batch_check_matches_the_one_off_check():
+    """``dk_batch.check_many`` is ``body_check.check(...).ok`` stacked: on solved equilibria and on
+    perturbed ones (a length, a force, the position), point mass and rigid platform alike."""
+    from cdpm_nlp.body import from_planar
+    from cdpm_nlp.body_check import check, position_tol
+    from cdpm_nlp.body_dk import BodyDirect
+    from cdpm_nlp.dk_batch import check_many
+    from cdpm_nlp.scenario import load_scenario as load
+
+    cases = []
+    for name in ("csb", "cogiro8", "planar_rigid4"):
+        sc = load(f"scenarios/{name}.yaml")
+        r = sc.robot if hasattr(sc.robot, "rigid") else from_planar(sc.robot, bounds=False)
+        t = sc.targets[0]
+        pos = np.asarray(getattr(t, "position", t), dtype=float)
+        L0 = np.linalg.norm(r.attachment_world(pos, np.zeros(r.n_angles)) - r.anchors, axis=1) * 1.01
+        d = BodyDirect(r).solve(L0, start=(pos, np.zeros(r.n_angles)))
+        assert d.solved
+        rng = np.random.default_rng(5)
+        P, A, F, L = [], [], [], []
+        for k in range(12):
+            p, a, f, l = d.position.copy(), d.angles.copy(), d.forces.copy(), L0.copy()
+            if k % 4 == 1:
+                l[k % r.n] *= 1 + 10 ** rng.uniform(-12, -6)
+            elif k % 4 == 2:
+                f[k % r.n, -1] *= 1 + 10 ** rng.uniform(-12, -6)
+            elif k % 4 == 3:
+                p[0] += r.span * 10 ** rng.uniform(-13, -8)
+            P.append(p), A.append(a), F.append(f), L.append(l)
+        got = check_many(r, np.array(P), np.array(A).reshape(12, r.n_angles), np.array(F), np.array(L))
+        want = [check(r, p, a, f[:, :-1], f[:, -1], l).ok(position_tol(r)) for p, a, f, l in zip(P, A, F, L)]
+        assert list(got) == want
+        cases.append(sum(want))
+    assert all(0 < c < 12 for c in cases)  # both outcomes occur
+
+
+@pytest.mark.parametrize("name", ["cogiro8", "planar_rigid4", "crane4"])
+def test_many_poses_at_once_give_the_sag_costs_of_one_off_solves(name):
+    """The body robots' ``along``: each pose's one-off sag cost (position within 1e-9 m, rotation
+    within 1e-7 deg), orientations given per pose for a rigid platform, outside poses included."""
+    from cdpm_nlp.body_sagcost import BodySagCostSolver
+
+    sc = load_scenario(f"scenarios/{name}.yaml")
+    r = sc.robot
+    first = np.asarray(sc.targets[0].position, dtype=float)
+    rng = np.random.default_rng(11)
+    pts = first + rng.uniform(-0.15, 0.15, (8, r.dim)) * r.span * 0.5
+    pts[-1] = first + 3.0 * r.span * np.eye(r.dim)[0]  # far outside: no straight-cable solution
+    angles = rng.uniform(-0.05, 0.05, (8, r.n_angles)) if r.rigid and not r.orientation_from_equilibrium else None
+    many = BodySagCostSolver(r, sc.inverse).along(pts, angles)
+    for k, c in enumerate(many):
+        ref = BodySagCostSolver(r, sc.inverse).at(pts[k], None if angles is None else angles[k])[0]
+        if np.isnan(ref.error):
+            assert np.isnan(c.error)
+            continue
+        assert np.max(np.abs(c.position - ref.position)) <= 1e-9 and abs(c.error - ref.error) <= 1e-9
+        assert abs(c.rotation_error_deg - ref.rotation_error_deg) <= 1e-7
+    assert sum(np.isfinite(c.error) for c in many) >= 5

@@ -55,7 +55,7 @@ def solve_body_path(robot: BodyRobot, settings: InverseSettings | None, samples:
     rate = np.full((K, n), np.nan)
     ang_out = np.full((K, na), np.nan)
     picks = set(np.unique(np.round(np.linspace(0, K - 1, min(CONFIGURATIONS, K))).astype(int)).tolist())
-    shown, prev, before, w_sag = [], None, None, None
+    shown, prev, before = [], None, None
     progress = _Progress(say, K)
     t_start = time.perf_counter()
     for k in range(K):
@@ -72,15 +72,20 @@ def solve_body_path(robot: BodyRobot, settings: InverseSettings | None, samples:
             rates = pose_rates(solver, res, samples.velocity[k], None if omega is None else omega[k])
             if rates is not None:
                 rate[k] = rates[0]
-            if sag is not None:
-                cost, w_sag = sag.at(p, a, w_sag)
-                arr["sag_error"][k] = cost.error
             if k in picks:
                 shown.append(res)
         prev, before = res, prev
         arr["sample_time"][k] = time.perf_counter() - t0
         progress(k + 1)
         check_interrupted()
+    if sag is not None:  # the reached samples' straight-cable comparison at once (``along``)
+        ok = np.flatnonzero(arr["status"] == "reached")
+        if ok.size:
+            t0 = time.perf_counter()
+            costs = sag.along(samples.position[ok], None if cmd is None else cmd[ok])
+            arr["sag_error"][ok] = [c.error for c in costs]
+            arr["sample_time"][ok] += (time.perf_counter() - t0) / ok.size
+            check_interrupted()
     run = BodyPathRun(**arr, wall_time=time.perf_counter() - t_start, name=name, source=source, spec=spec,
                       samples=samples, objective=obj, lambda_max=settings.lambda_max, rate_hz=rate_hz, rate=rate,
                       angles=ang_out, shown=shown, free=free)

@@ -23,7 +23,8 @@ from .body import BodyRobot, rotation
 from .body_dk import BodyDirect, continuation
 from .body_ik import BodyInverse
 from .body_result import _num
-from .body_start import structure_matrix
+from .body_start import cable_guess, structure_matrix
+from .dk_batch import solve_many
 from .robot import InverseSettings, tension_bounds
 from .sagcost import least_norm_tensions
 
@@ -74,6 +75,7 @@ class BodySagCostSolver:
         self._ik = BodyInverse(straight_body(robot), replace(s, lambda_max=math.inf, objective="tension", fixed=()),
                                compiled=compiled)
         self._dk = BodyDirect(robot, compiled=compiled)
+        self._compiled = compiled
         self._bounds = tension_bounds(robot.cables, s, robot.weight)
 
     def _closed_form(self, target, angles):
@@ -118,3 +120,38 @@ class BodySagCostSolver:
         rot = rotation_angle_deg(rotation(dk.angles, r.dim), rotation(goal_angles, r.dim)) if r.rigid else 0.0
         step = (t, dk.position, dk.angles, dk.forces)
         return BodySagCost(L0, dk.position, dk.angles, err, rot), (res, (step, None if chain is None else chain[0]))
+
+    def along(self, targets, angles=None) -> list[BodySagCost]:
+        """``at`` for many poses at once (rows of targets [m]; angles: one row per pose [rad], or
+        None): the straight model's lengths of each in closed form, then every DK together
+        (``dk_batch.solve_many``, each from its own pose with the straight cables' forces, the
+        start of a one-off ``at``); the others (no closed form, or not solved by the batch) by
+        ``at``, chained along the list. The same numbers as ``at`` pose by pose, to rounding."""
+        r = self.robot
+        pts = np.asarray(targets, dtype=float).reshape(-1, r.dim)
+        K = pts.shape[0]
+        rows = [None] * K if angles is None else list(np.asarray(angles, dtype=float).reshape(K, r.n_angles))
+        out: list[BodySagCost | None] = [None] * K
+        closed = [self._closed_form(pts[k], rows[k]) for k in range(K)]
+        idx = [k for k in range(K) if closed[k] is not None]
+        if idx:
+            L0 = np.array([closed[k][0] for k in idx])
+            A = np.array([closed[k][1] for k in idx]).reshape(len(idx), r.n_angles)
+            F = []
+            for j, k in enumerate(idx):
+                l = np.linalg.norm(r.attachment_world(pts[k], A[j]) - r.anchors, axis=1)
+                h, V = cable_guess(r, pts[k], A[j], r.EA * (l / L0[j] - 1.0), L0[j])  # T from L0 = l / (1 + T/EA)
+                F.append(np.column_stack([h, V]))
+            many = solve_many(r, L0, pts[idx], A, np.array(F), compiled=self._compiled)
+            for j, k in enumerate(idx):
+                if many.solved[j]:
+                    pos, ang = many.position[j], many.angles[j]
+                    rot = rotation_angle_deg(rotation(ang, r.dim), rotation(A[j], r.dim)) if r.rigid else 0.0
+                    out[k] = BodySagCost(L0[j], pos, ang, float(np.linalg.norm(pos - pts[k])), rot)
+        warm = None
+        for k in range(K):
+            if out[k] is None:
+                out[k], warm = self.at(pts[k], rows[k], warm)
+            else:
+                warm = None
+        return out

@@ -74,12 +74,11 @@ def _line(task):
     robot, settings, lambda_max, objective, angles, points, sag_cost = task
     solver = BodyInverse(robot, settings, compiled=True)
     sag = BodySagCostSolver(robot, settings, compiled=True) if sag_cost else None
-    out, warm_max, warm_obj, warm_sag = [], None, None, None
-    for p in points:
-        err = math.nan
-        if sag is not None:
-            cost, warm_sag = sag.at(p, angles, warm_sag)
-            err = cost.error
+    out, warm_max, warm_obj = [], None, None
+    errs = [math.nan] * len(points)
+    if sag is not None:  # the line's straight-cable comparison at once (``BodySagCostSolver.along``)
+        errs = [c.error for c in sag.along(points, None if angles is None else [angles] * len(points))]
+    for p, err in zip(points, errs):
         nan = np.full(robot.n, np.nan)
         if solver.excluded(p, angles, lambda_max, screen=warm_max is not None) is not None:
             # no lengths within Lambda_max reach p (exact); Lambda* from the DK start alone, as the

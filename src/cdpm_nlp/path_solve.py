@@ -83,7 +83,7 @@ class PointsRun:
     lam: np.ndarray
     sag_error: np.ndarray | None  # (k,) m, None without the sag cost
     method: list[str]
-    sample_time: np.ndarray  # (k,) s: solve, rates and sag cost of each sample
+    sample_time: np.ndarray  # (k,) s: solve, rates and sag cost of each sample (the sag column's batch shared)
     optimal: np.ndarray | None = None  # (k,) False: reached (verified) but its optimality not certified
     wall_time: float = 0.0
 
@@ -248,7 +248,7 @@ def solve_path(robot: Robot, settings: InverseSettings | None, samples: PathSamp
     arr = _empty(k_all, n, samples.position.shape[1], sag_cost)
     arr["position"][:] = samples.position
     rate = np.full((k_all, n), np.nan)
-    prev, w_sag = None, None
+    prev = None
     progress = _Progress(say, k_all)
     t_start = time.perf_counter()
     for k in range(k_all):
@@ -263,18 +263,30 @@ def solve_path(robot: Robot, settings: InverseSettings | None, samples: PathSamp
                 r = rates_fn(used, res, samples.velocity[k])
                 if r is not None:
                     rate[k] = r
-            if sag is not None:
-                cost, w_sag = sag.at(target, w_sag)
-                arr["sag_error"][k] = cost.error
         prev = res
         arr["sample_time"][k] = time.perf_counter() - t0
         progress(k + 1)
         check_interrupted()
+    if sag is not None:
+        _sag_column(sag, arr, samples.position)
     wall = time.perf_counter() - t_start
     run = PathRun(**arr, wall_time=wall, name=name, source=source, spec=spec, samples=samples, objective=obj,
                   lambda_max=settings.lambda_max, rate_hz=rate_hz, rate=rate)
     _check_branches(run)
     return run
+
+
+def _sag_column(sag, arr: dict, points: np.ndarray) -> None:
+    """The straight-cable comparison (``sag_error``) of the reached samples, all at once
+    (``along``: no sample depends on another), its time shared among them in ``sample_time``."""
+    ok = np.flatnonzero(arr["status"] == "reached")
+    if not ok.size:
+        return
+    t0 = time.perf_counter()
+    costs = sag.along(points[ok])
+    arr["sag_error"][ok] = [c.error for c in costs]
+    arr["sample_time"][ok] += (time.perf_counter() - t0) / ok.size
+    check_interrupted()
 
 
 def _check_branches(run: PathRun) -> None:
@@ -337,7 +349,7 @@ def solve_targets(robot: Robot, settings: InverseSettings | None, points: np.nda
     K = points.shape[0]
     arr = _empty(K, robot.n, points.shape[1], sag_cost)
     arr["position"][:] = points
-    prev, prev_t, w_sag = None, None, None
+    prev, prev_t = None, None
     radius = WARM_RADIUS * robot.span
     progress = _Progress(say, K, "targets")
     t_start = time.perf_counter()
@@ -349,12 +361,11 @@ def solve_targets(robot: Robot, settings: InverseSettings | None, points: np.nda
         _record(arr, k, res)
         if res.reached:
             prev, prev_t = res, points[k]
-            if sag is not None:
-                cost, w_sag = sag.at(points[k], w_sag if near else None)
-                arr["sag_error"][k] = cost.error
         arr["sample_time"][k] = time.perf_counter() - t0
         progress(k + 1)
         check_interrupted()
+    if sag is not None:
+        _sag_column(sag, arr, points)
     return TargetsRun(**arr, wall_time=time.perf_counter() - t_start, objective=obj, lambda_max=lm)
 
 

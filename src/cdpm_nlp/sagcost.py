@@ -20,6 +20,7 @@ import numpy as np
 
 from .body import from_planar
 from .body_dk import BodyDirect, continuation
+from .dk_batch import solve_many
 from .direct import DirectSolver
 from .errors import ScenarioError
 from .inverse import InverseSolver
@@ -102,6 +103,29 @@ class SagCostSolver:
         T = least_norm_tensions((-d / l[:, None]).T, np.array([0.0, self.robot.weight]), *self._bounds)
         return None if T is None else (T * d[:, 0] / l, T * (-d[:, 1]) / l, l / (1 + T / self.robot.EA))
 
+    def _closed_forms(self, pts: np.ndarray):
+        """``_closed_form`` at every row of pts, stacked: (ok (K,), H, V, L0 (K, n))."""
+        r = self.robot
+        d = pts[:, None, :] - r.anchors[None]
+        l = np.linalg.norm(d, axis=2)
+        K = pts.shape[0]
+        with np.errstate(all="ignore"):
+            A = -d / l[..., None]  # (K, n, 2): the columns of each target's A
+            b = np.array([0.0, r.weight])
+            AAt = np.einsum("kni,knj->kij", A, A)
+            good = np.all(l > 0, axis=1) & (r.n >= 2) & np.isfinite(AAt).all(axis=(1, 2))
+            good &= np.abs(np.linalg.det(np.where(good[:, None, None], AAt, np.eye(2)))) > 0
+            y = np.zeros((K, 2))
+            if good.any():
+                y[good] = np.linalg.solve(AAt[good], np.broadcast_to(b, (int(good.sum()), 2))[..., None])[..., 0]
+            T = np.einsum("kni,ki->kn", A, y)
+            tmin, tmax = self._bounds
+            good &= np.all(np.isfinite(T), axis=1) & np.all(T > tmin * (1 + 1e-9), axis=1) \
+                & np.all(T < tmax * (1 - 1e-9), axis=1)
+            good &= np.linalg.norm(np.einsum("kni,kn->ki", A, T) - b, axis=1) <= 1e-10 * np.linalg.norm(b)
+            H, V, L0 = T * d[..., 0] / l, T * (-d[..., 1]) / l, l / (1 + T / r.EA)
+        return good, H, V, L0
+
     def at(self, target, warm=None) -> tuple[SagCost, object]:
         """The sag cost at ``target`` and a warm start for the next target (a neighbour's: the
         straight model's answer, and the last equilibria, from which the DK continues)."""
@@ -129,6 +153,48 @@ class SagCostSolver:
         return (SagCost(t, L0, pos, float(np.hypot(*(pos - np.asarray(t))))),
                 (w_ik, (step, None if chain is None else chain[0])))
 
+    def along(self, targets) -> list[SagCost]:
+        """``at`` for many targets (rows [m]) at once: the straight model's lengths of each, then
+        every DK together (``dk_batch.solve_many``, each from its own target with the straight
+        cables' forces: no target depends on another); a target whose straight model has no
+        closed form, or whose DK the batch does not solve, is solved by ``at`` (chained along the
+        list). The same numbers as ``at`` target by target, to rounding."""
+        pts = np.asarray(targets, dtype=float).reshape(-1, 2)
+        out: list[SagCost | None] = [None] * len(pts)
+        body = self._body_robot()
+        ok, H, V, L0 = self._closed_forms(pts)
+        idx = np.flatnonzero(ok) if body is not None else np.zeros(0, int)
+        if idx.size:
+            r = self.robot
+            d = r.anchors[None] - pts[idx, None, :]  # toward the anchors (body_start.cable_guess)
+            u = d / np.linalg.norm(d, axis=2)[..., None]
+            f = u * np.hypot(H[idx], V[idx])[..., None]
+            F = np.stack([-f[..., 0], f[..., 1] + r.weight_per_length * L0[idx]], axis=2)
+            many = solve_many(body, L0[idx], pts[idx], np.zeros((idx.size, 0)), F)
+            for j, k in enumerate(idx):
+                if many.solved[j]:
+                    pos = many.position[j]
+                    out[k] = SagCost((float(pts[k][0]), float(pts[k][1])), L0[k], pos,
+                                     float(np.hypot(*(pos - pts[k]))))
+        warm = None
+        for k, t in enumerate(pts):
+            if out[k] is None:
+                out[k], warm = self.at(t, warm)
+            else:
+                warm = None
+        return out
+
+    def _body_robot(self):
+        """The robot as a body robot (the DK needs no tension bounds), made on first use; None
+        where the body model refuses the description (then ``DirectSolver`` decides)."""
+        if self._body is None:
+            try:  # on CasADi's VM for the continuation: compiled, a planar robot's small functions
+                # gain 0.02 ms per sample, not their build
+                self._body = BodyDirect(from_planar(self.robot, bounds=False), compiled=False)
+            except ScenarioError:
+                self._body = False
+        return self._body.robot if self._body is not False else None
+
     def _continued(self, L0, t, chain):
         """(position, per cable (H, V)) of the DK by Newton's method on the whole square system
         (``body_dk.BodyDirect.continued``: quadratic from a neighbour, where the force-form Newton
@@ -138,13 +204,7 @@ class SagCostSolver:
         start = continuation(chain, t)
         if start is None:
             return None, None
-        if self._body is None:
-            try:  # the same robot as a body robot (the DK needs no tension bounds); on CasADi's VM:
-                # compiled, a planar robot's small functions gain 0.02 ms per sample, not their build
-                self._body = BodyDirect(from_planar(self.robot, bounds=False), compiled=False)
-            except ScenarioError:  # a description the body model refuses: no continuation, DirectSolver
-                self._body = False
-        if self._body is False:
+        if self._body_robot() is None:
             return None, None
         d = self._body.continued(L0, *start, describe=False)
         return (None, None) if d is None or not d.solved else (d.position, d.forces)

@@ -152,13 +152,13 @@ def _solve_column(args) -> list[PointData]:
     scenario, settings, x, ys = args
     solver = _solver_for(scenario)
     sag = _sag_for(scenario) if settings.sag_cost else None
-    out, warm, w_sag = [], (None, None), None
+    out, warm = [], (None, None)
     for y in ys:
         pd, warm = solve_point(solver, (x, y), settings, warm)
-        if sag is not None:
-            cost, w_sag = sag.at((x, y), warm=w_sag)
-            pd.sag_error = cost.error
         out.append(pd)
+    if sag is not None:  # the column's straight-cable comparison at once (``SagCostSolver.along``)
+        for pd, cost in zip(out, sag.along([(x, y) for y in ys])):
+            pd.sag_error = cost.error
     return out
 
 
