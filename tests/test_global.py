@@ -210,6 +210,34 @@ def test_required_lambda_of_an_unreachable_target_is_the_global_minimum_on_its_b
     assert not problems, _report(robot, target, lm, problems)
 
 
+def test_a_target_a_hair_off_an_inner_vertical_gets_its_verdict_and_lambda_star():
+    """Audit seed 14: 6 cables, the target 4e-8 m right of cable 2's vertical (1e-9 of the span)
+    and 63 m below its anchor. The local solves stalled there (iteration limit): 'failed' at
+    lambda_max 1.25 and even at 2.0, and a worse min-max optimum (2.0562) without a bound, while
+    4e-8 m to the left all was well (1.99826). The answer on the vertical itself, where H = 0 is
+    exact, is now one more start (InverseSolver._projected): reached at 2.0 (an independent DK of
+    its lengths lands on the target), unreachable at 1.25 with the same Lambda* as on the left."""
+    w = (0.3200960536557775, 0.12905167798018138, 0.11534526112472969, 0.34892320059771, 0.7328789583785658,
+         0.3819834063523064)
+    EA = (65383.887357057865, 2218.0897516686837, 30412.480837734318, 1180.0660770408224, 1293964.36138064,
+          374038.72913501365)
+    anchors = ((0.0, -1.584650240503165), (4.105133080182967, -5.233536559608336),
+               (15.407139943853656, -0.6111153164976627), (18.91302003319228, -5.6929963218004),
+               (21.215063208394827, -6.632006145724246), (41.635089989462905, 6.183501625691581))
+    robot = Robot(tuple(Cable(a, e, m) for a, e, m in zip(anchors, EA, w)), end_effector_mass=0.02040335843095764)
+    target, y = (4.105133121818057, -68.35999674782718), -68.35999674782718
+    ik = InverseSolver(robot, InverseSettings(lambda_max=1.2506739446920934))
+    r2 = ik.solve(target, objective="max", lambda_max=2.0, required=False)
+    assert r2.reached, r2.reason
+    top = max(c.aspect_ratio for c in r2.cables)
+    d = DirectSolver(robot).solve([c.L0 for c in r2.cables], trial=target)
+    assert d.solved and np.hypot(*(d.position - target)) < 1e-9
+    left = ik.solve((anchors[1][0] - 4.1e-8, y), objective="max", lambda_max=2.0, required=False)
+    assert left.reached and abs(top - left.required_lambda) <= 1e-6 * top
+    r = ik.solve(target, objective="max")
+    assert r.status.value == "unreachable" and abs(r.required_lambda - top) <= 1e-6 * top, (r.status, r.reason)
+
+
 # ------------------------------------------------------------------------------ random robots
 def _robot_case(i: int):
     """Robot i of the seeded set: lambda_max and three targets (random, near a vertical, DK)."""

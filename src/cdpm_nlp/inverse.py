@@ -29,6 +29,7 @@ __all__ = ["InverseResult", "InverseSolver", "WarmStart", "build_nlp", "reachabi
 RESTART_LAMBDA0 = (1.0, 1.05, 1.2, 1.5, 2.0)
 LONE_SCREEN = 0.05  # |dx|/l of the lone cable below which the lone-cable proof is tried
 SEED_MARGIN = 5e-2  # a scanned member is polished unless its estimated objective is this much worse
+NEAR_VERTICAL = 1e-6  # |dx|/l (not 0) below which the answer on the cable's vertical is another start (_projected)
 
 
 class InverseSolver:
@@ -40,6 +41,7 @@ class InverseSolver:
         self.local = LocalSolver(robot, self.settings)
         self.direct = self.local.direct
         self.family = FamilySeeds(robot, self.settings, self.local)
+        self._projecting = False
 
     def warm_start(self, target, lambda0: float | None = None):
         """DK solution (H, V, L0) at lambda0 times the chords to the target: the paper's start."""
@@ -112,6 +114,8 @@ class InverseSolver:
                 # can hold more than one local optimum (the scan's estimate is coarse)
                 if required or self.family.branch(seed) != known or estimate < run.value * (1 - SEED_BETTER):
                     run.add(self.family.polish(target, obj, lm, fx, seed, patient=required))
+            for raw in self._projected(target, obj, lm, fx):
+                run.add(self.local.verified(target, obj, lm, fx, raw))
         # (3) other landscapes: the other objective's optimum, artificial tension caps
         witness = None  # a verified solution of the other objective: the target is reachable
         if run.best is None:
@@ -133,6 +137,11 @@ class InverseSolver:
             if found is not None:
                 run.add(found)
         if run.best is not None:
+            if run.feasible is not None and run.feasible[1] < run.value * (1 - 1e-9):
+                # a verified point that no solver certified beats the certified optimum: that one
+                # is a local optimum; the better point is the answer, said not certified optimal
+                run.best, run.value = run.feasible
+                return self._reached(run, required, optimal=False)
             return self._reached(run, required)
 
         # (4) not reached within the bound: the smallest Lambda_max that reaches it (the verdict's
@@ -212,6 +221,29 @@ class InverseSolver:
         """Does a one-off solve (``required=True``: the API's and the CLI's default) scan the
         family whatever the target? Only ``global_search: never`` turns that off."""
         return self.settings.global_search != "never"
+
+    def _projected(self, target, obj, lm, fx) -> list:
+        """Starts from the answers at the target moved onto the vertical of each cable that lies
+        within NEAR_VERTICAL (but not exactly) of its anchor's vertical. There the cable's H is
+        tiny against its weight and the local solves can stall or stop at a worse optimum (audit
+        seed 14: 4e-8 m right of a vertical, 6 cables, no scan), while on the vertical, where
+        H = 0 is exact, they do not; the answer there is a step of under 1e-6 l away."""
+        if self._projecting:
+            return []
+        t = np.asarray(target, dtype=float)
+        d = t - self.robot.anchors
+        near = np.flatnonzero((d[:, 0] != 0) & (np.abs(d[:, 0]) < NEAR_VERTICAL * np.hypot(d[:, 0], d[:, 1])))
+        out = []
+        self._projecting = True
+        try:
+            for i in near:
+                r = self.solve((float(self.robot.anchors[i, 0]), float(t[1])), objective=obj, lambda_max=lm,
+                               fixed=tuple((j + 1, v) for j, v in fx), required=False)
+                if r.reached:
+                    out.append(r.raw)
+        finally:
+            self._projecting = False
+        return out
 
     def _bounded(self, target, obj, lm, fx, factors=(10.0, 1e3)):
         """Solve inside artificial tension caps (factor x the weight carried); when the capped
@@ -296,6 +328,8 @@ class InverseSolver:
                     run.iters += sol.iterations
                     if ok:
                         attempt(sol.raw)
+            for raw in self._projected(target, "max", math.inf, fx):
+                attempt(raw)
         for lam0 in RESTART_LAMBDA0:
             if best is not None:
                 break
