@@ -179,10 +179,12 @@ def test_batch_check_matches_the_one_off_check():
     assert all(0 < c < 12 for c in cases)  # both outcomes occur
 
 
+@pytest.mark.parametrize("per_pose", [True, False])
 @pytest.mark.parametrize("name", ["cogiro8", "planar_rigid4", "crane4"])
-def test_many_poses_at_once_give_the_sag_costs_of_one_off_solves(name):
+def test_many_poses_at_once_give_the_sag_costs_of_one_off_solves(name, per_pose):
     """The body robots' ``along``: each pose's one-off sag cost (position within 1e-9 m, rotation
-    within 1e-7 deg), orientations given per pose for a rigid platform, outside poses included."""
+    within 1e-7 deg), outside poses included; orientations given per pose for a rigid platform
+    (``per_pose``), or one for all (the closed forms stacked)."""
     from cdpm_nlp.body_sagcost import BodySagCostSolver
 
     sc = load_scenario(f"scenarios/{name}.yaml")
@@ -192,6 +194,8 @@ def test_many_poses_at_once_give_the_sag_costs_of_one_off_solves(name):
     pts = first + rng.uniform(-0.15, 0.15, (8, r.dim)) * r.span * 0.5
     pts[-1] = first + 3.0 * r.span * np.eye(r.dim)[0]  # far outside: no straight-cable solution
     angles = rng.uniform(-0.05, 0.05, (8, r.n_angles)) if r.rigid and not r.orientation_from_equilibrium else None
+    if not per_pose and angles is not None:
+        angles = np.broadcast_to(angles[0], angles.shape).copy()
     many = BodySagCostSolver(r, sc.inverse).along(pts, angles)
     for k, c in enumerate(many):
         ref = BodySagCostSolver(r, sc.inverse).at(pts[k], None if angles is None else angles[k])[0]

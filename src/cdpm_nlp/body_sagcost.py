@@ -121,6 +121,43 @@ class BodySagCostSolver:
         step = (t, dk.position, dk.angles, dk.forces)
         return BodySagCost(L0, dk.position, dk.angles, err, rot), (res, (step, None if chain is None else chain[0]))
 
+    def _closed_forms(self, pts: np.ndarray, angles):
+        """``_closed_form`` at every row of pts with one orientation (``angles`` [rad] or None),
+        stacked, with the straight cables' forces (``cable_guess``): (rows with a closed form,
+        L0 (m, n), angles (m, n_angles), forces (m, n, dim))."""
+        r = self.robot
+        a = np.zeros(r.n_angles) if angles is None else np.asarray(angles, dtype=float)
+        R = rotation(a, r.dim) if r.rigid else np.eye(r.dim)
+        att = pts[:, None, :] + (r.attachments @ R.T)[None]
+        d = r.anchors[None] - att  # toward the anchors
+        l = np.linalg.norm(d, axis=2)
+        with np.errstate(all="ignore"):
+            u = d / l[..., None]
+            if r.rigid:  # body_check.wrench: the forces, then their moments about the centre of mass
+                arm = np.broadcast_to(((r.attachments - r.com) @ R.T)[None], u.shape)
+                mom = arm[..., 0:1] * u[..., 1:2] - arm[..., 1:2] * u[..., 0:1] if r.dim == 2 else np.cross(arm, u)
+                W = np.concatenate([u, mom], axis=2)  # (K, n, dof): A^T
+            else:
+                W = u
+            b = np.zeros(r.dof)
+            b[r.dim - 1] = r.weight
+            AAt = np.einsum("kni,knj->kij", W, W)
+            good = np.all(l > 0, axis=1) & (r.dof <= r.n) & np.isfinite(AAt).all(axis=(1, 2))
+            good &= np.abs(np.linalg.det(np.where(good[:, None, None], AAt, np.eye(r.dof)))) > 0
+            y = np.zeros((pts.shape[0], r.dof))
+            if good.any():
+                y[good] = np.linalg.solve(AAt[good], np.broadcast_to(b, (int(good.sum()), r.dof))[..., None])[..., 0]
+            T = np.einsum("kni,ki->kn", W, y)
+            tmin, tmax = self._bounds
+            good &= np.all(np.isfinite(T), axis=1) & np.all(T > tmin * (1 + 1e-9), axis=1) \
+                & np.all(T < tmax * (1 - 1e-9), axis=1)
+            good &= np.linalg.norm(np.einsum("kni,kn->ki", W, T) - b, axis=1) <= 1e-10 * np.linalg.norm(b)
+            L0 = l / (1 + T / r.EA)
+            f = u * T[..., None]
+            F = np.concatenate([-f[..., :-1], (f[..., -1] + r.weight_per_length * L0)[..., None]], axis=2)
+        idx = np.flatnonzero(good)
+        return idx, L0[idx], np.broadcast_to(a, (idx.size, r.n_angles)).copy(), F[idx]
+
     def along(self, targets, angles=None) -> list[BodySagCost]:
         """``at`` for many poses at once (rows of targets [m]; angles: one row per pose [rad], or
         None): the straight model's lengths of each in closed form, then every DK together
@@ -132,17 +169,22 @@ class BodySagCostSolver:
         K = pts.shape[0]
         rows = [None] * K if angles is None else list(np.asarray(angles, dtype=float).reshape(K, r.n_angles))
         out: list[BodySagCost | None] = [None] * K
-        closed = [self._closed_form(pts[k], rows[k]) for k in range(K)]
-        idx = [k for k in range(K) if closed[k] is not None]
-        if idx:
-            L0 = np.array([closed[k][0] for k in idx])
+        one = angles is None or bool(np.all(np.asarray(angles, dtype=float).reshape(K, r.n_angles) == rows[0]))
+        if one and not r.orientation_from_equilibrium:  # one orientation for all: stacked
+            idx, L0, A, F = self._closed_forms(pts, rows[0])
+        else:
+            closed = [self._closed_form(pts[k], rows[k]) for k in range(K)]
+            idx = [k for k in range(K) if closed[k] is not None]
+            L0 = np.array([closed[k][0] for k in idx]).reshape(len(idx), r.n)
             A = np.array([closed[k][1] for k in idx]).reshape(len(idx), r.n_angles)
             F = []
             for j, k in enumerate(idx):
                 l = np.linalg.norm(r.attachment_world(pts[k], A[j]) - r.anchors, axis=1)
                 h, V = cable_guess(r, pts[k], A[j], r.EA * (l / L0[j] - 1.0), L0[j])  # T from L0 = l / (1 + T/EA)
                 F.append(np.column_stack([h, V]))
-            many = solve_many(r, L0, pts[idx], A, np.array(F), compiled=self._compiled)
+            F = np.array(F).reshape(len(idx), r.n, r.dim)
+        if len(idx):
+            many = solve_many(r, L0, pts[idx], A, F, compiled=self._compiled)
             for j, k in enumerate(idx):
                 if many.solved[j]:
                     pos, ang = many.position[j], many.angles[j]

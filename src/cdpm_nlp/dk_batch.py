@@ -84,7 +84,7 @@ def _evaluate(fn, X: np.ndarray, P: np.ndarray, sizes: tuple[int, ...]) -> list[
 
 
 def _newton(fn, shapes, X, P, rows, cols, active, max_iter: int):
-    """Newton on the rows ``rows`` in the unknowns ``cols`` (index arrays into the system) for the
+    """Newton on the rows ``rows`` in the unknowns ``cols`` (slices of the system) for the
     samples ``active``, each step halved until its residual norm falls (at most 8 times); returns
     (X, converged, iterations)."""
     K = X.shape[1]
@@ -100,14 +100,14 @@ def _newton(fn, shapes, X, P, rows, cols, active, max_iter: int):
         if not live.any():
             break
         idx = np.flatnonzero(live)
-        A = J[idx][:, rows][:, :, cols]
+        A = J[idx, rows, cols]
         try:
             d = np.linalg.solve(A, g[idx][:, rows, None])[..., 0]
         except np.linalg.LinAlgError:  # a singular sample among them: one by one
-            d = np.full((idx.size, cols.size), np.nan)
+            d = np.full((idx.size, A.shape[2]), np.nan)
             for j, i in enumerate(idx):
                 try:
-                    d[j] = np.linalg.solve(J[i][np.ix_(rows, cols)], g[i, rows])
+                    d[j] = np.linalg.solve(A[j], g[i, rows])
                 except np.linalg.LinAlgError:
                     pass
         its[idx] += 1
@@ -149,9 +149,9 @@ def solve_many(robot: BodyRobot, L0, position, angles, forces, *, compiled: bool
     newton = _functions(r, compiled)[3]
     fn, shapes = newton.function, newton.shapes
     nx = X.shape[0]
-    comp = np.arange(n * dim)  # compatibility rows come first (body_dk._dk_problem)
-    X, _, _ = _newton(fn, shapes, X, P, comp, np.arange(dof, nx), np.ones(K, bool), 12)  # the cables alone
-    X, done, its = _newton(fn, shapes, X, P, np.arange(nx), np.arange(nx), np.ones(K, bool), max_iter)
+    comp = slice(0, n * dim)  # compatibility rows come first (body_dk._dk_problem)
+    X, _, _ = _newton(fn, shapes, X, P, comp, slice(dof, nx), np.ones(K, bool), 12)  # the cables alone
+    X, done, its = _newton(fn, shapes, X, P, slice(0, nx), slice(0, nx), np.ones(K, bool), max_iter)
     position = (X[:dim] * Lr).T
     angles = X[dim:dof].T.copy()
     forces = (X[dof:].T * Fr[:, None]).reshape(K, n, dim)
