@@ -16,7 +16,7 @@ from .body_ik import BodyInverse
 from .body_rates import pose_rates
 from .body_sagcost import BodySagCostSolver
 from .path_report import CONFIGURATIONS
-from .path_solve import PathRun, _check_branches, _empty, _Progress, _record
+from .path_solve import PathRun, _check_branches, _empty, _Progress, _record, sag_column
 from .paths import PathSamples, PathSpec, velocities
 from .robot import InverseSettings
 from .status import check_interrupted
@@ -78,14 +78,8 @@ def solve_body_path(robot: BodyRobot, settings: InverseSettings | None, samples:
         arr["sample_time"][k] = time.perf_counter() - t0
         progress(k + 1)
         check_interrupted()
-    if sag is not None:  # the reached samples' straight-cable comparison at once (``along``)
-        ok = np.flatnonzero(arr["status"] == "reached")
-        if ok.size:
-            t0 = time.perf_counter()
-            costs = sag.along(samples.position[ok], None if cmd is None else cmd[ok])
-            arr["sag_error"][ok] = [c.error for c in costs]
-            arr["sample_time"][ok] += (time.perf_counter() - t0) / ok.size
-            check_interrupted()
+    if sag is not None:  # the reached samples' straight-cable comparison at once
+        sag_column(arr, lambda ok: sag.along(samples.position[ok], None if cmd is None else cmd[ok]))
     run = BodyPathRun(**arr, wall_time=time.perf_counter() - t_start, name=name, source=source, spec=spec,
                       samples=samples, objective=obj, lambda_max=settings.lambda_max, rate_hz=rate_hz, rate=rate,
                       angles=ang_out, shown=shown, free=free)

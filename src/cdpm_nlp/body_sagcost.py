@@ -26,7 +26,7 @@ from .body_result import _num
 from .body_start import cable_guess, structure_matrix
 from .dk_batch import solve_many
 from .robot import InverseSettings, tension_bounds
-from .sagcost import least_norm_tensions
+from .sagcost import least_norm_tensions, least_norm_tensions_many
 
 
 @dataclass(frozen=True)
@@ -141,17 +141,8 @@ class BodySagCostSolver:
                 W = u
             b = np.zeros(r.dof)
             b[r.dim - 1] = r.weight
-            AAt = np.einsum("kni,knj->kij", W, W)
-            good = np.all(l > 0, axis=1) & (r.dof <= r.n) & np.isfinite(AAt).all(axis=(1, 2))
-            good &= np.abs(np.linalg.det(np.where(good[:, None, None], AAt, np.eye(r.dof)))) > 0
-            y = np.zeros((pts.shape[0], r.dof))
-            if good.any():
-                y[good] = np.linalg.solve(AAt[good], np.broadcast_to(b, (int(good.sum()), r.dof))[..., None])[..., 0]
-            T = np.einsum("kni,ki->kn", W, y)
-            tmin, tmax = self._bounds
-            good &= np.all(np.isfinite(T), axis=1) & np.all(T > tmin * (1 + 1e-9), axis=1) \
-                & np.all(T < tmax * (1 - 1e-9), axis=1)
-            good &= np.linalg.norm(np.einsum("kni,kn->ki", W, T) - b, axis=1) <= 1e-10 * np.linalg.norm(b)
+            good, T = least_norm_tensions_many(W, b, *self._bounds)
+            good &= np.all(l > 0, axis=1)
             L0 = l / (1 + T / r.EA)
             f = u * T[..., None]
             F = np.concatenate([-f[..., :-1], (f[..., -1] + r.weight_per_length * L0)[..., None]], axis=2)

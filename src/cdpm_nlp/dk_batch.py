@@ -83,15 +83,15 @@ def _evaluate(fn, X: np.ndarray, P: np.ndarray, sizes: tuple[int, ...]) -> list[
     return parts
 
 
-def _newton(fn, shapes, X, P, rows, cols, active, max_iter: int):
+def _newton(fn, shapes, X, P, rows, cols, max_iter: int):
     """Newton on the rows ``rows`` in the unknowns ``cols`` (slices of the system) for the
-    samples ``active``, each step halved until its residual norm falls (at most 8 times); returns
+    samples, each step halved until its residual norm falls (at most 8 times); returns
     (X, converged, iterations)."""
     K = X.shape[1]
     g, J = _evaluate(fn, X, P, shapes)
     done = np.zeros(K, bool)
     its = np.zeros(K, int)
-    live = active.copy()
+    live = np.ones(K, bool)
     nrm = np.linalg.norm(g[:, rows], axis=1)
     for _ in range(max_iter + 1):
         res = np.max(np.abs(g[:, rows]), axis=1)
@@ -150,8 +150,8 @@ def solve_many(robot: BodyRobot, L0, position, angles, forces, *, compiled: bool
     fn, shapes = newton.function, newton.shapes
     nx = X.shape[0]
     comp = slice(0, n * dim)  # compatibility rows come first (body_dk._dk_problem)
-    X, _, _ = _newton(fn, shapes, X, P, comp, slice(dof, nx), np.ones(K, bool), 12)  # the cables alone
-    X, done, its = _newton(fn, shapes, X, P, slice(0, nx), slice(0, nx), np.ones(K, bool), max_iter)
+    X, _, _ = _newton(fn, shapes, X, P, comp, slice(dof, nx), 12)  # the cables alone
+    X, done, its = _newton(fn, shapes, X, P, slice(0, nx), slice(0, nx), max_iter)
     position = (X[:dim] * Lr).T
     angles = X[dim:dof].T.copy()
     forces = (X[dof:].T * Fr[:, None]).reshape(K, n, dim)

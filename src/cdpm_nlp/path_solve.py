@@ -268,7 +268,7 @@ def solve_path(robot: Robot, settings: InverseSettings | None, samples: PathSamp
         progress(k + 1)
         check_interrupted()
     if sag is not None:
-        _sag_column(sag, arr, samples.position)
+        sag_column(arr, lambda ok: sag.along(samples.position[ok]))
     wall = time.perf_counter() - t_start
     run = PathRun(**arr, wall_time=wall, name=name, source=source, spec=spec, samples=samples, objective=obj,
                   lambda_max=settings.lambda_max, rate_hz=rate_hz, rate=rate)
@@ -276,15 +276,15 @@ def solve_path(robot: Robot, settings: InverseSettings | None, samples: PathSamp
     return run
 
 
-def _sag_column(sag, arr: dict, points: np.ndarray) -> None:
-    """The straight-cable comparison (``sag_error``) of the reached samples, all at once
-    (``along``: no sample depends on another), its time shared among them in ``sample_time``."""
+def sag_column(arr: dict, costs_of) -> None:
+    """The straight-cable comparison (``sag_error``) of the reached samples, all at once:
+    ``costs_of(indices)`` gives their costs (an ``along`` of a sag cost solver: no sample depends
+    on another); its time is shared among them in ``sample_time``."""
     ok = np.flatnonzero(arr["status"] == "reached")
     if not ok.size:
         return
     t0 = time.perf_counter()
-    costs = sag.along(points[ok])
-    arr["sag_error"][ok] = [c.error for c in costs]
+    arr["sag_error"][ok] = [c.error for c in costs_of(ok)]
     arr["sample_time"][ok] += (time.perf_counter() - t0) / ok.size
     check_interrupted()
 
@@ -365,7 +365,7 @@ def solve_targets(robot: Robot, settings: InverseSettings | None, points: np.nda
         progress(k + 1)
         check_interrupted()
     if sag is not None:
-        _sag_column(sag, arr, points)
+        sag_column(arr, lambda ok: sag.along(points[ok]))
     return TargetsRun(**arr, wall_time=time.perf_counter() - t_start, objective=obj, lambda_max=lm)
 
 

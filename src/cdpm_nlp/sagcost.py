@@ -62,6 +62,25 @@ def least_norm_tensions(A: np.ndarray, b: np.ndarray, tmin: np.ndarray, tmax: np
     return T
 
 
+def least_norm_tensions_many(W: np.ndarray, b: np.ndarray, tmin: np.ndarray, tmax: np.ndarray):
+    """``least_norm_tensions`` for K problems at once, W (K, n, m) holding each A^T: (ok (K,),
+    T (K, n)), with the same tests (A as wide as it is tall, the bounds strictly inside, the
+    balance to 1e-10 of |b|); T is meaningless where ok is False."""
+    K, n, m = W.shape
+    with np.errstate(all="ignore"):
+        AAt = np.einsum("kni,knj->kij", W, W)
+        ok = np.full(K, m <= n) & np.isfinite(AAt).all(axis=(1, 2))
+        ok &= np.abs(np.linalg.det(np.where(ok[:, None, None], AAt, np.eye(m)))) > 0
+        y = np.zeros((K, m))
+        if ok.any():
+            y[ok] = np.linalg.solve(AAt[ok], np.broadcast_to(b, (int(ok.sum()), m))[..., None])[..., 0]
+        T = np.einsum("kni,ki->kn", W, y)
+        ok &= np.all(np.isfinite(T), axis=1) & np.all(T > tmin * (1 + 1e-9), axis=1) \
+            & np.all(T < tmax * (1 - 1e-9), axis=1)
+        ok &= np.linalg.norm(np.einsum("kni,kn->ki", W, T) - b, axis=1) <= 1e-10 * np.linalg.norm(b)
+    return ok, T
+
+
 def straight_robot(robot: Robot) -> Robot:
     """The robot with weightless cables (a straight-cable model), everything else the same."""
     return replace(robot, cables=tuple(replace(c, mass_per_length=0.0) for c in robot.cables),
@@ -108,21 +127,9 @@ class SagCostSolver:
         r = self.robot
         d = pts[:, None, :] - r.anchors[None]
         l = np.linalg.norm(d, axis=2)
-        K = pts.shape[0]
         with np.errstate(all="ignore"):
-            A = -d / l[..., None]  # (K, n, 2): the columns of each target's A
-            b = np.array([0.0, r.weight])
-            AAt = np.einsum("kni,knj->kij", A, A)
-            good = np.all(l > 0, axis=1) & (r.n >= 2) & np.isfinite(AAt).all(axis=(1, 2))
-            good &= np.abs(np.linalg.det(np.where(good[:, None, None], AAt, np.eye(2)))) > 0
-            y = np.zeros((K, 2))
-            if good.any():
-                y[good] = np.linalg.solve(AAt[good], np.broadcast_to(b, (int(good.sum()), 2))[..., None])[..., 0]
-            T = np.einsum("kni,ki->kn", A, y)
-            tmin, tmax = self._bounds
-            good &= np.all(np.isfinite(T), axis=1) & np.all(T > tmin * (1 + 1e-9), axis=1) \
-                & np.all(T < tmax * (1 - 1e-9), axis=1)
-            good &= np.linalg.norm(np.einsum("kni,kn->ki", A, T) - b, axis=1) <= 1e-10 * np.linalg.norm(b)
+            good, T = least_norm_tensions_many(-d / l[..., None], np.array([0.0, r.weight]), *self._bounds)
+            good &= np.all(l > 0, axis=1)
             H, V, L0 = T * d[..., 0] / l, T * (-d[..., 1]) / l, l / (1 + T / r.EA)
         return good, H, V, L0
 
