@@ -2,11 +2,14 @@
 10 s path at 100 Hz (about 1,000 samples): a circle of radius 0.3 m around (1.0, -1.2) on CSB at
 0.19 m/s, as ``cdpm-nlp path`` solves it (each sample warm-started from the previous one, exact
 rates, branch check, straight-cable comparison), and without the straight-cable comparison
-(``--no-sag-cost``); for context, the IK alone along the same samples, and with the global scan
-of the solution family switched off (``inverse.global_search: never``). Also the time to write
+(``--no-sag-cost``), and by the Python chain alone (``CDPM_NLP_TRACK=0``: without the exported C
+step in the loop, ``ctrack``). The first pass loads (on a fresh cache: builds) the C step's
+library. For context, the IK alone along the same samples, and with the global scan of the
+solution family switched off (``inverse.global_search: never``). Also the time to write
 the report files (CSV, JSON, five figures, report.md)."""
 from __future__ import annotations
 
+import os
 import tempfile
 import time
 from dataclasses import replace
@@ -33,15 +36,26 @@ def bench_paths(sc, passes: int, context: bool = True) -> dict:
            "one_core": True}
     ik = InverseSolver(sc.robot, sc.inverse)
     ik.solve(samples.position[0], required=False)  # functions loaded, caches warm
-    variants = {"path_command": dict(sag_cost=True), "no_sag_cost": dict(sag_cost=False)}
+    variants = {"path_command": dict(sag_cost=True), "no_sag_cost": dict(sag_cost=False),
+                "python_chain": dict(sag_cost=True, track="0")}
     for key, kw in variants.items():
         walls, runs = [], []
-        for _ in range(passes):
-            with Timer():
-                a = time.perf_counter()
-                run = solve_path(sc.robot, sc.inverse, samples, spec=spec, rate_hz=PATH["rate_hz"], solver=ik, **kw)
-                walls.append(time.perf_counter() - a)
-            runs.append(run)
+        track = kw.pop("track", "1")
+        saved = os.environ.get("CDPM_NLP_TRACK")
+        os.environ["CDPM_NLP_TRACK"] = track  # "0": every sample by the Python chain (no C step)
+        try:
+            for _ in range(passes):
+                with Timer():
+                    a = time.perf_counter()
+                    run = solve_path(sc.robot, sc.inverse, samples, spec=spec, rate_hz=PATH["rate_hz"], solver=ik,
+                                     **kw)
+                    walls.append(time.perf_counter() - a)
+                runs.append(run)
+        finally:
+            if saved is None:
+                os.environ.pop("CDPM_NLP_TRACK", None)
+            else:
+                os.environ["CDPM_NLP_TRACK"] = saved
         run = runs[-1]
         st = run.sample_time * 1e3
         out[key] = {"samples_per_s": [k / w for w in walls], "best_samples_per_s": k / min(walls),
@@ -49,7 +63,8 @@ def bench_paths(sc, passes: int, context: bool = True) -> dict:
                     "sample_median_ms": float(np.median(st)), "sample_p90_ms": float(np.percentile(st, 90)),
                     "sample_max_ms": float(np.max(st)), "slow_samples_over_5ms": int(np.sum(st > 5.0)),
                     **run.counts, "flagged_steps": len(run.flagged), "unchecked_steps": int(run.unchecked.size),
-                    "newton_fast_path": sum(m == "newton" for m in run.method)}
+                    "newton_fast_path": sum(m in ("newton", "c-newton") for m in run.method),
+                    "c_step_samples": sum(m == "c-newton" for m in run.method)}
         if key == "path_command":
             with tempfile.TemporaryDirectory() as d:
                 from cdpm_nlp.path_report import write_path_report

@@ -57,6 +57,9 @@ def goals(res: dict, sweep_key: str, full_grid: bool) -> list[dict]:
             pa["path_command"]["median_samples_per_s"] >= GOAL_PATH_SPS)
         add("Path, the same without the straight-cable comparison (--no-sag-cost) [samples/s]",
             pa["no_sag_cost"]["median_samples_per_s"], "context", None)
+        if "python_chain" in pa:
+            add("Path, the same by the Python chain alone (CDPM_NLP_TRACK=0) [samples/s]",
+                pa["python_chain"]["median_samples_per_s"], "context", None)
         for key, label in (("ik_only", "the warm IK alone"), ("ik_only_no_global_scan", "the warm IK alone, no global scan")):
             if key in pa:
                 add(f"Path, {label} [samples/s]", pa[key]["median_samples_per_s"], "context", None)
@@ -159,18 +162,21 @@ def report(res: dict, sweep_key: str) -> str:
                   f"{p['speed']} m/s, {p['rate_hz']:g} Hz, {p['samples']} samples over {p['duration_s']:.2f} s; "
                   "path_solve.solve_path on one core: warm chain, exact rates, branch check)"]
         rows = []
-        for key, label in (("path_command", "as cdpm-nlp path (with sag cost)"), ("no_sag_cost", "--no-sag-cost")):
+        for key, label in (("path_command", "as cdpm-nlp path (with sag cost)"), ("no_sag_cost", "--no-sag-cost"),
+                           ("python_chain", "Python chain alone (CDPM_NLP_TRACK=0)")):
+            if key not in pa:
+                continue
             d = pa[key]
             rows.append([label, fmt(d["median_samples_per_s"], ".0f"), fmt(d["best_samples_per_s"], ".0f"),
                          fmt(d["sample_median_ms"], ".2f"), fmt(d["sample_p90_ms"], ".2f"), d["slow_samples_over_5ms"],
-                         d["reached"], d["flagged_steps"], d["newton_fast_path"]])
+                         d["reached"], d["flagged_steps"], d["newton_fast_path"], d.get("c_step_samples", "")])
         for key, label in (("ik_only", "warm IK alone"), ("ik_only_no_global_scan", "warm IK alone, no global scan")):
             if key in pa:
                 d = pa[key]
                 rows.append([label, fmt(d["median_samples_per_s"], ".0f"), fmt(d["best_samples_per_s"], ".0f"),
-                             fmt(d["solve_median_ms"], ".2f"), fmt(d["solve_p90_ms"], ".2f"), "", "", "", ""])
+                             fmt(d["solve_median_ms"], ".2f"), fmt(d["solve_p90_ms"], ".2f"), "", "", "", "", ""])
         s.append(table(["variant", "samples/s (median)", "best", "median ms", "p90 ms", "> 5 ms", "reached",
-                        "flagged", "newton"], rows))
+                        "flagged", "newton", "C step"], rows))
         if "ik_only" in pa:
             s.append(f"  exact rates (sensitivity.length_rates) per sample, median: {pa['ik_only']['rates_median_ms']:.3f} ms "
                      "(in the first two rows, not in the IK-alone rows)")

@@ -12,19 +12,15 @@ that does not converge or verify is marked unsolved: the caller solves it one by
 """
 from __future__ import annotations
 
-import threading
 from dataclasses import dataclass
 
-import casadi as ca
 import numpy as np
 
 from .body import BodyRobot, rotation
 from .body_check import FORCE_TOL, position_tol
 from .body_dk import _functions, parameters
+from .fastcall import mapped as _mapped
 from .verify import end_offsets, spatial_end_offsets
-
-_MAPS: dict = {}
-
 
 @dataclass
 class ManyDK:
@@ -38,35 +34,6 @@ class ManyDK:
     angles: np.ndarray  # (K, n_angles)
     forces: np.ndarray  # (K, n, dim)
     iterations: np.ndarray  # (K,) int
-
-
-class _Mapped:
-    """``fn.map(K)`` called through buffers (``fastcall``'s way: no DM conversions): the columns
-    of its input and output are the samples."""
-
-    def __init__(self, fn: ca.Function, K: int) -> None:
-        self.function = fn.map(K)
-        self.nin, self.nout = fn.nnz_in(0), fn.nnz_out(0)
-        self._in = np.zeros((self.nin, K), order="F")
-        self._out = np.zeros((self.nout, K), order="F")
-        self._buf, self._trigger = self.function.buffer()
-        self._buf.set_arg(0, memoryview(self._in.reshape(-1, order="F")))
-        self._buf.set_res(0, memoryview(self._out.reshape(-1, order="F")))
-
-    def __call__(self, Z: np.ndarray) -> np.ndarray:
-        self._in[:] = Z
-        self._trigger()
-        return self._out.copy(order="F")
-
-
-def _mapped(fn: ca.Function, K: int) -> _Mapped:
-    key = (fn.name(), id(fn), K, threading.get_ident())
-    m = _MAPS.get(key)
-    if m is None:
-        if len(_MAPS) > 64:
-            _MAPS.clear()
-        m = _MAPS[key] = _Mapped(fn, K)
-    return m
 
 
 def _evaluate(fn, X: np.ndarray, P: np.ndarray, sizes: tuple[int, ...]) -> list[np.ndarray]:

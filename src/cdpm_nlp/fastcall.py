@@ -8,10 +8,14 @@ own. Functions are compiled to C on first use (``jit.compiled``) unless that is 
 """
 from __future__ import annotations
 
+import threading
+
 import casadi as ca
 import numpy as np
 
 from . import jit
+
+_MAPS: dict = {}
 
 
 def pack(name: str, inputs: list, outputs: list) -> tuple[ca.Function, list[tuple[int, ...]]]:
@@ -88,3 +92,32 @@ class Packed:
 
         return call
 
+
+class Mapped:
+    """``fn.map(K)`` called through buffers (``fastcall``'s way: no DM conversions): the columns
+    of its input and output are the samples."""
+
+    def __init__(self, fn: ca.Function, K: int) -> None:
+        self.function = fn.map(K)
+        self.nin, self.nout = fn.nnz_in(0), fn.nnz_out(0)
+        self._in = np.zeros((self.nin, K), order="F")
+        self._out = np.zeros((self.nout, K), order="F")
+        self._buf, self._trigger = self.function.buffer()
+        self._buf.set_arg(0, memoryview(self._in.reshape(-1, order="F")))
+        self._buf.set_res(0, memoryview(self._out.reshape(-1, order="F")))
+
+    def __call__(self, Z: np.ndarray) -> np.ndarray:
+        self._in[:] = Z
+        self._trigger()
+        return self._out.copy(order="F")
+
+
+def mapped(fn: ca.Function, K: int) -> Mapped:
+    """``Mapped(fn, K)``, memoised per function, K and thread (not thread-safe: its buffers)."""
+    key = (fn.name(), id(fn), K, threading.get_ident())
+    m = _MAPS.get(key)
+    if m is None:
+        if len(_MAPS) > 64:
+            _MAPS.clear()
+        m = _MAPS[key] = Mapped(fn, K)
+    return m

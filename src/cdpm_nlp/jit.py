@@ -146,10 +146,43 @@ def _exclusive(path: Path):
                 fcntl.flock(fh, fcntl.LOCK_UN)
 
 
-def _compile(cc: str, source: str, name: str, folder: Path, lib: Path, flags: tuple[str, ...] = FLAGS) -> None:
+def shared_library(name: str, key: str, sources: Callable[[], dict[str, str]], quick: bool = True) -> Path | None:
+    """A shared library of hand-made C (``ctrack``'s exported Newton step), built on first use and
+    cached like the functions: ``key`` names its content (the caller hashes whatever determines
+    the source, so that a hit needs no source at all), ``sources()`` gives the files by name, the
+    first one compiled (the others are headers it includes). None when compilation is off or fails."""
+    if not enabled():
+        return None
+    cc = _compiler()
+    flags = QUICK_FLAGS if quick else FLAGS
+    digest = hashlib.sha256("\0".join([key, cc or "", *flags, ca.__version__]).encode()).hexdigest()[:24]
+    folder = cache_dir()
+    lib = folder / f"{name}_{digest}.so"
+    try:
+        if not lib.exists():
+            folder.mkdir(parents=True, exist_ok=True)
+            with _exclusive(folder / f".{name}_{digest}.lock"):
+                if not lib.exists():
+                    _announce()
+                    files = sources()
+                    first = next(iter(files))
+                    _compile(cc, files[first], Path(first).stem, folder, lib, flags,
+                             {k: v for k, v in files.items() if k != first})
+        _stats["loaded"] += 1
+        return lib
+    except (OSError, RuntimeError, subprocess.SubprocessError) as exc:
+        _stats["failed"] += 1
+        _stats["last_error"] = f"{name}: {exc}"
+        return None
+
+
+def _compile(cc: str, source: str, name: str, folder: Path, lib: Path, flags: tuple[str, ...] = FLAGS,
+             headers: dict[str, str] | None = None) -> None:
     with tempfile.TemporaryDirectory(dir=folder, prefix=".build-") as tmp:
         c_file = Path(tmp) / f"{name}.c"
         c_file.write_text(source)
+        for hname, text in (headers or {}).items():
+            (Path(tmp) / hname).write_text(text)
         out = Path(tmp) / "lib.so"
         run = subprocess.run([cc, *flags, str(c_file), "-o", str(out), "-lm"],
                              capture_output=True, text=True, timeout=600)

@@ -135,7 +135,7 @@ def path_timings(run: PointsRun) -> dict:
             "sample_median_ms": float(np.median(st)) * 1e3 if k else None,
             "sample_p90_ms": float(np.percentile(st, 90)) * 1e3 if k else None,
             "sample_max_ms": float(np.max(st)) * 1e3 if k else None,
-            "newton_fast_path": sum(m == "newton" for m in run.method)}
+            "newton_fast_path": sum(m in ("newton", "c-newton") for m in run.method)}
 
 
 def spans(t: np.ndarray, stretches: list[dict]) -> list[tuple[float, float, str]]:

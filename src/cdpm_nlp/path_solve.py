@@ -248,24 +248,36 @@ def solve_path(robot: Robot, settings: InverseSettings | None, samples: PathSamp
     arr = _empty(k_all, n, samples.position.shape[1], sag_cost)
     arr["position"][:] = samples.position
     rate = np.full((k_all, n), np.nan)
-    prev = None
+    tracker = _tracker(follow, obj, k_all)
+    prev, warm = None, None  # the last sample's result; its warm start (or the C step's state)
     progress = _Progress(say, k_all)
     t_start = time.perf_counter()
-    for k in range(k_all):
+    k = 0
+    while k < k_all:
+        if tracker is not None and tracker.loaded:  # the C step from the last certified answer
+            k = _tracked(tracker, arr, rate, samples, k)
+            progress(k)
+            check_interrupted()
+            if k == k_all:
+                break
+            warm = tracker.warm()
         t0 = time.perf_counter()
         target = samples.position[k]
         chained = prev is not None and prev.reached
         used = follow if chained else solver
-        res = used.solve(target, objective=obj, warm=prev.warm if chained else None, required=False)
+        res = used.solve(target, objective=obj, warm=warm if chained else None, required=False)
         _record(arr, k, res)
         if res.reached:
             if rates_fn is not None:
                 r = rates_fn(used, res, samples.velocity[k])
                 if r is not None:
                     rate[k] = r
-        prev = res
+        prev, warm = res, res.warm
+        if tracker is not None:
+            tracker.load(res)
         arr["sample_time"][k] = time.perf_counter() - t0
-        progress(k + 1)
+        k += 1
+        progress(k)
         check_interrupted()
     if sag is not None:
         sag_column(arr, lambda ok: sag.along(samples.position[ok]))
@@ -274,6 +286,43 @@ def solve_path(robot: Robot, settings: InverseSettings | None, samples: PathSamp
                   lambda_max=settings.lambda_max, rate_hz=rate_hz, rate=rate)
     _check_branches(run)
     return run
+
+
+def _tracker(solver: InverseSolver, objective: str, samples: int):
+    """The C step for a chain of ``samples`` samples (``ctrack``), or None (too short, switched off)."""
+    from . import ctrack
+
+    if samples < ctrack.MIN_SAMPLES or not ctrack.enabled():
+        return None
+    lm, obj, fx = solver._arguments(None, objective, None)
+    return ctrack.Tracker(solver, obj, lm, fx)
+
+
+def _tracked(tracker, arr: dict, rate: np.ndarray, samples: PathSamples, k: int) -> int:
+    """Samples k, k+1, ... by the C step from the tracker's state, as far as it certifies them and
+    their independent check holds; recorded with their rates. Returns the next sample to solve."""
+    t0 = time.perf_counter()
+    pos = samples.position[k:]
+    rec = tracker.run(pos)
+    ok = tracker.check(rec, pos)
+    m = rec.size if ok.all() else int(np.argmin(ok))
+    tracker.keep(rec, m)
+    if not m:
+        return k
+    rec = rec[:m]
+    sl = slice(k, k + m)
+    H, V, L0 = rec["H"], rec["V"], rec["L0"]
+    w = tracker.robot.weight_per_length
+    d = pos[:m, None, :] - tracker.robot.anchors[None]
+    arr["status"][sl] = "reached"
+    arr["method"][sl] = ["c-newton"] * m
+    arr["L0"][sl], arr["H"][sl], arr["V"][sl] = L0, H, V
+    arr["tension_end"][sl] = np.hypot(H, w * L0 - V)
+    arr["tension_anchor"][sl] = np.hypot(H, V)
+    arr["lam"][sl] = L0 / np.hypot(d[..., 0], d[..., 1])
+    rate[sl] = tracker.rates(rec, pos, samples.velocity[k:])
+    arr["sample_time"][sl] = (time.perf_counter() - t0) / m
+    return k + m
 
 
 def sag_column(arr: dict, costs_of) -> None:

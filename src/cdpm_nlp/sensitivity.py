@@ -99,3 +99,105 @@ def length_rates(solver, result: InverseResult, velocity) -> np.ndarray | None:
     dx = dxB.copy()
     dx[fi] = sol[:fi.size]
     return dx[L] * prob["Lr"] + x[L] * dLr
+
+
+# ---------------------------------------------------------------------------------------------- stacked
+def dp_many(robot, P: np.ndarray, l: np.ndarray, Lr: np.ndarray, Fr: np.ndarray, targets: np.ndarray,
+            v: np.ndarray, capped: np.ndarray, floored: np.ndarray):
+    """``_dp`` at K targets at once (rows): (dp/dt (K, np), d lbar/dt (K, n), dLr/dt (K,)); P, l,
+    Lr, Fr: the parameters, chords and scales at each target; capped, floored: (n,) which cables
+    have a finite tension cap, a positive end-tension floor (constant along a smooth stretch)."""
+    a, w, EA = robot.anchors, robot.weight_per_length, robot.EA
+    n, K = robot.n, P.shape[0]
+    d = targets[:, None, :] - a[None]
+    dl = np.einsum("kij,kj->ki", d, v) / l
+    dLr = dl[np.arange(K), np.argmax(l, axis=1)]
+    dFr = dl @ w
+    Lc, Fc, dLc, dFc = Lr[:, None], Fr[:, None], dLr[:, None], dFr[:, None]
+    dp = np.zeros_like(P)
+    dp[:, :2 * n] = -a.T.ravel()[None] / Lc**2 * dLc
+    dp[:, 2 * n:2 * n + 2] = v / Lc - targets / Lc**2 * dLc
+    dp[:, 2 * n + 2:3 * n + 2] = w * (dLc * Fc - Lc * dFc) / Fc**2
+    dp[:, 3 * n + 2:4 * n + 2] = -EA * dFc / Fc**2
+    dp[:, 4 * n + 2:5 * n + 2] = (dLc * l - Lc * dl) / l**2
+    dp[:, 5 * n + 2] = -robot.weight * dFr / Fr**2
+    dp[:, 6 * n + 3:8 * n + 3] = P[:, 6 * n + 3:8 * n + 3] * 2 * dFc / Fc
+    dp[:, 6 * n + 3 + np.flatnonzero(~capped)] = 0.0
+    dp[:, 7 * n + 3 + np.flatnonzero(~floored)] = 0.0
+    return dp, (dl * Lc - l * dLc) / Lc**2, dLr
+
+
+def rates_many(local, objective: str, X: np.ndarray, lam: np.ndarray, P: np.ndarray, free: np.ndarray,
+               eq: np.ndarray, lbar: np.ndarray, Lr: np.ndarray, dp: np.ndarray, dlbar: np.ndarray,
+               dLr: np.ndarray) -> np.ndarray:
+    """dL0/dt [m/s] (K, n) of K certified answers at once, as ``length_rates`` computes each (NaN
+    where its KKT matrix is singular or ill-conditioned): X (K, nx) the scaled solutions, lam (K, ng)
+    their multipliers, P their parameters, free (K, nx) the variables off their bounds, eq (K, ng)
+    the active rows, lbar, Lr their chords over the largest and the largest, and ``dp_many``'s
+    derivatives. One mapped call of the Newton method's KKT function and of the sensitivity, then
+    stacked solves per active set."""
+    K, nx = X.shape
+    ng, n = lam.shape[1], lbar.shape[1]
+    N = nx + ng
+    lam_eq = np.where(eq, lam, 0.0)
+    kkt = local._kkt[objective].step.function
+    M = _mapped_columns(kkt, np.hstack([X, lam_eq, P, np.zeros((K, nx + 2 * ng))]))[:N * N]
+    M = M.reshape(N, N, K, order="F").transpose(2, 0, 1)
+    sens = _mapped_columns(local.sens(objective).function, np.hstack([X, lam_eq, P, dp]))
+    L = np.arange(2 * n, 3 * n)
+    dxB = np.zeros((K, nx))
+    dxB[:, L] = np.where(free[:, L], 0.0, X[:, L] * dlbar / lbar)
+    r1 = sens[:nx].T + np.einsum("kij,kj->ki", M[:, :nx, :nx], dxB)
+    r2 = sens[nx:nx + ng].T + np.einsum("kij,kj->ki", M[:, nx:, :nx], dxB)
+    rates = np.full((K, n), np.nan)
+    patterns, which = np.unique(np.hstack([free, eq]), axis=0, return_inverse=True)
+    for g, pattern in enumerate(patterns):
+        ks = np.flatnonzero(which.ravel() == g)
+        fi, ei = np.flatnonzero(pattern[:nx]), np.flatnonzero(pattern[nx:])
+        if ei.size > fi.size:
+            continue
+        idx = np.concatenate([fi, nx + ei])
+        sol = _regular_solve_many(M[np.ix_(ks, idx, idx)], -np.hstack([r1[np.ix_(ks, fi)], r2[np.ix_(ks, ei)]]))
+        dx = dxB[ks]
+        dx[:, fi] = sol[:, :fi.size]
+        rates[ks] = dx[:, L] * Lr[ks, None] + X[np.ix_(ks, L)] * dLr[ks, None]
+    return rates
+
+
+MAP_SIZES = (16, 64, 256)  # the mapped functions' sizes (each built once): short rows padded, long ones chunked
+
+
+def _mapped_columns(fn, Z: np.ndarray) -> np.ndarray:
+    """The outputs (nout, K) of ``fn`` at each row of Z (K, nin), through mapped calls of the sizes
+    MAP_SIZES (a map of a new size costs as much as a few hundred evaluations)."""
+    from .fastcall import mapped
+
+    K = Z.shape[0]
+    out = np.empty((fn.nnz_out(0), K))
+    k = 0
+    while k < K:
+        size = next((s for s in MAP_SIZES if s >= K - k), MAP_SIZES[-1])
+        chunk = Z[k:k + size]
+        if chunk.shape[0] < size:  # padded with copies of its first row (valid inputs)
+            chunk = np.vstack([chunk, np.repeat(chunk[:1], size - chunk.shape[0], axis=0)])
+        take = min(size, K - k)
+        out[:, k:k + take] = mapped(fn, size)(chunk.T)[:, :take]
+        k += take
+    return out
+
+
+def _regular_solve_many(K: np.ndarray, rhs: np.ndarray, cond_max: float = 1e14) -> np.ndarray:
+    """``newton.regular_solve`` of each K[k], rhs[k]; rows of NaN where it gives None."""
+    try:
+        Ki = np.linalg.inv(K)
+    except np.linalg.LinAlgError:  # some singular: one by one
+        out = np.full(rhs.shape, np.nan)
+        for k in range(K.shape[0]):
+            s = newton.regular_solve(K[k], rhs[k], cond_max)
+            if s is not None:
+                out[k] = s
+        return out
+    sol = np.einsum("kij,kj->ki", Ki, rhs)
+    cond = np.abs(K).sum(axis=1).max(axis=1) * np.abs(Ki).sum(axis=1).max(axis=1)
+    sol[~np.all(np.isfinite(sol), axis=1) | (cond > cond_max)] = np.nan
+    return sol

@@ -1,0 +1,117 @@
+"""The exported C step in the path loop (ctrack): a path solved through it gives the Python warm
+chain's answers (statuses, L0 within 1e-9 m, exact rates, branch flags), across anchor verticals
+(one library per domain), through the Python fallback when the C step does not certify a sample
+or its independent check fails, and from a state that is the Python warm start itself."""
+from __future__ import annotations
+
+from collections import Counter
+
+import numpy as np
+import pytest
+
+from cdpm_nlp import InverseSolver, ctrack, jit
+from cdpm_nlp.path_solve import solve_path
+from cdpm_nlp.paths import PathSpec, sample_path
+
+needs_cc = pytest.mark.skipif(not jit.enabled(), reason="no C compiler (or compilation switched off)")
+pytestmark = needs_cc
+
+CIRCLE = PathSpec("circle", "circle", 0.19, 2.0, centre=(1.0, -1.2), radius=0.3)
+# crosses the verticals of anchors 2 (x = 0.5) and 3 (x = 1.25): three domains of the export
+ACROSS = PathSpec("across", "line", 0.5, 2.0, points=((0.3, -1.0), (1.7, -1.4)))
+
+
+def _both(monkeypatch, sc, spec, rate_hz, **kw):
+    """The path through the C step and by the Python chain alone (CDPM_NLP_TRACK=0)."""
+    s = sample_path(spec, rate_hz)
+    runs = {}
+    for env in ("1", "0"):
+        monkeypatch.setenv("CDPM_NLP_TRACK", env)
+        runs[env] = solve_path(sc.robot, sc.inverse, s, spec=spec, sag_cost=False, **kw)
+    return runs["1"], runs["0"], s
+
+
+def _same(a, b):
+    np.testing.assert_array_equal(a.status, b.status)
+    ok = a.reached
+    assert np.max(np.abs(a.L0[ok] - b.L0[ok])) <= 1e-9
+    for k in ("H", "V", "tension_end", "tension_anchor", "lam"):
+        np.testing.assert_allclose(getattr(a, k)[ok], getattr(b, k)[ok], rtol=1e-8, atol=1e-9)
+    np.testing.assert_array_equal(np.isnan(a.rate), np.isnan(b.rate))
+    assert np.nanmax(np.abs(a.rate - b.rate)) <= 1e-9
+    assert [f["sample"] for f in a.flagged] == [f["sample"] for f in b.flagged]
+    np.testing.assert_array_equal(a.checked, b.checked)
+    np.testing.assert_array_equal(a.optimal, b.optimal)
+
+
+@pytest.mark.parametrize("objective", ["sum", "max", "tension"])
+def test_a_path_through_the_c_step_is_the_python_chain(csb, monkeypatch, objective):
+    a, b, s = _both(monkeypatch, csb, CIRCLE, 50.0, objective=objective)
+    _same(a, b)
+    used = Counter(a.method)
+    assert used["c-newton"] >= 0.9 * len(s), used
+    assert "c-newton" not in b.method
+
+
+def test_a_path_across_anchor_verticals_switches_domains(csb, monkeypatch):
+    a, b, s = _both(monkeypatch, csb, ACROSS, 100.0)
+    _same(a, b)
+    assert a.counts["reached"] == len(s)
+    side = np.sign(s.position[:, :1] - csb.robot.anchors[:, 0][None])
+    crossings = np.flatnonzero(np.any(side[1:] != side[:-1], axis=1)) + 1
+    assert crossings.size == 2
+    # every crossing sample by Python (the C step's domain ends there), the C step again after it
+    for k in crossings:
+        assert a.method[k] != "c-newton" and a.method[k + 2] == "c-newton"
+
+
+def test_a_step_failing_the_independent_check_is_solved_in_python(csb, monkeypatch):
+    real = ctrack.Tracker.check
+    calls = []
+
+    def check(self, records, targets):
+        ok = real(self, records, targets)
+        calls.append(records.size)
+        if len(calls) == 1 and ok.size > 20:
+            ok[20] = False  # as if the re-evaluation had found the 21st certified step wrong
+        return ok
+
+    monkeypatch.setattr(ctrack.Tracker, "check", check)
+    a, b, s = _both(monkeypatch, csb, CIRCLE, 40.0)
+    _same(a, b)
+    assert a.method[21] != "c-newton" and a.method[20] == "c-newton" and a.method[22] == "c-newton"
+
+
+def test_the_c_state_is_the_python_warm_start(csb):
+    ik = InverseSolver(csb.robot, csb.inverse)
+    s = sample_path(CIRCLE, 100.0)
+    first = ik.solve(s.position[0], required=False)
+    second = ik.solve(s.position[1], warm=first.warm, required=False)
+    tr = ctrack.Tracker(ik, "sum", csb.inverse.lambda_max, ())
+    assert tr.load(second)
+    ws, ref = tr.warm(), second.warm
+    for got, want in zip(ws.raw, ref.raw):
+        np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(ws.lam_g, ref.lam_g)
+    assert ws.target == tuple(ref.target) and ws.fits("sum", (), csb.inverse.lambda_max)
+    assert ws.previous[0] == tuple(ref.previous[0])
+    # the next sample from either start: the same answer
+    x = ik.solve(s.position[2], warm=ws, required=False)
+    y = ik.solve(s.position[2], warm=ref, required=False)
+    assert x.method == y.method == "newton"
+    assert np.max(np.abs(x.raw[2] - y.raw[2])) <= 1e-12
+    # and the C step itself from that state
+    rec = tr.run(s.position[2:3])
+    assert rec.size == 1 and tr.check(rec, s.position[2:3]).all()
+    assert np.max(np.abs(rec["L0"][0] - y.raw[2])) <= 1e-12
+
+
+def test_a_result_the_c_step_cannot_take_is_refused(csb):
+    ik = InverseSolver(csb.robot, csb.inverse)
+    res = ik.solve((1.0, -1.2), required=False)
+    assert not ctrack.Tracker(ik, "max", csb.inverse.lambda_max, ()).load(res)  # another objective
+    assert not ctrack.Tracker(ik, "sum", 1.3, ()).load(res)  # another sag bound
+    on_vertical = ik.solve((0.5, -1.2), required=False)  # cable 2's vertical: outside every domain
+    assert on_vertical.reached and not ctrack.Tracker(ik, "sum", csb.inverse.lambda_max, ()).load(on_vertical)
+    tr = ctrack.Tracker(ik, "sum", csb.inverse.lambda_max, ())
+    assert tr.load(res) and tr.loaded
