@@ -210,6 +210,25 @@ def test_required_lambda_of_an_unreachable_target_is_the_global_minimum_on_its_b
     assert not problems, _report(robot, target, lm, problems)
 
 
+def test_lambda_star_on_a_tension_floor_between_scanned_members():
+    """Audit seed 15: three light cables (0.55-76 g/m) under a 5.2 kg payload, the target 1e-3 of
+    the span inside cable 3's vertical. The verdict (unreachable at 1.2277) was right, but Lambda*
+    was 38.2 where 17.0249 suffices: there cable 2 (Lambda 17) sits on its minimum end tension, on a
+    branch so steep that its H changes by 4 % while its length goes from 21 to 17 chords. The scan's
+    nearest member was 26 % above the floor, and the local solve from it ended on another branch; a
+    member just beyond the floor polished to 38.2 as well. Now the scan is refined around the
+    member nearest a tension bound (family._zoomed) and the best member within the bounds is a start
+    of its own (family.pick)."""
+    cab = (Cable((0.0, 0.06828339094150106), 1852.0013363492924, 0.07563044571495182),
+           Cable((0.1720009691448798, 0.13134722452240197), 84246.41067665377, 0.0005523130663131398),
+           Cable((0.7838139681242905, -0.1195875174141972), 863720.4271084765, 0.0013554516534397694))
+    robot = Robot(cab, end_effector_mass=5.22183223360375)
+    target, lm = (0.7830301541561662, -0.8654877557717832), 1.2277287731538027
+    fam, problems = _check_against_scan(robot, target, lm)
+    assert not fam.feasible(lm) and 17 < fam.lam_star < 17.1
+    assert not problems, _report(robot, target, lm, problems)
+
+
 def test_a_target_a_hair_off_an_inner_vertical_gets_its_verdict_and_lambda_star():
     """Audit seed 14: 6 cables, the target 4e-8 m right of cable 2's vertical (1e-9 of the span)
     and 63 m below its anchor. The local solves stalled there (iteration limit): 'failed' at

@@ -22,6 +22,7 @@ elastic stretch by Newton's method on Eq. (3).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,6 +32,11 @@ from .verify import end_offsets
 LAMBDA_CAP = 1e4  # aspect ratios beyond this are not scanned
 COARSE, FINE = 120, 600  # table points per cable: range finding, then the table itself
 BUDGET = 80_000  # grid points of one scan
+ZOOM_NEAR = 1.5  # a member within this factor of a tension bound is rescanned around (``_zoomed``)
+ZOOM_STEPS = 2.0  # ... over this many grid spacings either side
+ZOOM_BRANCHES = 3  # ... at most this many members (the nearest to a bound, one per branch)
+PER_BRANCH = 3  # starts per branch at most (``pick``)
+DISTINCT = 0.05  # ... each differing from the others in some log Lambda by more than this
 
 
 @dataclass(frozen=True)
@@ -154,9 +160,10 @@ def _vertical_lengths(f, Y, w, EA):
 
 
 def curves(d: np.ndarray, w: np.ndarray, EA: np.ndarray, force: float, tcap: np.ndarray,
-           vertical: np.ndarray) -> list[Curve | None]:
+           vertical: np.ndarray, ranges: dict | None = None) -> list[Curve | None]:
     """The force curves of cables spanning d (n, 2) [m] from their anchors; ``force`` is the
-    problem's force scale [N], ``tcap`` the largest tension worth tabulating per cable [N]."""
+    problem's force scale [N], ``tcap`` the largest tension worth tabulating per cable [N];
+    ``ranges``: {cable: (lo, hi)} windows of log|H| to tabulate instead of the whole curve."""
     n = d.shape[0]
     l = np.hypot(d[:, 0], d[:, 1])
     out: list[Curve | None] = [None] * n
@@ -185,6 +192,9 @@ def curves(d: np.ndarray, w: np.ndarray, EA: np.ndarray, force: float, tcap: np.
                 lo[q] = hi[q] = u[0, q]
                 continue
             lo[q], hi[q] = u[max(idx[0] - 1, 0), q], u[min(idx[-1] + 1, COARSE - 1), q]
+        for q, i in enumerate(nv):
+            if ranges and i in ranges:
+                lo[q], hi[q] = ranges[i]
         u = np.linspace(lo, hi, FINE)
         V, L0, ok = table(u)
         for q, i in enumerate(nv):
@@ -214,13 +224,15 @@ class Candidates:
         return self.H.shape[0]
 
 
-def scan(anchors, target, w, EA, weight, tmin, tmax, vertical, fixed=(), force=None) -> Candidates | None:
+def scan(anchors, target, w, EA, weight, tmin, tmax, vertical, fixed=(), force=None, zoom: bool = True,
+         ranges: dict | None = None) -> Candidates | None:
     """Approximate solutions of the inverse problem at ``target`` [m] on a grid of the family.
 
     anchors (n, 2) [m], w [N/m], EA [N], weight M g [N], tmin/tmax per cable [N], vertical: cables
     on their anchor's vertical; fixed: (cable index from 0, L0 [m]) pairs. Returns the roots that
     satisfy the tension bounds within 10 % (starts, not answers), or None when the scan does not
-    apply (a curve could not be tabulated).
+    apply (a curve could not be tabulated). ``zoom``: rescan around the members nearest a tension
+    bound (``_zoomed``); ``ranges``: the log|H| windows of such a rescan.
     """
     a = np.asarray(anchors, dtype=float)
     n = a.shape[0]
@@ -229,7 +241,7 @@ def scan(anchors, target, w, EA, weight, tmin, tmax, vertical, fixed=(), force=N
     F = float(force if force is not None else weight + np.sum(w * l))
     cap = np.minimum(np.where(np.isfinite(tmax), tmax, np.inf), 1e6 * F)
     vertical = np.asarray(vertical, bool)
-    curves = globals()["curves"](d, np.asarray(w, float), np.asarray(EA, float), F, cap, vertical)
+    curves = globals()["curves"](d, np.asarray(w, float), np.asarray(EA, float), F, cap, vertical, ranges)
     if any(c is None for c in curves):
         return None
     fixed = dict(fixed)
@@ -247,9 +259,7 @@ def scan(anchors, target, w, EA, weight, tmin, tmax, vertical, fixed=(), force=N
         return None  # horizontal balance by prescribed cables alone: not scanned
     k = None
     if nonv:  # the dependent H: a cable of the side with fewer cables
-        sides = np.array([curves[i].sign for i in nonv])
-        minority = 1.0 if (sides > 0).sum() <= (sides < 0).sum() else -1.0
-        k = next((i for i in nonv if curves[i].sign == minority), nonv[0])
+        k = _dependent(nonv, [curves[i].sign for i in nonv])
     j = vert[0] if vert else None  # the dependent vertical force
     params = [i for i in free if i != k and i != j]
     roots_along = j is None  # the vertical balance is solved by bracketing along the last axis
@@ -317,14 +327,68 @@ def scan(anchors, target, w, EA, weight, tmin, tmax, vertical, fixed=(), force=N
         tm = np.maximum(np.hypot(H, V), te)
         keep = np.all(np.isfinite(H) & np.isfinite(V) & np.isfinite(L), axis=1)
         keep &= np.all(te >= 0.9 * np.asarray(tmin), axis=1) & np.all(tm <= 1.1 * np.asarray(tmax), axis=1)
-    return Candidates(H[keep], V[keep], L[keep])
+    out = Candidates(H[keep], V[keep], L[keep])
+    if not zoom or out.size == 0:
+        return out
+    spacing = {i: (ax[-1] - ax[0]) / max(ax.size - 1, 1) for i, ax in zip(params, axes) if not vertical[i]}
+    return _zoomed(out, spacing, w, np.asarray(tmin, float), np.asarray(tmax, float),
+                   lambda r: scan(anchors, target, w, EA, weight, tmin, tmax, vertical, tuple(fixed.items()), F,
+                                  zoom=False, ranges=r))
+
+
+def _dependent(nonv: list[int], signs) -> int:
+    """The cable whose H the horizontal balance gives: one of the side with fewer cables."""
+    sides = np.asarray(signs, dtype=float)
+    minority = 1.0 if (sides > 0).sum() <= (sides < 0).sum() else -1.0
+    return next((i for i, s in zip(nonv, sides) if s == minority), nonv[0])
+
+
+def _zoomed(c: Candidates, spacing: dict, w, tmin, tmax, rescan) -> Candidates:
+    """The members plus those of finer rescans around, per branch, the member nearest a tension
+    bound (end tension within ZOOM_NEAR of its floor, or the largest within ZOOM_NEAR of its cap):
+    where the optimum lies on a bound, between two members of a branch so steep that a local solve
+    from the nearer one can end elsewhere (a light, very slack cable: its H changes by a few % while
+    its length halves). Each rescan tabulates the parameter cables on +-ZOOM_STEPS grid spacings
+    around the member (about 100 times finer)."""
+    with np.errstate(all="ignore"):
+        te = np.hypot(c.H, w * c.L0 - c.V)
+        tm = np.maximum(np.hypot(c.H, c.V), te)
+        near = np.minimum(np.where(tmin > 0, te / np.where(tmin > 0, tmin, 1.0), np.inf),
+                          np.where(np.isfinite(tmax), tmax / tm, np.inf)).min(axis=1)
+    branch = np.sign(c.V - w * c.L0)
+    parts = [c]
+    picked = []
+    for key in {tuple(b) for b in branch}:
+        rows = np.flatnonzero(np.all(branch == np.array(key), axis=1))
+        q = rows[np.argmin(near[rows])]
+        if near[q] < ZOOM_NEAR:
+            picked.append((near[q], q))
+    for _, q in sorted(picked)[:ZOOM_BRANCHES]:
+        ranges = {}
+        for i, h in spacing.items():
+            t = math.log(abs(c.H[q, i])) if c.H[q, i] != 0 else None
+            if t is not None and np.isfinite(t):
+                ranges[i] = (t - ZOOM_STEPS * h, t + ZOOM_STEPS * h)
+        if ranges:
+            z = rescan(ranges)
+            if z is not None and z.size:
+                parts.append(z)
+    if len(parts) == 1:
+        return c
+    return Candidates(*(np.vstack([getattr(p, f) for p in parts]) for f in ("H", "V", "L0")))
 
 
 def pick(c: Candidates, chords: np.ndarray, w: np.ndarray, score: str, lambda_max: float = np.inf,
-         count: int = 3, end_higher: np.ndarray | None = None, weight: float = 1.0) -> list[tuple[tuple[np.ndarray, np.ndarray, np.ndarray], float]]:
-    """Up to ``count`` starts from the candidates, each with its (approximate) score: the best by
-    ``score`` ('sum', 'max' or 'tension' of the aspect ratios, among those within lambda_max) of each branch
-    (signs of the cables' vertical end forces), best first."""
+         count: int = 3, end_higher: np.ndarray | None = None, weight: float = 1.0, tmin=None,
+         tmax=None) -> list[tuple[tuple[np.ndarray, np.ndarray, np.ndarray], float]]:
+    """Starts from the candidates, each with its (approximate) score, best first: the best by
+    ``score`` ('sum', 'max' or 'tension' of the aspect ratios, among those within lambda_max) of
+    each of ``count`` branches (signs of the cables' vertical end forces), and up to PER_BRANCH - 1
+    more of a branch: the best of another part of it (some Lambda differing by more than DISTINCT
+    in log from every member picked there: a branch can hold several local optima), and where the
+    best breaks a tension bound (``tmin``, ``tmax`` [N]: members are kept within 10 % of them),
+    the best that does not (the optimum may sit on the bound, and a local solve from beyond it can
+    end elsewhere)."""
     if c is None or c.size == 0:
         return []
     lam = c.L0 / chords
@@ -336,16 +400,33 @@ def pick(c: Candidates, chords: np.ndarray, w: np.ndarray, score: str, lambda_ma
     ok = lam.max(axis=1) <= lambda_max * (1 + 1e-3)
     if not ok.any():
         return []
+    inside = np.ones(c.size, bool)
+    with np.errstate(all="ignore"):
+        te = np.hypot(c.H, w * c.L0 - c.V)
+        if tmin is not None:
+            inside &= np.all(te >= np.asarray(tmin, dtype=float), axis=1)
+        if tmax is not None:
+            inside &= np.all(np.maximum(np.hypot(c.H, c.V), te) <= np.asarray(tmax, dtype=float), axis=1)
     idx = np.nonzero(ok)[0]
-    idx = idx[np.argsort(val[idx])]
-    branch = np.sign(c.V - w * c.L0)[idx]
-    seen, out = set(), []
-    for q, b in zip(idx, branch):
-        key = tuple(b)
-        if key in seen:
+    idx = idx[np.argsort(val[idx], kind="stable")]
+    branch = np.sign(c.V - w * c.L0)
+    log_lam = np.log(np.where(lam > 0, lam, np.nan))
+    groups: dict[tuple, list[int]] = {}
+    picked = []
+    for q in idx:
+        key = tuple(branch[q])
+        if key not in groups:
+            if len(groups) == count:
+                continue
+            groups[key] = []
+        g = groups[key]
+        if len(g) >= PER_BRANCH:
             continue
-        seen.add(key)
-        out.append(((c.H[q].copy(), c.V[q].copy(), c.L0[q].copy()), float(val[q])))
-        if len(out) == count:
-            break
-    return out
+        # another part of the branch (a branch can hold several local optima), or its best member
+        # within the bounds after one beyond them
+        distinct = all(np.nanmax(np.abs(log_lam[q] - log_lam[p])) > DISTINCT for p in g)
+        if distinct or (inside[q] and not any(inside[p] for p in g)):
+            g.append(q)
+            picked.append(q)
+    picked.sort(key=lambda q: val[q])
+    return [((c.H[q].copy(), c.V[q].copy(), c.L0[q].copy()), float(val[q])) for q in picked]

@@ -60,7 +60,7 @@ class FamilySeeds:
         fixed_len = [(i, lam * prob["l"][i]) for i, lam in fx]
         cand = family.scan(r.anchors, target, r.weight_per_length, r.EA, r.weight, prob["tmin"],
                            prob["tmax"], prob["vertical"], fixed_len, prob["Fr"])
-        self._last_scan = (key, (cand, prob["l"]))
+        self._last_scan = (key, (cand, prob["l"], prob["tmin"], prob["tmax"]))
         return self._last_scan[1]
 
     def branch(self, raw) -> tuple:
@@ -68,10 +68,11 @@ class FamilySeeds:
         return tuple(np.sign(raw[1] - self.robot.weight_per_length * raw[2]))
 
     def seeds(self, target, fx, score: str, lambda_max: float = math.inf):
-        cand, l = self.scan(target, fx)
+        cand, l, tmin, tmax = self.scan(target, fx)
         r = self.robot
         return family.pick(cand, l, r.weight_per_length, score, lambda_max,
-                           end_higher=np.asarray(target, dtype=float)[1] > r.anchors[:, 1], weight=r.weight)
+                           end_higher=np.asarray(target, dtype=float)[1] > r.anchors[:, 1], weight=r.weight,
+                           tmin=tmin, tmax=tmax)
 
     def polish(self, target, obj, lm, fx, seed, patient: bool = True):
         """A scanned member to the exact optimum of its own part of the family: first confined to
