@@ -115,3 +115,42 @@ def test_a_result_the_c_step_cannot_take_is_refused(csb):
     assert on_vertical.reached and not ctrack.Tracker(ik, "sum", csb.inverse.lambda_max, ()).load(on_vertical)
     tr = ctrack.Tracker(ik, "sum", csb.inverse.lambda_max, ())
     assert tr.load(res) and tr.loaded
+
+
+# ---------------------------------------------------------------------------------------------- sweeps
+from cdpm_nlp import WorkspaceGrid, workspace_track  # noqa: E402
+from cdpm_nlp.workspace import sweep  # noqa: E402
+
+
+@pytest.mark.parametrize("study, objective", [("csa", None), ("csb", "max"), ("csb", "tension")])
+def test_a_sweep_through_the_c_step_is_the_python_chains(csa, csb, monkeypatch, study, objective):
+    """A grid whose columns run through the C step (the threshold lowered for a small grid) gives
+    the verdicts, Lambda*, lengths and tensions of the Python chains, including the column on an
+    anchor's vertical and the unreachable points."""
+    sc = csa if study == "csa" else csb
+    grid = WorkspaceGrid(0.0, 2.0, 11, -2.2, -0.2, 14)
+    monkeypatch.setattr(workspace_track, "TRACK_MIN_POINTS", 40)
+    runs, calls = {}, []
+    real = ctrack.Tracker.run
+    monkeypatch.setattr(ctrack.Tracker, "run", lambda self, t: calls.append(1) or real(self, t))
+    for env in ("1", "0"):
+        monkeypatch.setenv("CDPM_NLP_TRACK", env)
+        runs[env] = sweep(sc, grid, objective=objective, jobs=1, boundary=False)
+        if env == "1":
+            assert len(calls) > grid.nx * grid.ny // 2  # most points went through the C step
+    a, b = runs["1"], runs["0"]
+    np.testing.assert_array_equal(a.status, b.status)
+    assert {"reached", "unreachable"} <= set(np.unique(b.status))
+    np.testing.assert_allclose(a.required_lambda, b.required_lambda, rtol=1e-9)
+    for k in ("L0", "lam", "length"):
+        np.testing.assert_allclose(getattr(a, k), getattr(b, k), rtol=1e-9, atol=1e-12)
+    for k in ("tension_end", "tension_anchor"):
+        np.testing.assert_allclose(getattr(a, k), getattr(b, k), rtol=1e-7, atol=1e-9 * sc.robot.weight)
+
+
+def test_only_domains_with_enough_grid_points_get_a_library(csa):
+    xs = np.linspace(0.0, 2.0, 41)
+    sides = workspace_track.domains(csa.robot.anchors[:, 0], xs, 41)
+    # the columns on the verticals (x = 0, 1, 2) have no domain; 19 columns each side of x = 1
+    assert sides == {(1, -1, -1), (1, 1, -1)}
+    assert workspace_track.domains(csa.robot.anchors[:, 0], xs, 5) is None  # 95 points a side

@@ -152,13 +152,23 @@ def library(b: export.Baked) -> Library | None:
         return _LIBS[key]
 
 
+class _Reached:
+    """What ``export.state_of`` reads of a result: a reached one with this warm start."""
+
+    reached = True
+
+    def __init__(self, ws: WarmStart) -> None:
+        self.warm, self.target = ws, ws.target
+
+
 class Tracker:
     """A Python chain's C step for one problem (objective, sag bound, prescribed cables: (index
     from 0, Lambda) pairs) of an ``InverseSolver``. Not thread-safe (it holds the state)."""
 
-    def __init__(self, solver, objective: str, lambda_max: float, fixed) -> None:
+    def __init__(self, solver, objective: str, lambda_max: float, fixed, sides=None) -> None:
         self.solver, self.objective, self.lambda_max, self.fixed = solver, objective, lambda_max, tuple(fixed)
         self.robot = solver.robot
+        self.sides = sides  # the domains (sides of the anchors' verticals) worth a library; None: all
         self.lib: Library | None = None
         self.state: np.ndarray | None = None
         self._before: np.ndarray | None = None
@@ -167,21 +177,31 @@ class Tracker:
     def loaded(self) -> bool:
         return self.lib is not None
 
+    def unload(self) -> None:
+        self.lib = self.state = None
+
     def load(self, result) -> bool:
         """Start from a reached, certified answer of this problem; False (and unloaded) where the C
         step cannot take it (another problem, no certified active set, a cable on its vertical)."""
-        self.lib = self.state = None
-        ws = getattr(result, "warm", None)
-        if not getattr(result, "reached", False) or ws is None or not getattr(result, "optimal", True):
+        if not getattr(result, "reached", False) or not getattr(result, "optimal", True):
+            self.unload()
             return False
-        if not ws.fits(self.objective, self.fixed, self.lambda_max):
+        return self.load_warm(getattr(result, "warm", None))
+
+    def load_warm(self, ws: WarmStart | None) -> bool:
+        """Start from a warm start of this problem (``load``)."""
+        self.unload()
+        if ws is None or not ws.fits(self.objective, self.fixed, self.lambda_max):
+            return False
+        if self.sides is not None and tuple(np.where(np.asarray(ws.target)[0] - self.robot.anchors[:, 0] > 0, 1, -1)
+                                            ) not in self.sides:
             return False
         try:
             b = export.bake(self.robot, self.solver.settings, self.objective, self.lambda_max, self.fixed,
-                            result.target)
+                            ws.target)
         except UsageError:
             return False
-        st = export.state_of(result)
+        st = export.state_of(_Reached(ws))
         if st["lam_g"].size != b.ng or st["x_at"].size != b.nx:
             return False
         lib = library(b)

@@ -148,14 +148,18 @@ def solve_point(solver: InverseSolver, target, s: SweepSettings, warm=(None, Non
 
 
 def _solve_column(args) -> list[PointData]:
-    """A chunk: one grid column, bottom-up with continuation (worker entry point)."""
-    scenario, settings, x, ys = args
+    """A chunk: one grid column, bottom-up with continuation (worker entry point); ``sides``: the
+    domains where the exported C step takes the warm chains (``workspace_track``), or None."""
+    scenario, settings, x, ys, sides = args
     solver = _solver_for(scenario)
     sag = _sag_for(scenario) if settings.sag_cost else None
-    out, warm = [], (None, None)
-    for y in ys:
-        pd, warm = solve_point(solver, (x, y), settings, warm)
-        out.append(pd)
+    if sides is not None:
+        out = _column_for(scenario, settings, sides).solve(x, ys)
+    else:
+        out, warm = [], (None, None)
+        for y in ys:
+            pd, warm = solve_point(solver, (x, y), settings, warm)
+            out.append(pd)
     if sag is not None:  # the column's straight-cable comparison at once (``SagCostSolver.along``)
         for pd, cost in zip(out, sag.along([(x, y) for y in ys])):
             pd.sag_error = cost.error
@@ -173,6 +177,17 @@ def _solver_for(scenario: Scenario) -> InverseSolver:
     if cached is None or cached[0] != key:
         _SOLVERS.entry = (key, InverseSolver(scenario.robot, scenario.inverse))
     return _SOLVERS.entry[1]
+
+
+def _column_for(scenario: Scenario, settings: SweepSettings, sides):
+    """The C step's column solver (``workspace_track.Column``), cached like ``_solver_for``."""
+    from .workspace_track import Column
+
+    key = (scenario.robot, scenario.inverse, settings, sides)
+    cached = getattr(_SOLVERS, "column", None)
+    if cached is None or cached[0] != key:
+        _SOLVERS.column = (key, Column(_solver_for(scenario), settings, sides))
+    return _SOLVERS.column[1]
 
 
 def _sag_for(scenario: Scenario) -> SagCostSolver:
@@ -266,7 +281,10 @@ def sweep(scenario: Scenario, grid: WorkspaceGrid | None = None, *, lambda_max: 
     n = scenario.robot.n
     t0 = time.perf_counter()
     bar = _Progress(xs.size * ys.size, progress, while_waiting if jobs > 1 and executor == "local" else None)
-    tasks = [(scenario, settings, float(x), [float(y) for y in ys]) for x in xs]
+    from .workspace_track import domains
+
+    sides = domains(scenario.robot.anchors[:, 0], xs, ys.size)
+    tasks = [(scenario, settings, float(x), [float(y) for y in ys], sides) for x in xs]
     if executor == "local" and jobs > 1 and sys.platform.startswith("linux"):
         # built once here, the solvers are inherited by the forked workers (0.2-0.5 s each otherwise)
         _solver_for(scenario)
