@@ -229,6 +229,51 @@ def test_lambda_star_on_a_tension_floor_between_scanned_members():
     assert not problems, _report(robot, target, lm, problems)
 
 
+def test_lambda_star_on_the_folded_branch_of_a_vertical_cable():
+    """Audit seed 16: the target exactly on the middle anchor's vertical, 16 m below it. The
+    min-max optimum has that cable folded (44 m of it hanging below the end-effector and pulling it
+    down, Lambda 2.7717 tied with cable 1), but the scan stepped from hanging members to folded
+    ones with Lambda 38 in one grid step, and Lambda* was the hanging branch's 2.7818 (0.37 % too
+    high). A scan along one parameter is now refined where the branch changes between neighbouring
+    members (family._zoomed)."""
+    cab = (Cable((0.0, 0.02305796020823594), 114062.0601481094, 0.12319144836532353),
+           Cable((8.82124974295317, 1.3885894349070003), 10047.965753928605, 0.0010455724659725126),
+           Cable((9.341059944019944, -1.2268056004982102), 98999.06495971477, 0.006135820421565025))
+    robot = Robot(cab, end_effector_mass=1.8090461522456254)
+    target, lm = (8.82124974295317, -14.623123327362396), 1.2130884566063216
+    fam, problems = _check_against_scan(robot, target, lm)
+    assert not fam.feasible(lm) and 2.77 < fam.lam_star < 2.78
+    assert not problems, _report(robot, target, lm, problems)
+
+
+def test_failed_at_the_fold_next_to_a_vertical_says_what_sag_a_verified_solution_needs():
+    """Audit seed 16 (a known limit, README): 5 cables, the target 6e-9 m left of cable 4's vertical,
+    where at the min-max optimum cable 4 hangs at its minimum end tension (the fold of the catenary:
+    the Hessian grows like L0/|H|). A verified solution exists there (largest Lambda 3.95144, the
+    same as on the vertical itself, where it is certified), but no solver certifies it minimal, so
+    the verdict at Lambda_max 1.13 is 'failed', never 'reached' or an unreachable with a Lambda*
+    above that solution's; its reason gives that solution's largest Lambda."""
+    anchors = ((0.0, -0.047026571481453484), (0.1077734504844989, 0.5389645717836745),
+               (5.518231905188956, -0.6755986679489777), (5.85717034007395, 0.709609032888136),
+               (6.178207760816327, 0.4318926289641234))
+    EA = (151088.86847890087, 96674.73825237695, 16558.724866442917, 619275.8267867658, 1124.5219953515)
+    m = (0.005432513967724875, 1.4144645695455536, 0.39012323949472505, 0.391654314678066, 0.00015688980890716633)
+    robot = Robot(tuple(Cable(a, e, w) for a, e, w in zip(anchors, EA, m)), end_effector_mass=0.023554189628755846)
+    target, lm = (5.857170333895742, -8.794150787404195), 1.1306532264354672
+    ik = InverseSolver(robot, InverseSettings(lambda_max=lm))
+    free = ik.solve(target, objective="max", lambda_max=math.inf, required=False)
+    assert free.reached
+    top = max(c.aspect_ratio for c in free.cables)
+    on_vertical = ik.solve((anchors[3][0], target[1]), objective="max", lambda_max=math.inf, required=False)
+    assert on_vertical.reached and abs(top - on_vertical.required_lambda) <= 1e-6 * top
+    r = ik.solve(target, objective="max")
+    assert not r.reached
+    if r.status.value == "unreachable":
+        assert r.required_lambda is not None and r.required_lambda <= top * (1 + 1e-9)
+    else:
+        assert f"largest Lambda {top:.6g}" in r.reason, r.reason
+
+
 def test_a_target_a_hair_off_an_inner_vertical_gets_its_verdict_and_lambda_star():
     """Audit seed 14: 6 cables, the target 4e-8 m right of cable 2's vertical (1e-9 of the span)
     and 63 m below its anchor. The local solves stalled there (iteration limit): 'failed' at

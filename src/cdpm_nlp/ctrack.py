@@ -144,10 +144,10 @@ def library(b: export.Baked) -> Library | None:
     key = _key(b)
     with _LOCK:
         if key not in _LIBS:
-            path = jit.shared_library(PREFIX, key, lambda: _sources(b))
-            try:
+            try:  # a problem the export does not take (UsageError, ValueError) runs in Python
+                path = jit.shared_library(PREFIX, key, lambda: _sources(b))
                 _LIBS[key] = None if path is None else Library(b, path)
-            except OSError:
+            except (OSError, UsageError, ValueError):
                 _LIBS[key] = None
         return _LIBS[key]
 

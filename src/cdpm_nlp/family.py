@@ -35,6 +35,7 @@ BUDGET = 80_000  # grid points of one scan
 ZOOM_NEAR = 1.5  # a member within this factor of a tension bound is rescanned around (``_zoomed``)
 ZOOM_STEPS = 2.0  # ... over this many grid spacings either side
 ZOOM_BRANCHES = 3  # ... at most this many members (the nearest to a bound, one per branch)
+ZOOM_PROMISE = 1e-4  # ... and around a change of branch that may hold a better member by this (relative)
 PER_BRANCH = 3  # starts per branch at most (``pick``)
 DISTINCT = 0.05  # ... each differing from the others in some log Lambda by more than this
 
@@ -160,14 +161,19 @@ def _vertical_lengths(f, Y, w, EA):
 
 
 def curves(d: np.ndarray, w: np.ndarray, EA: np.ndarray, force: float, tcap: np.ndarray,
-           vertical: np.ndarray, ranges: dict | None = None) -> list[Curve | None]:
+           vertical: np.ndarray, ranges: dict | None = None, reuse: list | None = None) -> list[Curve | None]:
     """The force curves of cables spanning d (n, 2) [m] from their anchors; ``force`` is the
     problem's force scale [N], ``tcap`` the largest tension worth tabulating per cable [N];
-    ``ranges``: {cable: (lo, hi)} windows of log|H| to tabulate instead of the whole curve."""
+    ``ranges``: {cable: (lo, hi)} windows of log|H| to tabulate instead of the whole curve;
+    ``reuse``: the curves of the same target to keep for the cables without a window."""
     n = d.shape[0]
     l = np.hypot(d[:, 0], d[:, 1])
     out: list[Curve | None] = [None] * n
     nv = np.nonzero(~vertical)[0]
+    if reuse is not None:
+        out = [None if ranges and i in ranges else reuse[i] for i in range(n)]
+        nv = np.array([i for i in nv if ranges and i in ranges], dtype=int)
+        vertical = np.zeros(n, bool)  # the vertical cables' curves are reused
 
     def table(u, refine=True):  # u: (m, k) log H for the cables nv
         m = u.shape[0]
@@ -225,14 +231,15 @@ class Candidates:
 
 
 def scan(anchors, target, w, EA, weight, tmin, tmax, vertical, fixed=(), force=None, zoom: bool = True,
-         ranges: dict | None = None) -> Candidates | None:
+         ranges: dict | None = None, reuse: list | None = None) -> Candidates | None:
     """Approximate solutions of the inverse problem at ``target`` [m] on a grid of the family.
 
     anchors (n, 2) [m], w [N/m], EA [N], weight M g [N], tmin/tmax per cable [N], vertical: cables
     on their anchor's vertical; fixed: (cable index from 0, L0 [m]) pairs. Returns the roots that
     satisfy the tension bounds within 10 % (starts, not answers), or None when the scan does not
     apply (a curve could not be tabulated). ``zoom``: rescan around the members nearest a tension
-    bound (``_zoomed``); ``ranges``: the log|H| windows of such a rescan.
+    bound (``_zoomed``); ``ranges``: the log|H| windows of such a rescan, ``reuse``: the curves of
+    the first scan, kept for the cables without a window.
     """
     a = np.asarray(anchors, dtype=float)
     n = a.shape[0]
@@ -241,7 +248,7 @@ def scan(anchors, target, w, EA, weight, tmin, tmax, vertical, fixed=(), force=N
     F = float(force if force is not None else weight + np.sum(w * l))
     cap = np.minimum(np.where(np.isfinite(tmax), tmax, np.inf), 1e6 * F)
     vertical = np.asarray(vertical, bool)
-    curves = globals()["curves"](d, np.asarray(w, float), np.asarray(EA, float), F, cap, vertical, ranges)
+    curves = globals()["curves"](d, np.asarray(w, float), np.asarray(EA, float), F, cap, vertical, ranges, reuse)
     if any(c is None for c in curves):
         return None
     fixed = dict(fixed)
@@ -333,7 +340,7 @@ def scan(anchors, target, w, EA, weight, tmin, tmax, vertical, fixed=(), force=N
     spacing = {i: (ax[-1] - ax[0]) / max(ax.size - 1, 1) for i, ax in zip(params, axes) if not vertical[i]}
     return _zoomed(out, spacing, w, np.asarray(tmin, float), np.asarray(tmax, float),
                    lambda r: scan(anchors, target, w, EA, weight, tmin, tmax, vertical, tuple(fixed.items()), F,
-                                  zoom=False, ranges=r))
+                                  zoom=False, ranges=r, reuse=curves), chords=l)
 
 
 def _dependent(nonv: list[int], signs) -> int:
@@ -343,13 +350,15 @@ def _dependent(nonv: list[int], signs) -> int:
     return next((i for i, s in zip(nonv, sides) if s == minority), nonv[0])
 
 
-def _zoomed(c: Candidates, spacing: dict, w, tmin, tmax, rescan) -> Candidates:
+def _zoomed(c: Candidates, spacing: dict, w, tmin, tmax, rescan, chords=None) -> Candidates:
     """The members plus those of finer rescans around, per branch, the member nearest a tension
     bound (end tension within ZOOM_NEAR of its floor, or the largest within ZOOM_NEAR of its cap):
     where the optimum lies on a bound, between two members of a branch so steep that a local solve
     from the nearer one can end elsewhere (a light, very slack cable: its H changes by a few % while
     its length halves). Each rescan tabulates the parameter cables on +-ZOOM_STEPS grid spacings
-    around the member (about 100 times finer)."""
+    around the member (about 100 times finer). With one parameter (a cable on its anchor's vertical),
+    also around each change of branch between neighbouring members (a cable's end force through
+    zero), up to ZOOM_BRANCHES of them."""
     with np.errstate(all="ignore"):
         te = np.hypot(c.H, w * c.L0 - c.V)
         tm = np.maximum(np.hypot(c.H, c.V), te)
@@ -363,12 +372,36 @@ def _zoomed(c: Candidates, spacing: dict, w, tmin, tmax, rescan) -> Candidates:
         q = rows[np.argmin(near[rows])]
         if near[q] < ZOOM_NEAR:
             picked.append((near[q], q))
+    windows = []
     for _, q in sorted(picked)[:ZOOM_BRANCHES]:
         ranges = {}
         for i, h in spacing.items():
             t = math.log(abs(c.H[q, i])) if c.H[q, i] != 0 else None
             if t is not None and np.isfinite(t):
                 ranges[i] = (t - ZOOM_STEPS * h, t + ZOOM_STEPS * h)
+        windows.append(ranges)
+    if len(spacing) == 1:  # one parameter (a cable on its vertical): the family is a chain of members
+        (i, h), = spacing.items()
+        with np.errstate(divide="ignore"):
+            t = np.log(np.abs(c.H[:, i]))
+        order = np.argsort(t, kind="stable")
+        change = np.flatnonzero(np.any(branch[order[1:]] != branch[order[:-1]], axis=1))
+        # where the branch changes between neighbours (a cable's end force through zero: the
+        # vertical cable from hanging to folded) the family is steep; rescanned where the 'max' or
+        # 'sum' of the Lambdas between the two could beat the best member's by ZOOM_PROMISE (a bound
+        # from each Lambda's smaller end value, as if each were monotone between them; the polish
+        # of the best member itself refines a smaller gain)
+        lam = c.L0 / chords
+        best_max, best_sum = lam.max(axis=1).min(), lam.sum(axis=1).min()
+        for k in change:
+            lo = np.minimum(lam[order[k]], lam[order[k + 1]])
+            a, b = t[order[k]], t[order[k + 1]]
+            promise = 1 - ZOOM_PROMISE
+            if np.isfinite(a) and np.isfinite(b) and (lo.max() < best_max * promise or lo.sum() < best_sum * promise):
+                windows.append({i: (a - 0.5 * h, b + 0.5 * h)})
+            if len(windows) >= 2 * ZOOM_BRANCHES:
+                break
+    for ranges in windows:
         if ranges:
             z = rescan(ranges)
             if z is not None and z.size:
@@ -417,6 +450,8 @@ def pick(c: Candidates, chords: np.ndarray, w: np.ndarray, score: str, lambda_ma
         key = tuple(branch[q])
         if key not in groups:
             if len(groups) == count:
+                if all(len(g) >= PER_BRANCH for g in groups.values()):
+                    break
                 continue
             groups[key] = []
         g = groups[key]

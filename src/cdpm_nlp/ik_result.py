@@ -168,6 +168,7 @@ class Run:
         self.best = None
         self.value = math.inf
         self.feasible = None  # ((sol, ver, active, start), value) of the best uncertified verified point
+        self.uncertified_lambda = math.inf  # the smallest largest-Lambda of a verified, uncertified 'max' solve
         self.status: SolverStatus | None = None
 
     def add(self, out, start=None) -> bool:
@@ -195,5 +196,9 @@ class Run:
                              **self.base)
 
     def failed(self, reason: str, status) -> InverseResult:
+        if math.isfinite(self.uncertified_lambda):
+            reason += (f"; without the sag bound a verified solution has largest Lambda {self.uncertified_lambda:.6g}, "
+                       "but no solver certified that Lambda minimal (ill-conditioned there: typically a cable at its "
+                       "minimum end tension next to its anchor's vertical)")
         return InverseResult(IKStatus.FAILED, solver_status=status, iterations=self.iters,
                              solve_time=time.perf_counter() - self.t0, reason=reason, **self.base)

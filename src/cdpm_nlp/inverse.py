@@ -299,6 +299,8 @@ class InverseSolver:
                 req = float(np.max(sol.raw[2] / sol.prob["l"]))
                 if best is None or req < best[0]:
                     best = (req, sol)
+            elif sol.feasible:  # verified but not certified: an upper bound, said in a 'failed' verdict
+                run.uncertified_lambda = min(run.uncertified_lambda, float(np.max(sol.raw[2] / sol.prob["l"])))
 
         if start is not None:
             attempt(start)  # a solution's largest Lambda can only improve; the DK start is another basin
