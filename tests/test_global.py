@@ -246,6 +246,25 @@ def test_lambda_star_on_the_folded_branch_of_a_vertical_cable():
     assert not problems, _report(robot, target, lm, problems)
 
 
+def test_a_one_off_sum_answer_is_no_worse_than_the_sum_of_the_min_max_answer():
+    """Audit seed 17: 5 cables (a coarse scan), a DK target; the one-off 'sum' answer (5.797895)
+    was a local optimum worse than the sum of the tool's own 'max' answer there (5.745614). A
+    one-off solve now also restarts its objective from the min-max optimum it computes anyway."""
+    anchors = ((0.0, -0.06701767376830976), (1.0490384262329715, -0.26635269533049866),
+               (3.1287231418549366, -0.19030551896414347), (4.4106124287250505, 0.7868977017226891),
+               (5.511005346395998, 0.4273659961030259))
+    EA = (99133.74566368967, 1146200.580968156, 57667.49604546139, 1943804.7573545014, 19345.701209188654)
+    m = (0.11120270728140239, 0.2571625006798278, 0.9546387981326101, 1.3354241945426866, 0.14614483678780513)
+    robot = Robot(tuple(Cable(a, e, w) for a, e, w in zip(anchors, EA, m)), end_effector_mass=0.17418774829929087)
+    target, lm = (4.139198136927591, -4.558742961726193), 1.2883884705445778
+    ik = InverseSolver(robot, InverseSettings(lambda_max=lm))
+    s, mx = ik.solve(target, objective="sum"), ik.solve(target, objective="max")
+    assert s.reached and mx.reached
+    total = lambda r: sum(c.aspect_ratio for c in r.cables)  # noqa: E731
+    assert total(s) <= total(mx) * (1 + 1e-9)
+    assert total(s) < 5.7457
+
+
 def test_failed_at_the_fold_next_to_a_vertical_says_what_sag_a_verified_solution_needs():
     """Audit seed 16 (a known limit, README): 5 cables, the target 6e-9 m left of cable 4's vertical,
     where at the min-max optimum cable 4 hangs at its minimum end tension (the fold of the catenary:

@@ -230,7 +230,7 @@ class Candidates:
         return self.H.shape[0]
 
 
-def scan(anchors, target, w, EA, weight, tmin, tmax, vertical, fixed=(), force=None, zoom: bool = True,
+def scan(anchors, target, w, EA, weight, tmin, tmax, vertical, fixed=(), force=None, zoom: bool = False,
          ranges: dict | None = None, reuse: list | None = None) -> Candidates | None:
     """Approximate solutions of the inverse problem at ``target`` [m] on a grid of the family.
 
@@ -413,10 +413,10 @@ def _zoomed(c: Candidates, spacing: dict, w, tmin, tmax, rescan, chords=None) ->
 
 def pick(c: Candidates, chords: np.ndarray, w: np.ndarray, score: str, lambda_max: float = np.inf,
          count: int = 3, end_higher: np.ndarray | None = None, weight: float = 1.0, tmin=None,
-         tmax=None) -> list[tuple[tuple[np.ndarray, np.ndarray, np.ndarray], float]]:
+         tmax=None, per_branch: int = PER_BRANCH) -> list[tuple[tuple[np.ndarray, np.ndarray, np.ndarray], float]]:
     """Starts from the candidates, each with its (approximate) score, best first: the best by
     ``score`` ('sum', 'max' or 'tension' of the aspect ratios, among those within lambda_max) of
-    each of ``count`` branches (signs of the cables' vertical end forces), and up to PER_BRANCH - 1
+    each of ``count`` branches (signs of the cables' vertical end forces), and up to ``per_branch`` - 1
     more of a branch: the best of another part of it (some Lambda differing by more than DISTINCT
     in log from every member picked there: a branch can hold several local optima), and where the
     best breaks a tension bound (``tmin``, ``tmax`` [N]: members are kept within 10 % of them),
@@ -450,12 +450,12 @@ def pick(c: Candidates, chords: np.ndarray, w: np.ndarray, score: str, lambda_ma
         key = tuple(branch[q])
         if key not in groups:
             if len(groups) == count:
-                if all(len(g) >= PER_BRANCH for g in groups.values()):
+                if all(len(g) >= per_branch for g in groups.values()):
                     break
                 continue
             groups[key] = []
         g = groups[key]
-        if len(g) >= PER_BRANCH:
+        if len(g) >= per_branch:
             continue
         # another part of the branch (a branch can hold several local optima), or its best member
         # within the bounds after one beyond them

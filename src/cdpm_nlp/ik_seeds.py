@@ -50,29 +50,32 @@ class FamilySeeds:
         """Is the scan of this target at hand (``scan``'s cache), so that more starts from it are cheap?"""
         return self._last_scan is not None and self._last_scan[0] == (float(target[0]), float(target[1]), fx)
 
-    def scan(self, target, fx):
-        """The scan of the solution family at a target (cached for the last target)."""
+    def scan(self, target, fx, thorough: bool = False):
+        """The scan of the solution family at a target (cached for the last target); ``thorough``:
+        refined where the grid may miss the optimum (``family._zoomed``: a few more scans)."""
         key = (float(target[0]), float(target[1]), fx)
-        if self.scanned(target, fx):
+        if self.scanned(target, fx) and (not thorough or self._last_scan[2]):
             return self._last_scan[1]
         prob = self.local.problem.data(np.asarray(target, dtype=float), math.inf, "sum", fx)
         r = self.robot
         fixed_len = [(i, lam * prob["l"][i]) for i, lam in fx]
         cand = family.scan(r.anchors, target, r.weight_per_length, r.EA, r.weight, prob["tmin"],
-                           prob["tmax"], prob["vertical"], fixed_len, prob["Fr"])
-        self._last_scan = (key, (cand, prob["l"], prob["tmin"], prob["tmax"]))
+                           prob["tmax"], prob["vertical"], fixed_len, prob["Fr"], zoom=thorough)
+        self._last_scan = (key, (cand, prob["l"], prob["tmin"], prob["tmax"]), thorough)
         return self._last_scan[1]
 
     def branch(self, raw) -> tuple:
         """The branch of the family a solution lies on: the signs of the cables' vertical end forces."""
         return tuple(np.sign(raw[1] - self.robot.weight_per_length * raw[2]))
 
-    def seeds(self, target, fx, score: str, lambda_max: float = math.inf):
-        cand, l, tmin, tmax = self.scan(target, fx)
+    def seeds(self, target, fx, score: str, lambda_max: float = math.inf, thorough: bool = False):
+        """Starts from the scan, best first (``family.pick``); ``thorough`` (a verdict's or a one-off
+        solve's search): from the refined scan, up to three per branch; else the best per branch."""
+        cand, l, tmin, tmax = self.scan(target, fx, thorough)
         r = self.robot
         return family.pick(cand, l, r.weight_per_length, score, lambda_max,
                            end_higher=np.asarray(target, dtype=float)[1] > r.anchors[:, 1], weight=r.weight,
-                           tmin=tmin, tmax=tmax)
+                           tmin=tmin, tmax=tmax, per_branch=family.PER_BRANCH if thorough else 1)
 
     def polish(self, target, obj, lm, fx, seed, patient: bool = True):
         """A scanned member to the exact optimum of its own part of the family: first confined to

@@ -106,7 +106,7 @@ class InverseSolver:
         # (2) the global scan where the local answer may not be the best one, or none was found
         if run.best is None or self.family.risky(target, run.best[0], fx) or (required and self._scans()):
             known = self.family.branch(run.best[0].raw) if run.best is not None else None
-            for seed, estimate in self.family.seeds(target, fx, obj, lm):
+            for seed, estimate in self.family.seeds(target, fx, obj, lm, thorough=required):
                 if estimate > run.value * (1 + SEED_MARGIN):
                     break  # this branch (and every later one) cannot beat the answer in hand
                 # a member on the answer's own branch is polished when it promises better, or in a
@@ -123,7 +123,7 @@ class InverseSolver:
             alt = self.local.verified(target, other, lm, fx, self.warm_start(target))
             run.iters += alt[0].iterations
             if not alt[3] and self.family.scanned(target, fx):  # the other objective from this target's scan
-                for seed, _ in self.family.seeds(target, fx, other, lm):
+                for seed, _ in self.family.seeds(target, fx, other, lm, thorough=required):
                     alt = self.family.polish(target, other, lm, fx, seed, patient=required)
                     run.iters += alt[0].iterations
                     if alt[3]:
@@ -314,7 +314,7 @@ class InverseSolver:
         if best is None or thorough or self.family.risky(target, best[1], fx):
             known = self.family.branch(best[1].raw) if best is not None else None
             unpolished = []
-            for seed, estimate in self.family.seeds(target, fx, "max"):
+            for seed, estimate in self.family.seeds(target, fx, "max", thorough=thorough):
                 if best is not None and estimate > best[0] * (1 + SEED_MARGIN):
                     break
                 # (thorough: the answer's own branch too, as in ``solve``'s one-off step (2))
@@ -372,6 +372,15 @@ class InverseSolver:
             if alt.reached:
                 top = float(max(c.aspect_ratio for c in alt.cables))
                 req = top if req is None else min(req, top)
+                # the requested objective from the min-max optimum: another basin of its landscape
+                # (audit seed 17: 5 cables, a coarse scan, the 'sum' answer worse than the sum of
+                # the 'max' answer); kept when better, certified
+                before = run.best
+                if run.add(self.local.verified(target, base["objective"], base["lambda_max"], fx, alt.raw)) and \
+                        run.best is not before:
+                    sol, ver, active, start = run.best
+                    H, V, L0 = sol.raw
+                    optimal, foreign = True, False
         cables, eig = self.direct.describe(H, V, L0, base["target"])  # verified in _check
         # (a solution of another objective's NLP is no warm start for this one)
         warm = None if foreign else self.local.warm_of(sol, base["objective"], fx, base["lambda_max"],
