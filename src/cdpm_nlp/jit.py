@@ -114,16 +114,8 @@ def _build(fn: ca.Function, flags: tuple[str, ...] = FLAGS) -> ca.Function:
     # graph, though a third cheaper: serialising while another thread builds expressions crashed
     # CasADi in the threaded Dask test; code generation reads only the compiled algorithm.)
     source = _source(fn)
-    digest = hashlib.sha256("\0".join([source, cc or "", *flags, ca.__version__]).encode()).hexdigest()[:24]
-    folder = cache_dir()
-    lib = folder / f"{name}_{digest}.so"
     try:
-        if not lib.exists():
-            folder.mkdir(parents=True, exist_ok=True)
-            with _exclusive(folder / f".{name}_{digest}.lock"):  # one build per function at a time
-                if not lib.exists():
-                    _announce()
-                    _compile(cc, source, name, folder, lib, flags)
+        lib = _cached(name, source, flags, lambda folder, lib: _compile(cc, source, name, folder, lib, flags))
         ext = ca.external(name, str(lib))
         _stats["loaded"] += 1
         return ext
@@ -131,6 +123,21 @@ def _build(fn: ca.Function, flags: tuple[str, ...] = FLAGS) -> ca.Function:
         _stats["failed"] += 1
         _stats["last_error"] = f"{name}: {exc}"
         return fn
+
+
+def _cached(name: str, key: str, flags: tuple[str, ...], build: Callable[[Path, Path], None]) -> Path:
+    """The cached library named by ``key``, the compiler, the flags and CasADi's version; on a
+    miss ``build(folder, lib)`` writes it, once across processes (a per-library lock)."""
+    digest = hashlib.sha256("\0".join([key, _compiler() or "", *flags, ca.__version__]).encode()).hexdigest()[:24]
+    folder = cache_dir()
+    lib = folder / f"{name}_{digest}.so"
+    if not lib.exists():
+        folder.mkdir(parents=True, exist_ok=True)
+        with _exclusive(folder / f".{name}_{digest}.lock"):  # one build per library at a time
+            if not lib.exists():
+                _announce()
+                build(folder, lib)
+    return lib
 
 
 @contextmanager
@@ -155,19 +162,14 @@ def shared_library(name: str, key: str, sources: Callable[[], dict[str, str]], q
         return None
     cc = _compiler()
     flags = QUICK_FLAGS if quick else FLAGS
-    digest = hashlib.sha256("\0".join([key, cc or "", *flags, ca.__version__]).encode()).hexdigest()[:24]
-    folder = cache_dir()
-    lib = folder / f"{name}_{digest}.so"
+
+    def build(folder: Path, lib: Path) -> None:
+        files = sources()
+        first = next(iter(files))
+        _compile(cc, files[first], Path(first).stem, folder, lib, flags, {k: v for k, v in files.items() if k != first})
+
     try:
-        if not lib.exists():
-            folder.mkdir(parents=True, exist_ok=True)
-            with _exclusive(folder / f".{name}_{digest}.lock"):
-                if not lib.exists():
-                    _announce()
-                    files = sources()
-                    first = next(iter(files))
-                    _compile(cc, files[first], Path(first).stem, folder, lib, flags,
-                             {k: v for k, v in files.items() if k != first})
+        lib = _cached(name, key, flags, build)
         _stats["loaded"] += 1
         return lib
     except (OSError, RuntimeError, subprocess.SubprocessError) as exc:
