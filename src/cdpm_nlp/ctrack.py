@@ -24,7 +24,6 @@ import ctypes
 import functools
 import hashlib
 import os
-import threading
 from pathlib import Path
 
 import numpy as np
@@ -136,13 +135,12 @@ class Library:
 
 
 _LIBS: dict[str, Library | None] = {}
-_LOCK = threading.Lock()
 
 
 def library(b: export.Baked) -> Library | None:
     """The compiled step of an export's constants (memoised per process), or None."""
     key = _key(b)
-    with _LOCK:
+    with jit.BUILD_LOCK:  # the source is built from CasADi expressions
         if key not in _LIBS:
             try:  # a problem the export does not take (UsageError, ValueError) runs in Python
                 path = jit.shared_library(PREFIX, key, lambda: _sources(b))

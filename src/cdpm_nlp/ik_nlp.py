@@ -26,7 +26,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from . import cable, newton
+from . import cable, jit, newton
 from .errors import UsageError
 from .fastcall import pack
 from .reachability import in_hull_interior
@@ -74,7 +74,8 @@ class _Nlp:
 def build_nlp(n: int, objective: str) -> _Nlp:
     """The IK NLP for n cables (dimensionless), built once per thread and reused for every robot
     and target (CasADi solver objects must not be shared between threads)."""
-    return _build_nlp(n, objective, threading.get_ident())
+    with jit.BUILD_LOCK:
+        return _build_nlp(n, objective, threading.get_ident())
 
 
 @lru_cache(maxsize=None)

@@ -42,6 +42,9 @@ FLAGS = ("-O1", "-shared", "-fPIC")
 # warm IK 1.55-2.2 ms at -O0, 1.31-1.35 ms at -Og, each after cold solves and a DK)
 QUICK_FLAGS = ("-Og", "-shared", "-fPIC")
 _lock = threading.Lock()
+# CasADi's expression graphs must not be built from several threads at once (a segmentation fault
+# in the threaded Dask sweep, building NLPs in three worker threads): solvers are built under this
+BUILD_LOCK = threading.RLock()
 _memo: dict[tuple[int, bool], tuple[ca.Function, ca.Function]] = {}
 _stats = {"compiled": 0, "loaded": 0, "failed": 0, "last_error": ""}
 _notice: Callable[[], None] | None = None

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import jit
 from .errors import UsageError
 from .inverse import InverseSolver
 from .pool import pmap
@@ -175,7 +176,8 @@ def _solver_for(scenario: Scenario) -> InverseSolver:
     key = (scenario.robot, scenario.inverse)
     cached = getattr(_SOLVERS, "entry", None)
     if cached is None or cached[0] != key:
-        _SOLVERS.entry = (key, InverseSolver(scenario.robot, scenario.inverse))
+        with jit.BUILD_LOCK:
+            _SOLVERS.entry = (key, InverseSolver(scenario.robot, scenario.inverse))
     return _SOLVERS.entry[1]
 
 
@@ -186,7 +188,9 @@ def _column_for(scenario: Scenario, settings: SweepSettings, sides):
     key = (scenario.robot, scenario.inverse, settings, sides)
     cached = getattr(_SOLVERS, "column", None)
     if cached is None or cached[0] != key:
-        _SOLVERS.column = (key, Column(_solver_for(scenario), settings, sides))
+        solver = _solver_for(scenario)
+        with jit.BUILD_LOCK:
+            _SOLVERS.column = (key, Column(solver, settings, sides))
     return _SOLVERS.column[1]
 
 
@@ -195,7 +199,8 @@ def _sag_for(scenario: Scenario) -> SagCostSolver:
     key = (scenario.robot, scenario.inverse)
     cached = getattr(_SOLVERS, "sag", None)
     if cached is None or cached[0] != key:
-        _SOLVERS.sag = (key, SagCostSolver(scenario.robot, scenario.inverse))
+        with jit.BUILD_LOCK:
+            _SOLVERS.sag = (key, SagCostSolver(scenario.robot, scenario.inverse))
     return _SOLVERS.sag[1]
 
 
