@@ -36,15 +36,18 @@ class FamilySeeds:
         """May a verified local answer not be the global one? Where a cable is near its anchor's
         vertical the family has a folded branch, and near a cable's minimum end tension the
         feasible set splits; elsewhere the local answer is kept."""
+        return self.risky_at(target, *sol.raw, sol.prob["tmin"])
+
+    def risky_at(self, target, H, V, L0, tmin) -> bool:
+        """``risky`` of a solution (H, V, L0) [N, N, m] with minimum end tensions ``tmin`` [N]."""
         if self.settings.global_search == "never":
             return False
         if self.settings.global_search == "always":
             return True
-        H, V, L0 = sol.raw
         d = np.asarray(target) - self.robot.anchors
         near_vertical = np.abs(d[:, 0]) < RISK_VERTICAL * np.hypot(d[:, 0], d[:, 1])
         te = np.hypot(H, self.robot.weight_per_length * L0 - V)
-        return bool(np.any(near_vertical) or np.any(te < RISK_TENSION * sol.prob["tmin"]))
+        return bool(np.any(near_vertical) or np.any(te < RISK_TENSION * tmin))
 
     def scanned(self, target, fx) -> bool:
         """Is the scan of this target at hand (``scan``'s cache), so that more starts from it are cheap?"""

@@ -123,9 +123,13 @@ def _build(fn: ca.Function, flags: tuple[str, ...] = FLAGS) -> ca.Function:
         _stats["loaded"] += 1
         return ext
     except (OSError, RuntimeError, subprocess.SubprocessError) as exc:
-        _stats["failed"] += 1
-        _stats["last_error"] = f"{name}: {exc}"
+        _failed(name, exc)
         return fn
+
+
+def _failed(name: str, exc: Exception) -> None:
+    _stats["failed"] += 1
+    _stats["last_error"] = f"{name}: {exc}"
 
 
 def _cached(name: str, key: str, flags: tuple[str, ...], build: Callable[[Path, Path], None]) -> Path:
@@ -176,8 +180,7 @@ def shared_library(name: str, key: str, sources: Callable[[], dict[str, str]], q
         _stats["loaded"] += 1
         return lib
     except (OSError, RuntimeError, subprocess.SubprocessError) as exc:
-        _stats["failed"] += 1
-        _stats["last_error"] = f"{name}: {exc}"
+        _failed(name, exc)
         return None
 
 

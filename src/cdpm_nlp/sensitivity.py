@@ -20,29 +20,12 @@ from .ik_result import InverseResult
 
 
 def _dp(prob: dict, robot, target: np.ndarray, v: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, float]:
-    """(dp/dt, d lbar/dt, dLr/dt) of ``ProblemData.data``'s parameters for a target velocity v."""
-    a, w, EA = robot.anchors, robot.weight_per_length, robot.EA
-    d = target - a
-    l, Lr, Fr = prob["l"], prob["Lr"], prob["Fr"]
-    dl = d @ v / l
-    k = int(np.argmax(l))
-    dLr = float(dl[k])
-    dFr = float(np.sum(w * dl))
-    p = prob["p"]
-    dp = np.zeros_like(p)
-    dp[:2 * n] = -a.T.ravel() / Lr**2 * dLr
-    dp[2 * n:2 * n + 2] = v / Lr - target / Lr**2 * dLr
-    dp[2 * n + 2:3 * n + 2] = w * (dLr * Fr - Lr * dFr) / Fr**2
-    dp[3 * n + 2:4 * n + 2] = -EA * dFr / Fr**2
-    dp[4 * n + 2:5 * n + 2] = (dLr * l - Lr * dl) / l**2
-    dp[5 * n + 2] = -robot.weight * dFr / Fr**2
-    # (Fr/T)^2 terms scale with Fr^2; vdir and end_higher are constant along a smooth stretch
-    dp[6 * n + 3:8 * n + 3] = p[6 * n + 3:8 * n + 3] * 2 * dFr / Fr
-    capped = np.isfinite(prob["tmax"])
-    dp[6 * n + 3:7 * n + 3][~capped] = 0.0
-    dp[7 * n + 3:8 * n + 3][~(prob["tmin"] > 0)] = 0.0
-    dlbar = (dl * Lr - l * dLr) / Lr**2
-    return dp, dlbar, dLr
+    """(dp/dt, d lbar/dt, dLr/dt) of ``ProblemData.data``'s parameters for a target velocity v
+    (``dp_many`` of one target)."""
+    dp, dlbar, dLr = dp_many(robot, prob["p"][None], prob["l"][None], np.array([prob["Lr"]]), np.array([prob["Fr"]]),
+                             np.asarray(target, dtype=float)[None], np.asarray(v, dtype=float)[None],
+                             np.isfinite(prob["tmax"]), prob["tmin"] > 0)
+    return dp[0], dlbar[0], float(dLr[0])
 
 
 def length_rates(solver, result: InverseResult, velocity) -> np.ndarray | None:

@@ -4,7 +4,7 @@ A column is two warm chains, bottom-up: Lambda* (objective 'max' without a sag b
 requested objective at Lambda_max (``workspace.solve_point``). Where ``solve_point`` would keep the
 warm local answer, the C step gives it: a point is the C step's when it certifies the step, the
 independent check holds (``Tracker.check``) and the answer is not one where the solve strategy
-would scan the family (``ik_seeds.FamilySeeds.risky``: a cable near its anchor's vertical or near
+would scan the family (``ik_seeds.FamilySeeds.risky_at``: a cable near its anchor's vertical or near
 its minimum end tension). Everywhere else the point is ``solve_point``'s, from the same warm starts
 (the C state is the Python chain's warm start, ``Tracker.warm``), and the chains resume in C from its
 answers. So a column's numbers are those of the Python chain (to rounding), whichever part solved
@@ -22,7 +22,6 @@ import time
 import numpy as np
 
 from . import ctrack
-from .ik_seeds import RISK_TENSION, RISK_VERTICAL
 from .workspace import PointData, SweepSettings, _nan_point, solve_point
 
 TRACK_MIN_POINTS = 500  # grid points of a domain for its libraries to be built
@@ -73,23 +72,11 @@ class Column:
     def _answer(self, tr: ctrack.Tracker, target: np.ndarray):
         """The C step's record at target, or None where solve_point's solve could differ."""
         rec = tr.run(target[None])
-        if rec.size and tr.check(rec, target[None])[0] and not self._risky(rec[0], target, tr):
+        if rec.size and tr.check(rec, target[None])[0] and \
+                not self.solver.family.risky_at(target, rec["H"][0], rec["V"][0], rec["L0"][0], tr.lib.baked.tmin):
             return rec[0]
         tr.keep(rec, 0)
         return None
-
-    def _risky(self, rec, target, tr: ctrack.Tracker) -> bool:
-        """``FamilySeeds.risky`` of the answer (the solve would scan the family there)."""
-        setting = self.solver.settings.global_search
-        if setting == "never":
-            return False
-        if setting == "always":
-            return True
-        r = self.solver.robot
-        d = target - r.anchors
-        te = np.hypot(rec["H"], r.weight_per_length * rec["L0"] - rec["V"])
-        return bool(np.any(np.abs(d[:, 0]) < RISK_VERTICAL * np.hypot(d[:, 0], d[:, 1]))
-                    or np.any(te < RISK_TENSION * tr.lib.baked.tmin))
 
     def _tracked(self, target: np.ndarray, t0: float) -> PointData | None:
         """``solve_point`` at target by the C step, or None (then nothing has changed)."""
