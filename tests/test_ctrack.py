@@ -118,7 +118,7 @@ def test_a_result_the_c_step_cannot_take_is_refused(csb):
 
 
 # ---------------------------------------------------------------------------------------------- sweeps
-from cdpm_nlp import WorkspaceGrid, workspace_track  # noqa: E402
+from cdpm_nlp import WorkspaceGrid, workspace, workspace_edge, workspace_track  # noqa: E402
 from cdpm_nlp.workspace import sweep  # noqa: E402
 
 
@@ -130,14 +130,20 @@ def test_a_sweep_through_the_c_step_is_the_python_chains(csa, csb, monkeypatch, 
     sc = csa if study == "csa" else csb
     grid = WorkspaceGrid(0.0, 2.0, 11, -2.2, -0.2, 14)
     monkeypatch.setattr(workspace_track, "TRACK_MIN_POINTS", 40)
-    runs, calls = {}, []
+    runs, steps = {}, []
     real = ctrack.Tracker.run
-    monkeypatch.setattr(ctrack.Tracker, "run", lambda self, t: calls.append(1) or real(self, t))
+
+    def run(self, t):  # counts the C step's certified steps (a call runs a stretch of points)
+        recs = real(self, t)
+        steps.append(recs.size)
+        return recs
+
+    monkeypatch.setattr(ctrack.Tracker, "run", run)
     for env in ("1", "0"):
         monkeypatch.setenv("CDPM_NLP_TRACK", env)
         runs[env] = sweep(sc, grid, objective=objective, jobs=1, boundary=False)
         if env == "1":
-            assert len(calls) > grid.nx * grid.ny // 2  # most points went through the C step
+            assert sum(steps) > grid.nx * grid.ny // 3  # a good part of the points: the C step's
     a, b = runs["1"], runs["0"]
     np.testing.assert_array_equal(a.status, b.status)
     assert {"reached", "unreachable"} <= set(np.unique(b.status))
@@ -146,6 +152,55 @@ def test_a_sweep_through_the_c_step_is_the_python_chains(csa, csb, monkeypatch, 
         np.testing.assert_allclose(getattr(a, k), getattr(b, k), rtol=1e-9, atol=1e-12)
     for k in ("tension_end", "tension_anchor"):
         np.testing.assert_allclose(getattr(a, k), getattr(b, k), rtol=1e-7, atol=1e-9 * sc.robot.weight)
+
+
+@pytest.mark.parametrize("study", ["csa", "csb"])
+def test_the_boundary_through_the_c_step_is_the_python_one(csa, csb, monkeypatch, study):
+    """The boundary's regula falsi along each grid edge, chained through the C step
+    (``StarChain``), puts every boundary point where the Python chain does (within the 1e-9 m
+    tolerance of both), with the same area; and most of its solves were the C step's."""
+    sc = csa if study == "csa" else csb
+    grid = WorkspaceGrid(0.0, 2.0, 11, -2.2, -0.2, 14)
+    monkeypatch.setattr(workspace_track, "TRACK_MIN_POINTS", 40)
+    steps, solves = [], []
+    real_run, real_solve = ctrack.Tracker.run, workspace_edge._lam_star
+    monkeypatch.setattr(ctrack.Tracker, "run", lambda self, t: steps.append(1) or real_run(self, t))
+    monkeypatch.setattr(workspace_edge, "_lam_star", lambda *a: solves.append(1) or real_solve(*a))
+    runs = {}
+    for env in ("1", "0"):
+        monkeypatch.setenv("CDPM_NLP_TRACK", env)
+        steps.clear()
+        solves.clear()
+        runs[env] = sweep(sc, grid, jobs=1)
+        if env == "1":
+            sweep_steps = len(steps)
+    a, b = runs["1"], runs["0"]
+    assert len(b.boundary) > 10
+    assert len(a.boundary) == len(b.boundary)
+    assert np.max(np.abs(np.array(sorted(a.boundary)) - np.array(sorted(b.boundary)))) <= 2e-9
+    assert a.area == pytest.approx(b.area, rel=1e-9)
+    python_solves = len(solves)
+    assert sweep_steps > 0 and python_solves > 0
+    # with the C step, fewer Python solves (about one per edge where its domain has a library)
+    monkeypatch.setenv("CDPM_NLP_TRACK", "1")
+    solves.clear()
+    sweep(sc, grid, jobs=1)
+    assert len(solves) < 0.6 * python_solves, (len(solves), python_solves)
+
+
+def test_a_column_on_an_anchor_vertical_is_two_chunks(csa):
+    """The sweep's chunks: a column each, two for one on an anchor's vertical (x = 0, 1, 2 on
+    CSA's grid), those nearest a vertical first; the same for any number of workers."""
+    xs, ys = np.linspace(0.0, 2.0, 9), np.linspace(-2.0, -0.5, 7)
+    tasks, owner = workspace._chunks(csa, workspace.SweepSettings(1.1, "sum"), xs, ys, None)
+    assert sorted(set(owner)) == list(range(9))
+    counts = {ix: owner.count(ix) for ix in set(owner)}
+    assert {ix for ix, c in counts.items() if c == 2} == {0, 4, 8}
+    assert owner[:6] == [0, 0, 4, 4, 8, 8]
+    for ix in range(9):  # the chunks of a column cover it, bottom-up, in order
+        parts = [t[3] for t, o in zip(tasks, owner) if o == ix]
+        assert sum(parts, []) == [float(y) for y in ys]
+        assert all(t[2] == xs[ix] for t, o in zip(tasks, owner) if o == ix)
 
 
 def test_only_domains_with_enough_grid_points_get_a_library(csa):

@@ -545,3 +545,38 @@ def test_audit_seed7_sum_required_lambda_is_never_above_the_max_answer():
         assert rsum.required_lambda <= top * (1 + 1e-9), (rsum.required_lambda, top)
         pr = gs.problem(robot, target)
         assert gs.solution_check(pr, *rmax.raw, lambda_max=lm) is None
+
+
+def test_the_scan_skips_only_table_points_whose_h_cannot_span_the_gap():
+    """``family._solve_given_h`` leaves unrefined a point whose H cannot span X with any L0 up to
+    the scanned cap, by the bound X <= H L0/EA + (2H/w) asinh(w L0/(2H)) (Eq. 3; tight for a
+    symmetric catenary). The bound holds on random cables, with equality when V = w L0/2, and
+    slack cables built forward from (H, V, L0), aspect ratios up to the cap, are all recovered."""
+    from cdpm_nlp import family
+    from cdpm_nlp.verify import end_offsets
+
+    rng = np.random.default_rng(11)
+    m = 4000
+    w, EA = 10 ** rng.uniform(-3, 1, m), 10 ** rng.uniform(2, 7, m)
+    L0 = 10 ** rng.uniform(-1, 2, m)
+    H = w * L0 * 10 ** rng.uniform(-5, 2, m)  # from very slack to taut
+    V = rng.uniform(-0.5, 1.5, m) * w * L0  # the lowest point anywhere, also beyond an end
+    near = rng.random(m) < 0.5  # ... and near the middle: ends close together, large aspect ratios
+    V[near] = w[near] * L0[near] * (0.5 + rng.choice([-1, 1], near.sum()) * 10 ** rng.uniform(-4, -0.5, near.sum()))
+
+    def reach(H, L, w, EA):
+        return H * L / EA + 2 * H / w * np.arcsinh(w * L / (2 * H))
+
+    X = end_offsets(H, V, L0, w, EA)[:, 0]
+    assert np.all(reach(H, L0, w, EA) >= X * (1 - 1e-12))
+    Xs = end_offsets(H, w * L0 / 2, L0, w, EA)[:, 0]  # symmetric: the bound is the span
+    np.testing.assert_allclose(reach(H, L0, w, EA), Xs, rtol=1e-10)
+    e = end_offsets(H, V, L0, w, EA)
+    X, Y = e[:, 0], e[:, 1]
+    lam = L0 / np.hypot(X, Y)
+    keep = lam <= family.LAMBDA_CAP
+    assert keep.sum() > 0.9 * m and np.sum(lam[keep] > 100) > 100
+    Vs, Ls, ok = family._solve_given_h(*(a[keep] for a in (H, X, Y, w, EA)))
+    found = ok & (np.abs(Ls - L0[keep]) <= 1e-6 * L0[keep])
+    assert found[lam[keep] > 1.5].all()  # the slack ones: where the skip could have struck
+    assert found.mean() > 0.97

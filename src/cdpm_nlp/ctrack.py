@@ -86,23 +86,22 @@ def _package_digest() -> str:
     return h.hexdigest()
 
 
-def _key(b: export.Baked) -> str:
+def _key(b: export.Baked, iterations: int) -> str:
     """What determines the library's source: every constant of the export and the code itself."""
-    parts = [b.n, b.objective, b.lambda_max, b.fixed, b.weight, b.hull, b.check_hull, b.nx, b.ng,
-             export.DEFAULT_ITERATIONS]
+    parts = [b.n, b.objective, b.lambda_max, b.fixed, b.weight, b.hull, b.check_hull, b.nx, b.ng, iterations]
     arrays = [b.anchors, b.w, b.EA, b.tmax, b.tmin, b.side, b.lbg, b.ubg]
     return "\0".join([repr(parts), *(repr(np.asarray(a, dtype=float).tolist()) for a in arrays), _package_digest()])
 
 
-def _sources(b: export.Baked) -> dict[str, str]:
+def _sources(b: export.Baked, iterations: int) -> dict[str, str]:
     n, ng, nx = b.n, b.ng, b.nx
     zero = {"target": np.zeros(2), "H": np.zeros(n), "V": np.zeros(n), "L0": np.zeros(n), "lam_g": np.zeros(ng),
             "x_at": np.zeros(nx, int), "g_at": np.zeros(ng, int), "has_prev": 0, "prev_target": np.zeros(2),
             "prev_H": np.zeros(n), "prev_V": np.zeros(n), "prev_L0": np.zeros(n), "prev_lam_g": np.zeros(ng)}
-    body = export.c_source(b, PREFIX, zero, export.DEFAULT_ITERATIONS)
+    body = export.c_source(b, PREFIX, zero, iterations)
     tail = TRACK_C.replace("@P@", PREFIX)
     return {f"{PREFIX}.c": body + tail,
-            f"{PREFIX}.h": export.header_text(b, PREFIX, "ctrack", export.DEFAULT_ITERATIONS, (0.0, 0.0))}
+            f"{PREFIX}.h": export.header_text(b, PREFIX, "ctrack", iterations, (0.0, 0.0))}
 
 
 class Library:
@@ -137,13 +136,14 @@ class Library:
 _LIBS: dict[str, Library | None] = {}
 
 
-def library(b: export.Baked) -> Library | None:
-    """The compiled step of an export's constants (memoised per process), or None."""
-    key = _key(b)
+def library(b: export.Baked, iterations: int = export.DEFAULT_ITERATIONS) -> Library | None:
+    """The compiled step of an export's constants with at most ``iterations`` Newton iterations
+    (memoised per process), or None."""
+    key = _key(b, iterations)
     with jit.BUILD_LOCK:  # the source is built from CasADi expressions
         if key not in _LIBS:
             try:  # a problem the export does not take (UsageError, ValueError) runs in Python
-                path = jit.shared_library(PREFIX, key, lambda: _sources(b))
+                path = jit.shared_library(PREFIX, key, lambda: _sources(b, iterations))
                 _LIBS[key] = None if path is None else Library(b, path)
             except (OSError, UsageError, ValueError):
                 _LIBS[key] = None
@@ -163,8 +163,10 @@ class Tracker:
     """A Python chain's C step for one problem (objective, sag bound, prescribed cables: (index
     from 0, Lambda) pairs) of an ``InverseSolver``. Not thread-safe (it holds the state)."""
 
-    def __init__(self, solver, objective: str, lambda_max: float, fixed, sides=None) -> None:
+    def __init__(self, solver, objective: str, lambda_max: float, fixed, sides=None,
+                 iterations: int = export.DEFAULT_ITERATIONS) -> None:
         self.solver, self.objective, self.lambda_max, self.fixed = solver, objective, lambda_max, tuple(fixed)
+        self.iterations = iterations  # Newton iterations per step at most (the controller's: the default)
         self.robot = solver.robot
         self.sides = sides  # the domains (sides of the anchors' verticals) worth a library; None: all
         self.lib: Library | None = None
@@ -202,7 +204,7 @@ class Tracker:
         st = export.state_of(_Reached(ws))
         if st["lam_g"].size != b.ng or st["x_at"].size != b.nx:
             return False
-        lib = library(b)
+        lib = library(b, self.iterations)
         if lib is None:
             return False
         state = np.zeros(1, dtype=lib.dtype)

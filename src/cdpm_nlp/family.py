@@ -101,8 +101,14 @@ def _solve_given_h(H, X, Y, w, EA, refine: bool = True):
         if not refine:
             return V, L0, np.isfinite(r) & (L0 > 0)
         tol = 1e-11 * l
-        # beyond the scanned aspect ratios a point is of no use: not refined
-        act = np.nonzero((r > tol) & (w > 0) & np.isfinite(r) & ~(L0 > 2 * LAMBDA_CAP * l))[0]
+        # beyond the scanned aspect ratios a point is of no use: not refined. Nor is one whose H
+        # cannot span X with any L0 up to that cap: X = H L0/EA + (H/w)(asinh(V/H) - asinh((V - w L0)/H))
+        # (Eq. 3) is at most H L0/EA + (2 H/w) asinh(w L0/(2 H)) (the asinh difference over an
+        # interval of length w L0/H is largest centred on 0), increasing in L0. (Such points, the
+        # low end of a table's range, took most of a scan's Newton iterations without converging.)
+        cap = 2 * LAMBDA_CAP * l
+        reach = H * cap / EA + 2 * H / ws * np.arcsinh(ws * cap / (2 * H))
+        act = np.nonzero((r > tol) & (w > 0) & np.isfinite(r) & ~(L0 > cap) & ~(reach < X * (1 - 1e-6)))[0]
         for _ in range(12):
             if act.size == 0:
                 break

@@ -2,9 +2,10 @@
 cables' aspect ratios, tensions and lengths at the scenario's Lambda_max; the exact boundary
 Lambda* = Lambda_max and the reachable area (``workspace_edge``).
 
-The grid is cut into fixed chunks (one grid column each, solved bottom-up with continuation: each
-point starts from its converged neighbour, falling back to the DK warm start). Chunks do not depend
-on the number of workers, so ``jobs=1``, ``jobs=N`` and a Dask cluster give bit-identical results.
+The grid is cut into fixed chunks (one grid column each, two for a column on an anchor's vertical;
+solved bottom-up with continuation: each point starts from its converged neighbour, falling back to
+the DK warm start). Chunks do not depend on the number of workers, so ``jobs=1``, ``jobs=N`` and a
+Dask cluster give bit-identical results.
 """
 from __future__ import annotations
 
@@ -260,6 +261,23 @@ def _map(fn, tasks, jobs: int, executor: str, scheduler: str | None, progress: _
 
 
 # ---------------------------------------------------------------------------------------------- sweep
+def _chunks(scenario: Scenario, settings: SweepSettings, xs, ys, sides) -> tuple[list, list[int]]:
+    """The sweep's tasks and the grid column of each: one chunk per column (solved bottom-up with
+    continuation), but two for a column on an anchor's vertical, where the family is scanned at
+    every point (half the sweep's work on CSA's grid: one chunk would leave the other workers
+    idle). The columns nearest an anchor's vertical come first, for the same reason. The chunks
+    depend on the grid alone, not on the workers."""
+    yl = [float(y) for y in ys]
+    gap = np.min(np.abs(np.asarray(xs, dtype=float)[:, None] - scenario.robot.anchors[None, :, 0]), axis=1)
+    tasks, owner = [], []
+    for ix in np.argsort(gap, kind="stable"):
+        parts = [yl[:len(yl) // 2], yl[len(yl) // 2:]] if gap[ix] == 0 and len(yl) >= 4 else [yl]
+        for part in parts:
+            tasks.append((scenario, settings, float(xs[ix]), part, sides))
+            owner.append(int(ix))
+    return tasks, owner
+
+
 def sweep(scenario: Scenario, grid: WorkspaceGrid | None = None, *, lambda_max: float | None = None,
           objective: str | None = None, jobs: int | None = None, executor: str = "local",
           scheduler=None, progress: bool = False, boundary: bool = True, sag_cost: bool = False,
@@ -289,13 +307,16 @@ def sweep(scenario: Scenario, grid: WorkspaceGrid | None = None, *, lambda_max: 
     from .workspace_track import domains
 
     sides = domains(scenario.robot.anchors[:, 0], xs, ys.size)
-    tasks = [(scenario, settings, float(x), [float(y) for y in ys], sides) for x in xs]
+    tasks, owner = _chunks(scenario, settings, xs, ys, sides)
     if executor == "local" and jobs > 1 and sys.platform.startswith("linux"):
         # built once here, the solvers are inherited by the forked workers (0.2-0.5 s each otherwise)
         _solver_for(scenario)
         if settings.sag_cost:
             _sag_for(scenario)
-    cols = _map(_solve_column, tasks, jobs, executor, scheduler, bar, len)
+    done = _map(_solve_column, tasks, jobs, executor, scheduler, bar, len)
+    cols = [[] for _ in xs]
+    for ix, part in sorted(zip(owner, done), key=lambda t: t[0]):  # stable: a column's chunks in order
+        cols[ix] += part
     ny, nx = ys.size, xs.size
     status = np.empty((ny, nx), dtype=object)
     req = np.full((ny, nx), np.nan)

@@ -1,16 +1,19 @@
 """The workspace boundary Lambda* = Lambda_max of a sweep (``workspace.sweep``): each grid edge
-between an inside and an outside point refined by regula falsi on Lambda*, the boundary's segments
-through the grid cells, and the inside area (each cell's inside polygon).
+between an inside and an outside point refined by regula falsi on Lambda* (each solve from the last
+one's answer, through the sweep's C step where it takes them: ``workspace_track.StarChain``), the
+boundary's segments through the grid cells, and the inside area (each cell's inside polygon).
 """
 from __future__ import annotations
 
 import math
+from functools import partial
 
 import numpy as np
 
 from .inverse import InverseSolver
 from .status import IKStatus
-from .workspace import WorkspaceResult, _map, _Progress, _required, _solver_for
+from .workspace import WorkspaceResult, _column_for, _map, _Progress, _required, _solver_for
+from .workspace_track import StarChain, domains
 
 
 def _inside(status: str) -> bool:
@@ -31,27 +34,29 @@ def _refine_edge(args) -> tuple[float, float] | None:
     (1/Lambda* = 0 there) and is smooth where Lambda* blows up; Illinois regula falsi, with
     bisection steps whenever the secant leaves the bracket.
     """
-    scenario, settings, p0, p1, f0, f1 = args
+    scenario, settings, p0, p1, f0, f1, sides = args
     solver = _solver_for(scenario)
     lm = settings.lambda_max
     p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
+    # the solves, each from the last answer; by the exported C step where it takes them (``sides``)
+    lam_star = StarChain(_column_for(scenario, settings, sides) if sides is not None else None,
+                         partial(_lam_star, solver))
 
     def g(lam: float) -> float:
         return 1.0 / lm - (0.0 if math.isinf(lam) else 1.0 / lam)
 
     a, b, ga, gb = 0.0, 1.0, g(f0), g(f1)
     L = float(np.hypot(*(p1 - p0)))
-    side, warm = 0, None
+    side = 0
     for _ in range(80):
         if (b - a) * L <= settings.boundary_tol:
             break
         s = b - gb * (b - a) / (gb - ga) if gb != ga else 0.5 * (a + b)
         if not (a < s < b):
             s = 0.5 * (a + b)
-        lam, warm_new = _lam_star(solver, p0 + s * (p1 - p0), warm)
+        lam = lam_star(p0 + s * (p1 - p0))
         if math.isnan(lam):
             return None
-        warm = warm_new if warm_new is not None else warm
         gs = g(lam)
         if gs == 0.0:
             a = b = s
@@ -100,6 +105,7 @@ def boundary(res: WorkspaceResult, scenario, settings, jobs, executor, scheduler
 
     edges, keys = [], []
     ny, nx = st.shape
+    sides = domains(scenario.robot.anchors[:, 0], xs, ny)  # the sweep's: its C step libraries
     for iy in range(ny):
         for ix in range(nx):
             for dy, dx in ((0, 1), (1, 0)):
@@ -107,7 +113,8 @@ def boundary(res: WorkspaceResult, scenario, settings, jobs, executor, scheduler
                 if jy >= ny or jx >= nx or failed[iy, ix] or failed[jy, jx]:
                     continue
                 if _inside(st[iy, ix]) != _inside(st[jy, jx]):
-                    edges.append((scenario, settings, (xs[ix], ys[iy]), (xs[jx], ys[jy]), fval(iy, ix), fval(jy, jx)))
+                    edges.append((scenario, settings, (xs[ix], ys[iy]), (xs[jx], ys[jy]), fval(iy, ix), fval(jy, jx),
+                                  sides))
                     keys.append(((iy, ix), (jy, jx)))
     pts = _map(_refine_edge, edges, jobs, executor, scheduler, _Progress(len(edges), False), lambda _: 1)
     cross = {k: p for k, p in zip(keys, pts) if p is not None}
