@@ -346,7 +346,7 @@ def scan(anchors, target, w, EA, weight, tmin, tmax, vertical, fixed=(), force=N
     spacing = {i: (ax[-1] - ax[0]) / max(ax.size - 1, 1) for i, ax in zip(params, axes) if not vertical[i]}
     return _zoomed(out, spacing, w, np.asarray(tmin, float), np.asarray(tmax, float),
                    lambda r: scan(anchors, target, w, EA, weight, tmin, tmax, vertical, tuple(fixed.items()), F,
-                                  zoom=False, ranges=r, reuse=curves), chords=l)
+                                  zoom=False, ranges=r, reuse=curves), l)
 
 
 def _dependent(nonv: list[int], signs) -> int:
@@ -356,7 +356,7 @@ def _dependent(nonv: list[int], signs) -> int:
     return next((i for i, s in zip(nonv, sides) if s == minority), nonv[0])
 
 
-def _zoomed(c: Candidates, spacing: dict, w, tmin, tmax, rescan, chords=None) -> Candidates:
+def _zoomed(c: Candidates, spacing: dict, w, tmin, tmax, rescan, chords) -> Candidates:
     """The members plus those of finer rescans around, per branch, the member nearest a tension
     bound (end tension within ZOOM_NEAR of its floor, or the largest within ZOOM_NEAR of its cap):
     where the optimum lies on a bound, between two members of a branch so steep that a local solve
@@ -364,7 +364,7 @@ def _zoomed(c: Candidates, spacing: dict, w, tmin, tmax, rescan, chords=None) ->
     its length halves). Each rescan tabulates the parameter cables on +-ZOOM_STEPS grid spacings
     around the member (about 100 times finer). With one parameter (a cable on its anchor's vertical),
     also around each change of branch between neighbouring members (a cable's end force through
-    zero), up to ZOOM_BRANCHES of them."""
+    zero), up to ZOOM_BRANCHES of them. ``chords``: the cables' chords [m] (the members' Lambdas)."""
     with np.errstate(all="ignore"):
         te = np.hypot(c.H, w * c.L0 - c.V)
         tm = np.maximum(np.hypot(c.H, c.V), te)
