@@ -1,5 +1,5 @@
 # make run   - set up a virtual environment and reproduce the paper's CSA case study into results/
-# make test  - set up the same environment and run the test suite
+# make test  - set up the same environment and run the test suite (one worker process per core)
 # A rerun of `make run` leaves `git status` clean: the report files are reproducible byte for byte;
 # run times, host and Python version go to results/<name>/timings.json, which .gitignore lists.
 PYTHON ?= python3
@@ -27,10 +27,10 @@ run-all: $(STAMP)
 	$(VENV)/bin/cdpm-nlp run scenarios/planar_rigid4.yaml
 
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n auto
 
 test-long: $(STAMP)
-	CDPM_HYPOTHESIS_PROFILE=long $(PY) -m pytest -q
+	CDPM_HYPOTHESIS_PROFILE=long $(PY) -m pytest -q -n auto
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench.py
