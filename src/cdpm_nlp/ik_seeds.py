@@ -40,18 +40,19 @@ class FamilySeeds:
 
     def risky_at(self, target, H, V, L0, tmin) -> bool:
         """``risky`` of a solution (H, V, L0) [N, N, m] with minimum end tensions ``tmin`` [N]."""
-        return bool(self.risky_many(np.asarray(target, dtype=float)[None], *(np.asarray(x)[None] for x in (H, V, L0)),
-                                    tmin)[0])
+        return bool(self.risky_many(target, H, V, L0, tmin))
 
-    def risky_many(self, targets, H, V, L0, tmin) -> np.ndarray:
-        """``risky_at`` of stacked solutions: targets (m, 2) [m], H, V, L0 (m, n)."""
-        m = np.shape(targets)[0]
-        if self.settings.global_search != "auto":
-            return np.full(m, self.settings.global_search == "always")
-        d = np.asarray(targets, dtype=float)[:, None, :] - self.robot.anchors[None]
-        near_vertical = np.abs(d[..., 0]) < RISK_VERTICAL * np.hypot(d[..., 0], d[..., 1])
+    def risky_many(self, targets, H, V, L0, tmin):
+        """``risky_at`` of stacked solutions: targets (..., 2) [m], H, V, L0 (..., n); a bool per
+        solution (numpy broadcasting: one target and solution give one)."""
+        gs = self.settings.global_search
+        if gs != "auto":
+            return np.full(np.shape(targets)[:-1], gs == "always")
+        d = np.asarray(targets, dtype=float)[..., None, :] - self.robot.anchors
+        dx = d[..., 0]
+        near_vertical = np.abs(dx) < RISK_VERTICAL * np.hypot(dx, d[..., 1])
         te = np.hypot(H, self.robot.weight_per_length * L0 - V)
-        return np.any(near_vertical | (te < RISK_TENSION * np.asarray(tmin)), axis=1)
+        return np.any(near_vertical | (te < RISK_TENSION * tmin), axis=-1)
 
     def scanned(self, target, fx) -> bool:
         """Is the scan of this target at hand (``scan``'s cache), so that more starts from it are cheap?"""
