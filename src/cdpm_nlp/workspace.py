@@ -38,6 +38,11 @@ class SweepSettings:
     boundary_tol: float = 1e-9  # m, precision of the boundary points along grid lines
     sag_cost: bool = False  # also where straight-cable lengths put the end-effector (sagcost.py)
 
+    def beyond(self, lam):
+        """Does a required sag Lambda* [-] exceed Lambda_max (to rounding, 1e-9 relative)? The
+        sweep's 'unreachable' test, by the solver and the C step alike; elementwise."""
+        return lam > self.lambda_max * (1 + 1e-9)
+
 
 @dataclass
 class PointData:
@@ -132,7 +137,7 @@ def solve_point(solver: InverseSolver, target, s: SweepSettings, warm=(None, Non
             return _nan_point(n, "unreachable", np.nan, time.perf_counter() - t0, proof[0]), (None, None)
         return _nan_point(n, "failed", np.nan, time.perf_counter() - t0, star.reason), (None, None)
     req = _required(star)
-    if req > s.lambda_max * (1 + 1e-9):
+    if s.beyond(req):
         return (_nan_point(n, "unreachable", req, time.perf_counter() - t0, "needs a larger Lambda_max"),
                 (star.warm, None))
     if s.objective == "max":

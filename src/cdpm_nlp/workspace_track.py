@@ -105,14 +105,14 @@ class Column:
         n, s = self.solver.robot.n, self.s
         j = 0
         while j < T.shape[0]:
-            if lam[j] > s.lambda_max * (1 + 1e-9):
+            if s.beyond(lam[j]):
                 if self.obj is not None:
                     self.obj.unload()  # solve_point's next objective solve starts cold
                 out.append(_nan_point(n, "unreachable", float(lam[j]), 0.0, "needs a larger Lambda_max"))
             elif self.obj is None:
                 out.append(self._point(float(lam[j]), star["H"][j], star["V"][j], star["L0"][j], chords[j]))
             else:
-                stretch = j + int(np.argmax(np.append(lam[j:] > s.lambda_max * (1 + 1e-9), True)))
+                stretch = j + int(np.argmax(np.append(s.beyond(lam[j:]), True)))
                 k = 0
                 if self.obj.loaded:
                     recs = self.obj.run(T[j:stretch])
