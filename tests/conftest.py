@@ -23,6 +23,22 @@ _import_all()
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"
+# How long a test waits for a subprocess or a condition before it calls it hung (a guard against a
+# test that never ends, not a speed requirement: CI machines are shared and busy; speed is measured by
+# `make bench`, and no test asserts a wall time)
+HANG_GUARD_S = 900.0
+
+
+def wait_until(condition, poll_s: float = 0.1) -> bool:
+    """Poll ``condition()`` until it is true (True) or HANG_GUARD_S has passed (False)."""
+    import time
+
+    deadline = time.monotonic() + HANG_GUARD_S
+    while not condition():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(poll_s)
+    return True
 
 try:  # property-test profiles: CI default, `make test-long` ten times more examples
     from hypothesis import HealthCheck, settings

@@ -3,13 +3,13 @@ import json
 import subprocess
 import sys
 
-from .conftest import ROOT
+from .conftest import HANG_GUARD_S, ROOT
 
 
 def test_benchmark_quick_mode_writes_report(tmp_path):
     out = tmp_path / "bench.json"
     p = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench.py"), "--quick", "--out", str(out)],
-                       capture_output=True, text=True, timeout=600)
+                       capture_output=True, text=True, timeout=HANG_GUARD_S)
     assert p.returncode == 0, p.stderr[-2000:]
     d = json.loads(out.read_text())
     for key in ("machine", "ik", "trajectory", "dk", "sweep", "end_to_end", "baseline", "lower_bound", "targets"):

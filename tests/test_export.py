@@ -17,10 +17,12 @@ from cdpm_nlp.cli import main
 from cdpm_nlp.ik_nlp import ProblemData
 from cdpm_nlp.robot import Scenario
 
-from .conftest import SCENARIOS
+from .conftest import HANG_GUARD_S, SCENARIOS
 
 CSB = str(SCENARIOS / "csb.yaml")
 CC = shutil.which(os.environ.get("CDPM_NLP_CC") or os.environ.get("CC") or "cc")
+# the flags of a controller project that builds with -Werror: the export compiles without a warning
+STRICT = ("-O2", "-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror")
 needs_cc = pytest.mark.skipif(CC is None, reason="no C compiler")
 
 DRIVER = r"""
@@ -73,11 +75,11 @@ class Compiled:
         for name, text in ex.files.items():
             (folder / name).write_text(text)
         self.obj = folder / f"{ex.prefix}.o"
-        self._cc("-c", str(folder / f"{ex.prefix}.c"), "-o", str(self.obj))
+        self._cc(*STRICT, "-c", str(folder / f"{ex.prefix}.c"), "-o", str(self.obj))
         self.exe = self.link("driver", DRIVER.replace("@P@", ex.prefix).replace("@M@", ex.prefix.upper()))
 
     def _cc(self, *args):
-        run = subprocess.run([CC, "-O2", "-std=c99", "-Wall", *args], capture_output=True, text=True, timeout=300)
+        run = subprocess.run([CC, "-O2", "-std=c99", "-Wall", *args], capture_output=True, text=True, timeout=HANG_GUARD_S)
         assert run.returncode == 0, run.stderr[-2000:]
         return run
 
@@ -98,7 +100,7 @@ class Compiled:
             return f"{float(t[0])!r} {float(t[1])!r}"
 
         text = "\n".join(line(t) for t in targets) + "\n"
-        out = subprocess.run([str(self.exe)], input=text, capture_output=True, text=True, timeout=60, check=True)
+        out = subprocess.run([str(self.exe)], input=text, capture_output=True, text=True, timeout=HANG_GUARD_S, check=True)
         rows = []
         n = self.n
         for line in out.stdout.splitlines():
@@ -282,7 +284,7 @@ def test_the_readme_example_compiles_and_runs(csb_sum, where):
         section = text.split("## C code for the controller", 1)[1]
         body = section.split("```c\n", 1)[1].split("```", 1)[0]
     exe = csb_sum.link(f"example_{where.replace('.', '_')}", body)
-    run = subprocess.run([str(exe)], capture_output=True, text=True, timeout=60)
+    run = subprocess.run([str(exe)], capture_output=True, text=True, timeout=HANG_GUARD_S)
     assert run.returncode == 0, run.stderr
     lines = run.stdout.splitlines()
     assert len(lines) == 100 and all(len(line.split()) == csb_sum.n for line in lines)

@@ -17,9 +17,11 @@ from cdpm_nlp.body_ik import BodyInverse
 from cdpm_nlp.body_ik_nlp import BodyProblemData
 from cdpm_nlp.scenario import load_scenario
 
-from .conftest import cli, one_line_error
+from .conftest import HANG_GUARD_S, cli, one_line_error
 
 CC = shutil.which(os.environ.get("CDPM_NLP_CC") or os.environ.get("CC") or "cc")
+# the flags of a controller project that builds with -Werror: the export compiles without a warning
+STRICT = ("-O2", "-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror")
 needs_cc = pytest.mark.skipif(CC is None, reason="no C compiler")
 
 DRIVER = r"""
@@ -49,15 +51,17 @@ def _compile(ex, folder):
         (folder / name).write_text(text)
     (folder / "driver.c").write_text(DRIVER.replace("@P@", ex.prefix).replace("@M@", ex.prefix.upper()))
     exe = folder / "driver"
-    run = subprocess.run([CC, "-O2", "-std=c99", "-Wall", str(folder / f"{ex.prefix}.c"), str(folder / "driver.c"),
-                          "-o", str(exe), "-lm"], capture_output=True, text=True, timeout=600)
-    assert run.returncode == 0, run.stderr[-2000:]
+    obj = folder / f"{ex.prefix}.o"  # the export itself compiles without a warning (controllers use -Werror)
+    for cmd in ([*STRICT, "-c", str(folder / f"{ex.prefix}.c"), "-o", str(obj)],
+                ["-O2", "-std=c99", "-Wall", str(obj), str(folder / "driver.c"), "-o", str(exe), "-lm"]):
+        run = subprocess.run([CC, *cmd], capture_output=True, text=True, timeout=HANG_GUARD_S)
+        assert run.returncode == 0, run.stderr[-2000:]
     return exe
 
 
 def _run(exe, poses, n):
     text = "\n".join(" ".join(repr(float(v)) for v in q) for q in poses) + "\n"
-    out = subprocess.run([str(exe)], input=text, capture_output=True, text=True, timeout=60, check=True)
+    out = subprocess.run([str(exe)], input=text, capture_output=True, text=True, timeout=HANG_GUARD_S, check=True)
     rows = []
     for line in out.stdout.splitlines():
         f = line.split()

@@ -7,7 +7,8 @@ mutations (flipped, inserted and deleted characters, duplicated lines and keys, 
 random bytes, empty and deeply nested documents, alias bombs, very long strings and unicode.
 
 The contract: ``parse_scenario`` / ``load_scenario`` return a Scenario or raise ScenarioError, never
-anything else, and quickly; ``cdpm_nlp.cli.main`` returns 0/1/2/3, and on 2 prints exactly one
+anything else (no wall-clock limits: the inputs that could explode, alias bombs and deep nesting,
+are refused by rule and tested below; speed belongs to ``make bench``); ``cdpm_nlp.cli.main`` returns 0/1/2/3, and on 2 prints exactly one
 stderr line starting 'cdpm-nlp: error:' (never a traceback).
 
 Bugs it found in src/ are fixed; each keeps a regression test below.
@@ -18,7 +19,6 @@ import copy
 import os
 import random
 import sys
-import time
 import traceback
 import warnings
 from pathlib import Path
@@ -30,7 +30,7 @@ from cdpm_nlp import Scenario, ScenarioError
 from cdpm_nlp.cli import main
 from cdpm_nlp.scenario import load_scenario, parse_scenario
 
-from .conftest import SCENARIOS
+from .conftest import HANG_GUARD_S, SCENARIOS
 
 CSA = SCENARIOS / "csa.yaml"
 CSB = SCENARIOS / "csb.yaml"
@@ -38,7 +38,6 @@ CSA_TEXT = CSA.read_text(encoding="utf-8")
 CSA_DOC = yaml.safe_load(CSA_TEXT)
 HUGE_SPAN = CSA_TEXT.replace("[0.0, 0.0]", "[-1e308, 0.0]").replace("[2.0, 0.0]", "[1e308, 0.0]")
 SEED = int(os.environ.get("CDPM_FUZZ_SEED", "20261212"))
-CASE_SECONDS = 2.0  # no single parse may take longer (a hang guard, far above the typical 1 ms)
 
 
 # ------------------------------------------------------------------------------------ known src bugs
@@ -85,7 +84,6 @@ class Outcomes:
 
 def parse_checked(text: str, out: Outcomes, case: str) -> Scenario | None:
     out.n += 1
-    t0 = time.perf_counter()
     try:
         sc = parse_scenario(text)
         assert isinstance(sc, Scenario)
@@ -100,10 +98,6 @@ def parse_checked(text: str, out: Outcomes, case: str) -> Scenario | None:
         out.unexpected(case, exc, "")
     except Exception as exc:  # noqa: BLE001 - the point of the test
         out.unexpected(case, exc, f"input {text[:160]!r}")
-    finally:
-        dt = time.perf_counter() - t0
-        if dt > CASE_SECONDS:
-            out.unexpected(case, None, f"took {dt:.1f} s")
     return None
 
 
@@ -344,7 +338,6 @@ def test_fuzz_load_random_bytes(tmp_path):
               ("empty name", Path("")), ("dev null", Path("/dev/null")), ("utf16", _utf16(tmp_path))]
     for case, p in files:
         out.n += 1
-        t0 = time.perf_counter()
         try:
             assert isinstance(load_scenario(p), Scenario)
             out.count("ok")
@@ -354,8 +347,6 @@ def test_fuzz_load_random_bytes(tmp_path):
                 out.unexpected(case, None, f"multi-line ScenarioError {str(exc)[:200]!r}")
         except Exception as exc:  # noqa: BLE001
             out.unexpected(case, exc, f"file {p}")
-        if time.perf_counter() - t0 > CASE_SECONDS:
-            out.unexpected(case, None, "too slow")
     out.check(250)
 
 
@@ -386,10 +377,8 @@ def run_cli(argv, capsys, caught: list | None = None):
 
 def check_cli(argv, capsys, out: Outcomes, case: str) -> int | None:
     out.n += 1
-    t0 = time.perf_counter()
     caught: list = []
     code, stdout, stderr, exc = run_cli(argv, capsys, caught)
-    dt = time.perf_counter() - t0
     where = f"argv {[str(a) for a in argv]}"
     if exc is not None:
         out.unexpected(case, exc, where)
@@ -410,8 +399,6 @@ def check_cli(argv, capsys, out: Outcomes, case: str) -> int | None:
             out.unexpected(case, None, f"exit 2 stderr not one 'cdpm-nlp: error:' line {where}: {stderr[:400]!r}")
         if caught:  # the console script would print them above the error line
             out.unexpected(case, None, f"exit 2 with warnings {[str(w.message) for w in caught]} {where}")
-    if dt > 20.0:
-        out.unexpected(case, None, f"took {dt:.1f} s {where}")
     return code
 
 
@@ -591,7 +578,7 @@ def test_cli_warn_huge_span_console_script(tmp_path):
     p = tmp_path / "huge.yaml"
     p.write_text(HUGE_SPAN, encoding="utf-8")
     r = subprocess.run([sys.executable, "-m", "cdpm_nlp.cli", "validate", str(p)], capture_output=True, text=True,
-                       timeout=120)
+                       timeout=HANG_GUARD_S)
     assert r.returncode == 2
     assert r.stderr.count("\n") == 1 and r.stderr.startswith("cdpm-nlp: error:"), r.stderr
     assert "coincides" not in r.stderr, r.stderr

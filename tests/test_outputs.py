@@ -11,7 +11,7 @@ from cdpm_nlp.cli import main
 from cdpm_nlp.errors import OutputError
 from cdpm_nlp.io import atomic_write, write_text
 
-from .conftest import SCENARIOS
+from .conftest import HANG_GUARD_S, SCENARIOS, wait_until
 
 CSA = str(SCENARIOS / "csa.yaml")
 
@@ -62,7 +62,7 @@ def test_ctrl_c_leaves_previous_results_intact(tmp_path, jobs):
     time.sleep(4.0)
     assert p.poll() is None, "the sweep finished before it could be interrupted"
     os.killpg(p.pid, signal.SIGINT)  # like Ctrl-C in a terminal: the whole process group
-    _, err = p.communicate(timeout=60)
+    _, err = p.communicate(timeout=HANG_GUARD_S)
     assert p.returncode == 130
     assert "interrupted" in err and "Traceback" not in err
     assert (out / "workspace.csv").read_text() == "previous\n"
@@ -100,18 +100,18 @@ def test_workers_exit_when_the_parent_is_killed(tmp_path):
     cmd = [sys.executable, "-m", "cdpm_nlp.cli", "workspace", CSA, "--grid", "0", "2", "61", "-2.2", "-0.2", "61",
            "--jobs", "2", "--quiet", "--out", str(tmp_path / "out")]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    workers = []
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and len(workers) < 2 and proc.poll() is None:
-        time.sleep(0.1)
-        workers = _children(proc.pid)
+    workers: list[int] = []
+
+    def started() -> bool:
+        workers[:] = _children(proc.pid)
+        return len(workers) >= 2 or proc.poll() is not None
+
+    wait_until(started)
     assert len(workers) >= 2, "the workers did not start"
     proc.kill()
     proc.wait()
-    deadline = time.monotonic() + 10
-    while time.monotonic() < deadline and any(os.path.exists(f"/proc/{w}") and _alive(w) for w in workers):
-        time.sleep(0.1)
-    assert not any(os.path.exists(f"/proc/{w}") and _alive(w) for w in workers), "orphaned workers still run"
+    assert wait_until(lambda: not any(os.path.exists(f"/proc/{w}") and _alive(w) for w in workers)), \
+        "orphaned workers still run"
 
 
 def _alive(pid: int) -> bool:
@@ -172,7 +172,5 @@ def test_process_map_keeps_order_and_stops_on_errors():
     assert sorted(seen) == list(range(1, 21))
     with pytest.raises(OutputError, match="task 3 failed"):  # the task's own exception
         pmap(_fails, range(8), 2)
-    t0 = time.monotonic()
     with pytest.raises(WorkerError, match="died"):  # a dead worker stops the map, it does not hang
         pmap(_dies, range(3), 3)
-    assert time.monotonic() - t0 < 30

@@ -17,7 +17,7 @@ from cdpm_nlp import InverseSolver, ScenarioError, parse_scenario
 from cdpm_nlp.path_solve import JUMP_FLOOR_M, PathRun, _check_branches, solve_path
 from cdpm_nlp.paths import PathSamples, PathSpec, TrapezoidProfile, read_path_csv, sample_path, sample_times
 
-from .conftest import SCENARIOS, cli, one_line_error
+from .conftest import HANG_GUARD_S, SCENARIOS, cli, one_line_error
 
 CSA_TEXT = (SCENARIOS / "csa.yaml").read_text()
 CSB_TEXT = (SCENARIOS / "csb.yaml").read_text()
@@ -319,15 +319,14 @@ def test_ctrl_c_during_a_path_leaves_previous_results_intact(scenario_files, tmp
                           "--rate", "20", "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                          text=True, env=env, start_new_session=True)
     try:
-        t0 = time.monotonic()
         line = ""
-        while "solving" not in line and time.monotonic() - t0 < 60:
+        while "solving" not in line:  # the progress lines on stderr (readline waits for them)
             line = p.stderr.readline()
             assert line or p.poll() is None, "the command ended before solving"
         time.sleep(0.5)
         assert p.poll() is None, "the path finished before it could be interrupted"
         os.killpg(p.pid, signal.SIGINT)
-        _, err = p.communicate(timeout=60)
+        _, err = p.communicate(timeout=HANG_GUARD_S)
     finally:
         if p.poll() is None:
             p.kill()

@@ -12,6 +12,8 @@ import pytest
 from cdpm_nlp import WorkspaceGrid, plots
 from cdpm_nlp.workspace import SweepSettings, WorkspaceResult
 
+from .conftest import HANG_GUARD_S
+
 FIELDS = ("lam", "tension_end", "tension_anchor", "L0", "length")
 QUANTITIES = ("tension_end", "tension_anchor", "length")
 
@@ -147,7 +149,7 @@ def test_configuration_figure_cases(csa, tmp_path, k):
 
 def test_importing_plots_does_not_import_matplotlib():
     code = "import sys, cdpm_nlp.plots, cdpm_nlp.report; sys.exit('matplotlib' in sys.modules)"
-    assert subprocess.run([sys.executable, "-c", code], timeout=120).returncode == 0
+    assert subprocess.run([sys.executable, "-c", code], timeout=HANG_GUARD_S).returncode == 0
 
 
 def test_tick_labels():

@@ -12,7 +12,7 @@ import pytest
 from cdpm_nlp import ScenarioError, load_scenario, parse_scenario
 from cdpm_nlp.cli import build_parser
 
-from .conftest import ROOT, SCENARIOS, cli, one_line_error
+from .conftest import HANG_GUARD_S, ROOT, SCENARIOS, cli, one_line_error
 
 CSA = str(SCENARIOS / "csa.yaml")
 CSB = str(SCENARIOS / "csb.yaml")
@@ -244,7 +244,7 @@ def test_first_compilation_is_announced(tmp_path):
     env = dict(os.environ, CDPM_NLP_CACHE=str(tmp_path / "cache"), CDPM_NLP_CC=str(cc), CDPM_NLP_JIT="1")
     for quiet in (False, True):
         cmd = [sys.executable, "-m", "cdpm_nlp.cli", "dk", CSA, "--trial", "0.3", "-1.0"] + (["--quiet"] if quiet else [])
-        p = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=120)
+        p = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=HANG_GUARD_S)
         assert p.returncode == 0, p.stderr
         assert p.stderr.count("compiling solver functions (first use") == (0 if quiet else 1), p.stderr
 

@@ -40,7 +40,7 @@ import casadi as ca
 import numpy as np
 
 from .errors import UsageError
-from .export_core import kkt_eval_function, source_head, work_subs
+from .export_core import generated_code, kkt_eval_function, source_head, work_subs
 from .export_linalg import check_arrowhead
 from .export_text import DRIVER, header_text, readme_text
 from .ik_nlp import POSITION_TOL, ProblemData, build_nlp
@@ -264,7 +264,7 @@ def c_source(b: Baked, pre: str, start_state: dict, iterations: int, functions=N
     cg = ca.CodeGenerator(f"{pre}_nlp.c", {"with_header": False})
     cg.add(prep)
     cg.add(ev)
-    generated = cg.dump()
+    generated = generated_code(cg)
     n, rows = b.n, b.rows
     order, block = b.block()
     check_arrowhead(ev, order, block, b.nx, n)

@@ -32,7 +32,7 @@ from .body_model import rotation_sx
 from .errors import UsageError
 from .export import DEFAULT_ITERATIONS, Export, _arr, _num, slug
 from .export_body_text import header_text, readme_text
-from .export_core import CORE, TABLES, kkt_eval_function, source_head, work_subs
+from .export_core import CORE, TABLES, generated_code, kkt_eval_function, source_head, work_subs
 from .export_linalg import check_arrowhead
 from .robot import OBJECTIVES
 
@@ -275,7 +275,7 @@ def c_source(b: BodyBaked, pre: str, start_state: dict, iterations: int, functio
         driver = driver.replace(k, v)
     if "@" in driver:
         raise RuntimeError("export_body: unsubstituted placeholder")  # pragma: no cover
-    return source_head(pre) + cg.dump() + driver
+    return source_head(pre) + generated_code(cg) + driver
 
 
 def start_pose(scenario, start=None, orientation=None) -> tuple[np.ndarray, np.ndarray]:

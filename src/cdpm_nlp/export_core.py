@@ -10,6 +10,8 @@ convergence and certification tolerances); macros XN (cables), XNX, XNG, XNR, XN
 constant arrays of ``TABLES`` (@P@_row, @P@_lbg, @P@_ubg, @P@_fixvar, @P@_order, @P@_block, the start
 state and @P@_init) come first.
 """
+import re
+
 import casadi as ca
 import numpy as np
 
@@ -45,6 +47,27 @@ def kkt_eval_function(fn, nx: int, ng: int, npar: int, rows: np.ndarray, name: s
     HL, J = M[:nx, :nx], M[nx:, :nx][sel, :]
     outs = ca.cse([ca.densify(-r[:nx]), ca.densify(-r[nx:][sel]), ca.densify(J), ca.densify(HL)])
     return ca.Function(name, [x, lam, p], outs, ["x", "lam_g", "p"], ["grad_f", "g", "jac_g", "hess_lag"])
+
+
+_C_DEFINITION = re.compile(r"^(?:static |CASADI_SYMBOL_EXPORT )?[A-Za-z_][\w *]*?\b(\w+)\(([^()]*)\)\s*\{\s*$", re.M)
+_C_PARAMETER = re.compile(r"(\w+)\s*(?:\[[^\]]*\]\s*)*$")
+
+
+def generated_code(cg: ca.CodeGenerator) -> str:
+    """CasADi's generated C with ``(void)p;`` for every parameter ``p`` a function never reads
+    (CasADi's uniform signatures leave ``iw``, ``w`` and ``mem`` unused), so that the export
+    compiles without a warning under ``-std=c99 -Wall -Wextra -pedantic`` (controllers build with
+    ``-Werror``)."""
+    source, out, pos = cg.dump(), [], 0
+    for m in _C_DEFINITION.finditer(source):
+        params = [p.strip() for p in m.group(2).split(",")]
+        names = [n.group(1) for n in map(_C_PARAMETER.search, (p for p in params if p and p != "void")) if n]
+        end = source.find("\n}", m.end())
+        body = source[m.end():len(source) if end < 0 else end]
+        unused = [n for n in names if not re.search(rf"\b{n}\b", body)]
+        out += [source[pos:m.end()]] + (["\n  " + " ".join(f"(void){n};" for n in unused)] if unused else [])
+        pos = m.end()
+    return "".join(out) + source[pos:]
 
 
 def source_head(pre: str) -> str:
