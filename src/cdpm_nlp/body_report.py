@@ -49,13 +49,18 @@ def _versions() -> dict:
     return {p: version(p) for p in ("cdpm_nlp", "casadi", "numpy")}
 
 
+def _reachable(res: BodyWorkspaceResult) -> dict | None:
+    """The reachable volume (area, length) with its bracket and what each number means; None for a single point."""
+    m = res.measure
+    return None if m is None else m.to_dict()
+
+
 def workspace_metadata(sc: BodyScenario, res: BodyWorkspaceResult) -> dict:
-    unit = "m^3" if len(res.grid.axes) == 3 else "m^2"
     return {"scenario": sc.name, "robot": sc.robot.to_dict(), "dimension": sc.robot.dim,
             "platform": sc.robot.platform, "lambda_max": res.lambda_max, "objective": res.objective,
             "grid": {a: list(ax) for a, ax in zip(AXES, res.grid.axes)},
             "orientation_deg": None if res.grid.orientation is None else list(res.grid.orientation),
-            "counts": res.counts, f"reachable_{unit}": res.reachable, "cell": res.cell,
+            "counts": res.counts, "reachable": _reachable(res),
             "verdicts": "unreachable: the min-max Lambda optimum (multistart with continuation; local, not "
                         "certified global) exceeds Lambda_max, or the cone of chords proves it for a point mass",
             "versions": _versions()}
@@ -77,7 +82,8 @@ def write_workspace_files(sc: BodyScenario, res: BodyWorkspaceResult, out: Path)
 def workspace_markdown(sc: BodyScenario, res: BodyWorkspaceResult, level: int = 2) -> str:
     h = "#" * level
     c = res.counts
-    unit = "m³" if len(res.grid.axes) == 3 else "m²"
+    m = res.measure
+    size = m.text(markdown=True) if m is not None else "no reachable volume (the grid is a single point)"
     ori = "" if res.grid.orientation is None else f", orientation {list(res.grid.orientation)} deg"
     fin = res.required_lambda[np.isfinite(res.required_lambda)]
     star = f"; Λ* from {fin.min():.6g} to {fin.max():.6g}" if fin.size else ""
@@ -85,7 +91,7 @@ def workspace_markdown(sc: BodyScenario, res: BodyWorkspaceResult, level: int = 
         f"{h} Workspace", "",
         f"Grid {' × '.join(str(n) for n in res.grid.shape)} ({', '.join(f'{a} {lo:g}…{hi:g} m' for a, (lo, hi, _) in zip(AXES, res.grid.axes))}{ori}), "
         f"objective `{res.objective}`, Λ_max = {res.lambda_max:g}: **{c['reached']} reached**, {c['unreachable']} "
-        f"unreachable, {c['failed']} failed; reachable {res.reachable:.4g} {unit} (grid estimate){star}.", "",
+        f"unreachable, {c['failed']} failed{star}.", "", f"{size[0].upper()}{size[1:]}.", "",
         "Λ* is the smallest sag bound that reaches a point (the min-max Λ optimum without bound, found by "
         "multistart with continuation: a local optimum, not certified global in space).", "",
         "![workspace slices](workspace_slices.png)", "", "![reachable set](workspace_reachable.png)", "",
@@ -247,7 +253,7 @@ def run_body_scenario(sc: BodyScenario, out: Path, *, jobs: int | None = None, w
         "lambda_max": sc.inverse.lambda_max, "objective": sc.inverse.objective},
         "targets": [res.to_dict() for res in results],
         "sag_cost": [c.to_dict() for c in costs],
-        "workspace": None if ws is None else {"counts": ws.counts, "reachable": ws.reachable},
+        "workspace": None if ws is None else {"counts": ws.counts, "reachable": _reachable(ws)},
         "versions": _versions()}
     for t in summary["targets"]:
         t.pop("solve_time", None)

@@ -1,6 +1,6 @@
 """Constant-orientation workspace of a body robot: per grid point the verdict at Lambda_max, the
 required sag Lambda* (the min-max Lambda optimum without sag bound) and the cables' aspect ratios,
-tensions and lengths; the reachable volume (area, planar).
+tensions and lengths; the reachable volume (area, planar) with its bracket (``grid_measure``).
 
 The grid is cut into lines along y (one per x, z), each solved with continuation: every point
 starts from its neighbour's answer, falling back to the multistart of ``body_ik``. A point without
@@ -22,6 +22,7 @@ import numpy as np
 from .body_ik import BodyInverse
 from .body_sagcost import BodySagCostSolver
 from .body_scenario import BodyGrid, BodyScenario
+from .grid_measure import GridMeasure, grid_measure
 from .pool import pmap
 from .status import IKStatus
 
@@ -51,22 +52,25 @@ class BodyWorkspaceResult:
         return {s: int(np.sum(self.status == s)) for s in STATUSES}
 
     @property
-    def cell(self) -> float:
-        """Volume (area, planar) a grid point stands for [m^3 or m^2]: the product of the spacings."""
-        return math.prod((b - a) / (n - 1) for a, b, n in self.grid.axes if n > 1)
+    def measure(self) -> GridMeasure | None:
+        """The reachable volume (area, length: one-point axes add no extent) of the grid box: the
+        trapezoid estimate and the grid cells' bracket (``grid_measure``); None for a single point."""
+        return grid_measure(self.grid.axes, self.status == "reached")
 
     @property
     def reachable(self) -> float:
-        """Reached points times the cell size (a Riemann estimate of the reachable volume or area)."""
-        return self.counts["reached"] * self.cell
+        """The estimate of ``measure`` [m^d]: never more than the grid box, the box when every point is reached."""
+        m = self.measure
+        return math.nan if m is None else m.estimate
 
     def summary_line(self) -> str:
         c = self.counts
-        unit = "m^3" if len(self.grid.axes) == 3 else "m^2"
+        m = self.measure
         shape = "x".join(str(n) for n in self.grid.shape)
+        size = m.text() if m is not None else "no reachable volume (the grid is a single point)"
         return (f"{self.scenario} workspace {shape} at Lambda_max = {self.lambda_max:g}: {c['reached']} reached, "
-                f"{c['unreachable']} unreachable, {c['failed']} failed; reachable {self.reachable:.4g} {unit} "
-                f"(grid estimate); {self.wall_time:.2f} s ({self.jobs} job{'s' if self.jobs != 1 else ''})")
+                f"{c['unreachable']} unreachable, {c['failed']} failed; {size}; "
+                f"{self.wall_time:.2f} s ({self.jobs} job{'s' if self.jobs != 1 else ''})")
 
 
 def _line(task):

@@ -58,6 +58,8 @@ def workspace_csv(res: WorkspaceResult) -> str:
 
 
 TIMINGS = "timings.json"
+AREA_MEANS = ("the area inside the boundary Lambda* = Lambda_max refined along the grid lines (each grid cell's "
+              "inside polygon through the refined crossings): never more than the grid box")
 
 
 def _fraction(res: WorkspaceResult) -> float | None:
@@ -84,6 +86,7 @@ def workspace_metadata(sc: Scenario, res: WorkspaceResult) -> dict:
         "counts": res.counts,
         "points": res.points,
         "reachable_area_m2": res.area,
+        "reachable_area_means": AREA_MEANS,
         "grid_area_m2": res.grid_area,
         "reachable_fraction": _fraction(res),
         "boundary_points": len(res.boundary),
@@ -175,7 +178,8 @@ def workspace_markdown(sc: Scenario, res: WorkspaceResult, heading_level: int = 
              f"| unreachable, needs a larger Λ_max | {int(np.sum((res.status == 'unreachable') & finite))} |",
              f"| unreachable for every Λ_max | {int(np.sum((res.status == 'unreachable') & ~finite))} |",
              f"| failed | {c['failed']} |",
-             (f"| reachable area | {res.area:.5g} m² ({100 * res.area_fraction:.2f}% of {res.grid_area:.4g} m²) |"
+             (f"| reachable area, inside the refined boundary Λ* = Λ_max | {res.area:.5g} m² "
+              f"({100 * res.area_fraction:.2f}% of the {res.grid_area:.4g} m² grid box) |"
               if res.grid_area > 0 else "| reachable area | — (the grid is a line or a point: no area) |"),
              f"| boundary points (Λ* = Λ_max, to {res.settings.boundary_tol:g} m along grid lines) | {len(res.boundary)} |"]
     if np.any(reached):

@@ -77,7 +77,7 @@ class WorkspaceResult:
     sag_error: np.ndarray | None = None  # (ny, nx) m, see sagcost.py
     boundary: list[tuple[float, float]] = field(default_factory=list)
     boundary_segments: list[tuple[tuple[float, float], tuple[float, float]]] = field(default_factory=list)
-    area: float = 0.0
+    area: float = 0.0  # m^2 inside the refined boundary (``workspace_edge``): at most grid_area
     grid_area: float = 0.0
     wall_time: float = 0.0
     boundary_time: float = 0.0
@@ -99,7 +99,8 @@ class WorkspaceResult:
     def summary_line(self) -> str:
         c = self.counts
         rate = self.points / self.wall_time if self.wall_time > 0 else float("nan")
-        area = (f"reachable area {self.area:.4g} m^2 ({100 * self.area_fraction:.1f}% of the grid)"
+        area = (f"reachable area {self.area:.4g} m^2 inside the refined boundary Lambda* = Lambda_max "
+                f"({100 * self.area_fraction:.1f}% of the {self.grid_area:.4g} m^2 grid box)"
                 if self.grid_area > 0 else "no reachable area (the grid is a line or a point)")
         return (f"{self.scenario} workspace {self.grid.nx}x{self.grid.ny} at Lambda_max = {self.settings.lambda_max:g}: "
                 f"{c['reached']} reached, {c['unreachable']} unreachable, {c['failed']} failed; {area}; "

@@ -142,4 +142,4 @@ def boundary(res: WorkspaceResult, scenario, settings, jobs, executor, scheduler
             elif len(ks) == 4:  # saddle cell: pair the crossings around the inside corners
                 pairs = ((0, 1), (2, 3)) if inside[1] else ((1, 2), (3, 0))
                 res.boundary_segments += [(cr[i], cr[j]) for i, j in pairs]
-    res.area = area
+    res.area = min(area, res.grid_area)  # each cell's polygon lies in the cell: only rounding could exceed the box

@@ -134,8 +134,8 @@ def reachability_map(robot: Robot, res, path: Path) -> Path:
         entries.append(("boundary Λ* = Λₘₐₓ", BOUNDARY_KW))
     _legend(page, entries)
     area, frac = float(getattr(res, "area", math.nan)), float(getattr(res, "area_fraction", math.nan))
-    ar = f"reachable area {area:.4g} m²" + (f" ({100 * frac:.1f}% of the grid)" if math.isfinite(frac) else
-                                            " (the grid has no area)")
+    ar = f"reachable area {area:.4g} m² inside the refined boundary" + (
+        f" ({100 * frac:.1f}% of the grid box)" if math.isfinite(frac) else " (the grid has no area)")
     page.text(page.w / 2, page.h - 0.12, f"{_plain(res.scenario)}: reachability at Λₘₐₓ = {lm}\n{ar}",
               ha="center", va="top", fontsize=10)
     return page.save(path)
