@@ -66,8 +66,10 @@ def cmd_dk(args) -> int:
     _announce_compiling(args)
     res = DirectSolver(robot).solve(L0, trial=trial)
     if res.solved:
+        from .plots import pose_label
+
         _write_files(args, robot, res.cables, res.arrays(), res.position,
-                     f"{sc.name}: DK, end-effector at ({res.position[0]:.6g}, {res.position[1]:.6g}) m")
+                     f"{sc.name}: DK, end-effector at {pose_label(res.position)}")
     if args.json:
         print(to_json(res.to_dict()))
     else:

@@ -70,6 +70,13 @@ def _pose_line(robot, position, angles) -> str:
     return f"{pos} m, {ang} deg"
 
 
+def _pose_title(robot, position, angles) -> str:
+    """A figure title's pose: ``_pose_line`` rounded to 1e-6 m and deg (``plots.pose_label``)."""
+    from .plots import pose_label
+
+    return pose_label(position, [math.degrees(a) for a in angles] if robot.rigid else None)
+
+
 def _print_cables(cables, spatial: bool) -> None:
     from .cli_common import _print_cables as table
 
@@ -112,7 +119,7 @@ def dk(args, sc: BodyScenario) -> int:
         start = start or (pos, ang)
     res = BodyDirect(r).solve(L0, start=start)
     if res.solved:
-        _write_files(args, r, res.cables, res.position, f"{sc.name}: DK, {_pose_line(r, res.position, res.angles)}")
+        _write_files(args, r, res.cables, res.position, f"{sc.name}: DK, {_pose_title(r, res.position, res.angles)}")
     if args.json:
         print(to_json(res.to_dict()))
         return EXIT_OK if res.solved else EXIT_FAILED
@@ -222,7 +229,7 @@ def ik(args, sc: BodyScenario, fixed) -> int:
                                            fixed=fixed, free_orientation=free, orientation_bound=bound)
     if res.reached:
         _write_files(args, r, res.cables, res.position,
-                     f"{sc.name}: IK at {_pose_line(r, res.position, res.angles)}, objective {res.objective}")
+                     f"{sc.name}: IK at {_pose_title(r, res.position, res.angles)}, objective {res.objective}")
     if args.json:
         print(to_json(res.to_dict()))
     else:

@@ -20,7 +20,7 @@ value) and then draws what exists with a note instead of failing.
 """
 from __future__ import annotations
 
-from ._layout import _CAPTURE, _tick_labels, preload  # noqa: F401 (_tick_labels: for the tests)
+from ._layout import _CAPTURE, _tick_labels, pose_label, pose_number, preload  # noqa: F401 (_tick_labels: tests)
 from .figures import (configuration_figure, path_lambda_figure, path_lengths_figure, path_rates_figure,
                       path_robot_figure, path_tensions_figure, solution_figure)
 from .maps import cable_maps, reachability_map, required_lambda_map, sag_error_map
@@ -38,5 +38,5 @@ def render(name: str, *args) -> bytes:
 
 
 __all__ = ["cable_maps", "configuration_figure", "path_lambda_figure", "path_lengths_figure", "path_rates_figure",
-           "path_robot_figure", "path_tensions_figure", "preload", "reachability_map", "render",
-           "required_lambda_map", "sag_error_map", "solution_figure"]
+           "path_robot_figure", "path_tensions_figure", "pose_label", "pose_number", "preload", "reachability_map",
+           "render", "required_lambda_map", "sag_error_map", "solution_figure"]

@@ -28,13 +28,13 @@ def _mpl() -> dict:
     if not _MPL:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.collections import LineCollection
-        from matplotlib.colors import Normalize, PowerNorm
+        from matplotlib.colors import LogNorm, Normalize, PowerNorm
         from matplotlib.figure import Figure
         from matplotlib.lines import Line2D
         from matplotlib.ticker import MaxNLocator
 
         _MPL.update(Figure=Figure, Canvas=FigureCanvasAgg, LineCollection=LineCollection, Line2D=Line2D,
-                    Normalize=Normalize, PowerNorm=PowerNorm, MaxNLocator=MaxNLocator)
+                    Normalize=Normalize, PowerNorm=PowerNorm, LogNorm=LogNorm, MaxNLocator=MaxNLocator)
     return _MPL
 
 
@@ -67,6 +67,29 @@ def preload() -> None:
 def _plain(text) -> str:
     """A caller's text shown as it is: a '$' would start matplotlib's mathtext."""
     return str(text).replace("$", r"\$")
+
+
+def pose_number(v: float, step: float = 1e-6) -> str:
+    """A pose coordinate [m or deg] for a title: rounded to ``step`` (1e-6: a micrometre, far finer
+    than a figure shows, far coarser than the solver's 1e-9 m), trailing zeros dropped, so
+    0.00210695884 -> '0.002107' and 5.0e-13 -> '0'."""
+    v = float(v)
+    if not math.isfinite(v):
+        return str(v)
+    dec = max(0, -math.floor(math.log10(step)))
+    s = f"{round(v / step) * step:.{dec}f}"
+    s = s.rstrip("0").rstrip(".") if "." in s else s
+    return "0" if s in ("-0", "") else s
+
+
+def pose_label(position, angles_deg=None) -> str:
+    """'x = 2, y = 0.002107 m, theta = 0 deg' (planar; spatial: x, y, z and roll, pitch, yaw) with
+    ``pose_number``: what a figure's title says of a pose."""
+    pos = ", ".join(f"{a} = {pose_number(v)}" for a, v in zip("xyz", position)) + " m"
+    if angles_deg is None or not len(angles_deg):
+        return pos
+    names = ("theta",) if len(angles_deg) == 1 else ("roll", "pitch", "yaw")
+    return pos + ", " + ", ".join(f"{n} = {pose_number(a)}" for n, a in zip(names, angles_deg)) + " deg"
 
 
 class _Page:
@@ -210,12 +233,31 @@ def _y_room(view, box_h: float, tick_fs: float, fs: float, per_in: float) -> flo
     return TICK_LEN + TICK_PAD + max((_text_w(s, tick_fs) for s in labels), default=0.0) + 0.07 + 1.2 * fs / 72 + 0.05
 
 
-def _norm(lo: float, hi: float, power: float | None = None):
+def _norm(lo: float, hi: float, power: float | None = None, log: bool = False):
+    """The colour scale of [lo, hi]: logarithmic (``log``, when lo > 0 and the values span a
+    decade or more), a power law (``power``, lo > 0), else linear."""
     m = _mpl()
+    if log and lo > 0 and hi >= 10 * lo:
+        return m["LogNorm"](vmin=lo, vmax=hi)
     return m["PowerNorm"](gamma=power, vmin=lo, vmax=hi) if power and lo > 0 else m["Normalize"](vmin=lo, vmax=hi)
 
 
+def log_ticks(lo: float, hi: float, most: int = 9) -> np.ndarray:
+    """Ticks of a logarithmic scale over [lo, hi] (0 < lo < hi): 1, 2, 5 times the powers of ten
+    (1 and 3 when those are more than ``most``, decades when those are too)."""
+    for mantissas in ((1, 2, 5), (1, 3), (1,)):
+        v = np.array([m * 10.0 ** k for k in range(math.floor(math.log10(lo)), math.ceil(math.log10(hi)) + 1)
+                      for m in mantissas])
+        v = v[(v >= lo * (1 - 1e-9)) & (v <= hi * (1 + 1e-9))]
+        if v.size <= most:
+            return v
+    return v[:: math.ceil(v.size / most)]
+
+
 def _cb_values(norm, h: float):
+    if isinstance(norm, _mpl()["LogNorm"]):
+        v = log_ticks(norm.vmin, norm.vmax, max(3, int(h / 0.3)))
+        return v, [f"{x:g}" for x in v]
     v = _tick_values(norm.vmin, norm.vmax, max(3, int(h / 0.35)))
     return v, _tick_labels(v)
 

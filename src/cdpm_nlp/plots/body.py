@@ -102,23 +102,41 @@ def configurations(robot: BodyRobot, results, path: Path, title: str) -> Path:
     return _save(fig, path)
 
 
+def tension_key(robot: BodyRobot) -> str:
+    """What a solution figure's cable labels give: both ends' tensions, the anchor's first."""
+    return f"cable labels: i: tension at the anchor / at the {'platform' if robot.rigid else 'end-effector'} [N]"
+
+
 def solution_figure(robot: BodyRobot, cables, position, path: Path, title: str) -> Path:
-    """One solution (``ik``/``dk --plot``): the configuration with each cable's end tension labelled."""
+    """One solution (``ik``/``dk --plot``): the configuration with each cable's tensions labelled
+    (anchor / platform end; planar: beside the cable, clear of the others)."""
+    from ._labels import place_labels
+
     fig = _figure(6.4, 5.2)
     ax = _axes(fig, robot, 1, 1, 1)
     _draw(ax, robot, cables, position)
-    for i, c in enumerate(cables):
-        mid = profile(robot, i, c, samples=3)[1]
-        ax.text(*mid, f"{i + 1}: {c.tension_end:.4g} N", fontsize=7, color="tab:blue")
+    texts = [f"{i + 1}: {c.tension_anchor:.4g} / {c.tension_end:.4g} N" for i, c in enumerate(cables)]
+    if robot.dim == 2:
+        place_labels(ax, [(profile(robot, i, c), t) for i, (c, t) in enumerate(zip(cables, texts))], fontsize=7,
+                     color="tab:blue")
+    else:
+        for i, (c, t) in enumerate(zip(cables, texts)):
+            ax.text(*profile(robot, i, c, samples=3)[1], t, fontsize=7, color="tab:blue")
     ax.set_title(title, fontsize=9)
+    fig.text(0.5, 0.015, tension_key(robot), ha="center", va="bottom", fontsize=8, color="tab:blue")
     return _save(fig, path)
+
+
+MARKS = {"reached": dict(marker="o", facecolors="white", edgecolors="k", linewidths=0.4),
+         "unreachable": dict(marker="x", color="tab:red", linewidths=0.8),
+         "failed": dict(marker="s", facecolors="m", edgecolors="k", linewidths=0.4)}  # the verdicts on the slices
 
 
 def workspace_slices(robot: BodyRobot, res, path: Path, field: str = "required_lambda") -> Path:
     """Λ* (or, with ``field='sag_error'``, the straight-cable position error [mm]) per grid point,
     one panel per z (planar: one panel); the verdicts marked."""
     values = np.asarray(getattr(res, field), dtype=float) * (1e3 if field == "sag_error" else 1.0)
-    label, title = (("position error of straight-cable lengths [mm]", "where straight-cable lengths put the platform")
+    label, title = (("straight-cable position error [mm]", "where straight-cable lengths put the platform")
                     if field == "sag_error" else ("required Λ* [-]", f"required sag Λ* and verdicts at Λ_max = "
                                                                      f"{res.lambda_max:g}"))
     grid = res.grid
@@ -126,9 +144,23 @@ def workspace_slices(robot: BodyRobot, res, path: Path, field: str = "required_l
     nz = grid.shape[2] if len(grid.shape) == 3 else 1
     cols = min(nz, 3)
     rows = math.ceil(nz / cols)
-    fig = _figure(4.2 * cols + 0.8, 3.6 * rows)
+    H = 3.6 * rows + 0.35  # the legend's row below the panels
+    fig = _figure(4.2 * cols + 0.8, H)
+    fig.subplots_adjust(bottom=(0.4 + 0.35) / H, top=1.0 - 0.55 / H, hspace=0.45)
     fin = values[np.isfinite(values)]
     vmin, vmax = (float(fin.min()), float(max(fin.max(), fin.min() * (1 + 1e-9)))) if fin.size else (1.0, 1.1)
+    norm, ticks = None, None
+    pos = fin[fin > 0]
+    if field == "sag_error" and pos.size and pos.max() >= 10 * pos.min():
+        # errors spanning decades: a logarithmic scale, ticked at 1, 2, 5 x 10^k (``_layout.log_ticks``)
+        from matplotlib.colors import LogNorm
+
+        from ._layout import log_ticks
+
+        vmin, vmax = float(pos.min()), float(pos.max())
+        values = np.where(np.isfinite(values), np.maximum(values, vmin), np.nan)
+        norm, ticks = LogNorm(vmin=vmin, vmax=vmax), log_ticks(vmin, vmax)
+        vmin = vmax = None
     im = None
     for k in range(nz):
         ax = fig.add_subplot(rows, cols, k + 1)
@@ -136,21 +168,34 @@ def workspace_slices(robot: BodyRobot, res, path: Path, field: str = "required_l
         req = values[sl].T
         x, y = axes[0], axes[1]
         ext = [x[0] - 0.5 * _step(x), x[-1] + 0.5 * _step(x), y[0] - 0.5 * _step(y), y[-1] + 0.5 * _step(y)]
-        im = ax.imshow(req, origin="lower", extent=ext, vmin=vmin, vmax=vmax, cmap="viridis", aspect="auto",
-                       interpolation="nearest")
+        im = ax.imshow(req, origin="lower", extent=ext, vmin=vmin, vmax=vmax, norm=norm, cmap="viridis",
+                       aspect="auto", interpolation="nearest")
         st = res.status[sl].T
         X, Y = np.meshgrid(x, y)
-        for s, m, c in (("reached", "o", "white"), ("unreachable", "x", "tab:red"), ("failed", "s", "k")):
+        for s, kw in MARKS.items():
             sel = st == s
             if sel.any():
-                ax.scatter(X[sel], Y[sel], marker=m, s=8, color=c, lw=0.6, label=s)
+                ax.scatter(X[sel], Y[sel], s=8, **kw, label=s)
         zt = f"z = {axes[2][k]:g} m" if len(grid.shape) == 3 else "plane"
         ax.set_title(zt, fontsize=9)
         ax.set_xlabel("x [m]", fontsize=8)
         ax.set_ylabel("y [m]", fontsize=8)
         ax.tick_params(labelsize=7)
     if im is not None:
-        fig.colorbar(im, ax=fig.axes, shrink=0.8, label=label)
+        cb = fig.colorbar(im, ax=fig.axes, shrink=0.8, label=label)
+        if ticks is not None:
+            cb.set_ticks(ticks, labels=[f"{t:g}" for t in ticks])
+            cb.ax.minorticks_off()
+    from matplotlib.lines import Line2D
+
+    handles = []
+    for s, kw in MARKS.items():
+        if np.any(res.status == s):
+            face, edge = kw.get("facecolors", kw.get("color")), kw.get("edgecolors", kw.get("color"))
+            handles.append(Line2D([], [], ls="none", marker=kw["marker"], ms=5, mfc=face, mec=edge,
+                                  label=f"{s} at Λ_max = {res.lambda_max:g}"))
+    fig.legend(handles=handles, loc="lower center", ncol=max(len(handles), 1), fontsize=8, frameon=False,
+               bbox_to_anchor=(0.5, 0.0))
     fig.suptitle(f"{res.scenario}: {title}", fontsize=10)
     return _save(fig, path)
 
@@ -171,20 +216,25 @@ def workspace_reachable(robot: BodyRobot, res, path: Path) -> Path:
     pts = np.array([[axes[k][j] for k, j in enumerate(idx)] for idx in np.ndindex(*grid.shape)])
     st = np.array([res.status[idx] for idx in np.ndindex(*grid.shape)])
     req = np.array([res.required_lambda[idx] for idx in np.ndindex(*grid.shape)])
-    fig = _figure(6.4, 5.2)
+    fig = _figure(7.2 if robot.dim == 3 else 6.4, 5.2)
     kw = {"projection": "3d"} if robot.dim == 3 else {}
     ax = fig.add_subplot(1, 1, 1, **kw)
     ax.scatter(*robot.anchors.T, marker="^", color="k", s=25, label="anchors")
     sel = st == "reached"
     if sel.any():
         sc = ax.scatter(*pts[sel].T, c=req[sel], cmap="viridis", s=10, label="reached")
-        fig.colorbar(sc, ax=ax, shrink=0.7, label="required Λ* [-]")
+        # the 3-D axes' z label sits right of the box: the colour scale further out (pad), not over it
+        fig.colorbar(sc, ax=ax, shrink=0.7, pad=0.14 if robot.dim == 3 else 0.05, label="required Λ* [-]")
     if (~sel).any():
         ax.scatter(*pts[~sel].T, marker="x", color="tab:red", s=8, lw=0.6, label="not reached")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     if robot.dim == 3:
+        from matplotlib.ticker import MaxNLocator
+
         ax.set_zlabel("z [m]")
+        for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+            axis.set_major_locator(MaxNLocator(nbins=5))  # tick labels apart in the foreshortened view
     ax.legend(fontsize=7, loc="upper left")
     ax.set_title(f"{res.scenario}: reachable set at Λ_max = {res.lambda_max:g}", fontsize=10)
     return _save(fig, path)

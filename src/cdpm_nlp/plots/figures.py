@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ..robot import Robot
+from ._labels import place_labels
 from ._layout import ANCHOR_KW, _Page, _gc_paused, _legend_handles, _note, _plain, _robot_axes
 
 
@@ -85,14 +86,15 @@ def solution_figure(robot: Robot, raw, position, path: Path, title: str) -> Path
     ax = page.axes((0.8, 0.85, W - 1.1, Hh - 1.55), ticks=True)
     a = robot.anchors
     p = np.asarray(position, dtype=float)
-    for i, prof in enumerate(cable_profiles(robot, H, V, L0)):
+    profs = cable_profiles(robot, H, V, L0)
+    for i, prof in enumerate(profs):
         ax.plot([a[i, 0], p[0]], [a[i, 1], p[1]], ls="--", color="0.6", lw=0.9)
         ax.plot(prof[:, 0], prof[:, 1], color="tab:red", lw=1.6)
-        mid = prof[len(prof) // 2]
-        ax.annotate(f"{i + 1}: {ta[i]:.4g} / {te[i]:.4g} N", mid, textcoords="offset points", xytext=(4, -10),
-                    fontsize=8, color="tab:red")
     ax.plot(*p, "o", color="tab:red", ms=6)
     _robot_axes(ax, robot)
+    # each cable's tensions beside it, clear of every cable, chord, anchor and label
+    place_labels(ax, [(prof, f"{i + 1}: {ta[i]:.4g} / {te[i]:.4g} N") for i, prof in enumerate(profs)],
+                 fontsize=8, color="tab:red")
     entries = [("chords", dict(ls="--", color="0.6", lw=0.9)), ("cables (label: T anchor / T end)",
                dict(color="tab:red", lw=1.6)), ("anchors", ANCHOR_KW)]
     page.fig.legend(handles=_legend_handles(entries), loc="lower center", bbox_to_anchor=(0.5, 0.02 / Hh),
@@ -109,12 +111,16 @@ def _cable_color(i: int) -> str:
     return f"C{i % 10}"
 
 
+BOUND_KW = dict(color="k", lw=1.2, ls="--")  # Lambda_max: not a cable's colour (C1 is orange)
+
+
 def _time_figure(t, curves, spans, path: Path, title: str, ylabel: str, hline=None, marks=(),
-                 extra_entries=()) -> Path:
+                 extra_entries=(), ylim=None) -> Path:
     """Quantities over time [s] in one axes: ``curves`` = (y array, line style dict) pairs (NaN
     breaks a line), ``spans`` = (t0, t1, status) shaded (samples not reached), ``hline`` =
     (value, label) drawn as a dashed line, ``marks`` = times drawn as thin vertical lines (flagged
-    steps). A legend below: one entry per cable (``extra_entries`` added), then the shading."""
+    steps), ``ylim`` = the y limits (default: matplotlib's). A legend below: one entry per cable
+    (``extra_entries`` added), then the shading."""
     t = np.asarray(t, dtype=float).ravel()
     W, Hh = 7.6, 4.6
     page = _Page(W, Hh)
@@ -130,7 +136,10 @@ def _time_figure(t, curves, spans, path: Path, title: str, ylabel: str, hline=No
     for x in marks:
         ax.axvline(x, color="k", lw=0.6, ls=":")
     if hline is not None and math.isfinite(hline[0]):
-        ax.axhline(hline[0], color="tab:orange", lw=1.4, ls="--")
+        ax.axhline(hline[0], **BOUND_KW)
+    if ylim is not None:
+        ax.set_ylim(*ylim)
+    ax.ticklabel_format(axis="y", useOffset=False)  # '0.9996', not '-0.0004' and a '+1' above the axis
     if t.size:
         ax.set_xlim(float(t[0]), float(t[-1]) if t[-1] > t[0] else float(t[0]) + 1.0)
     if not drawn:
@@ -140,7 +149,7 @@ def _time_figure(t, curves, spans, path: Path, title: str, ylabel: str, hline=No
     ax.grid(alpha=0.3)
     entries = list(extra_entries)
     if hline is not None and math.isfinite(hline[0]):
-        entries.append((_plain(hline[1]), dict(color="tab:orange", lw=1.4, ls="--")))
+        entries.append((_plain(hline[1]), BOUND_KW))
     for status in sorted({s for _, _, s in spans}):
         entries.append((f"{status}", dict(color=SPAN_COLORS.get(status, "0.5"), lw=7, alpha=0.3)))
     if len(marks):
@@ -191,15 +200,45 @@ def path_tensions_figure(t, tension_end, tension_anchor, spans, path: Path, titl
     return _time_figure(t, curves, spans, path, f"{title}: cable tensions", "tension [N]", extra_entries=extra)
 
 
+NEAR = 3.0  # Lambda_max is shown when within this many of the cables' ranges of Lambda_i(t)
+
+
+def lambda_view(lam, lambda_max: float) -> tuple[tuple[float, float] | None, str]:
+    """The y limits of ``path_lambda_figure`` and where Lambda_max is: the cables' range of
+    Lambda_i(t) with a 10% margin, widened to Lambda_max when it is within ``NEAR`` ranges of
+    it, else Lambda_max is noted off the plot ('above' / 'below'; '' when shown or not finite).
+    (None, '') without finite data."""
+    f = np.asarray(lam, dtype=float)
+    f = f[np.isfinite(f)]
+    lm = float(lambda_max)
+    if f.size == 0:
+        return None, ""
+    lo, hi = float(f.min()), float(f.max())
+    span = max(hi - lo, 1e-6 * max(abs(hi), 1.0))
+    where = ""
+    if math.isfinite(lm):
+        if lm > hi + NEAR * span:
+            where = "above"
+        elif lm < lo - NEAR * span:
+            where = "below"
+        else:
+            lo, hi = min(lo, lm), max(hi, lm)
+            span = max(hi - lo, span)
+    return (lo - 0.1 * span, hi + 0.1 * span), where
+
+
 @_gc_paused
 def path_lambda_figure(t, lam, lambda_max: float, spans, path: Path, title: str) -> Path:
-    """Aspect ratios Lambda_i(t) = L0_i / l_i with the sag bound Lambda_max as a dashed line."""
+    """Aspect ratios Lambda_i(t) = L0_i / l_i, on a y range that shows them (``lambda_view``), with
+    the sag bound Lambda_max as a dashed line (in the legend 'off the plot' when far from them)."""
     cols = _per_cable(lam)
     lm = float(lambda_max)
+    ylim, where = lambda_view(lam, lm)
+    label = f"Λₘₐₓ = {lm:g}" + (f" (off the plot, {where})" if where else "")
     return _time_figure(t, [(y, dict(color=_cable_color(i), lw=1.5)) for i, y in enumerate(cols)], spans, path,
                         f"{title}: aspect ratios Λ_i(t)", "Λ_i = L0_i / l_i [-]",
-                        hline=(lm, f"Λₘₐₓ = {lm:g}") if math.isfinite(lm) else None,
-                        extra_entries=_cable_entries(len(cols)))
+                        hline=(lm, label) if math.isfinite(lm) else None,
+                        extra_entries=_cable_entries(len(cols)), ylim=ylim)
 
 
 @_gc_paused

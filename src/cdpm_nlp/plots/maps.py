@@ -156,16 +156,23 @@ def sag_error_map(robot: Robot, res, path: Path) -> Path:
     err = np.asarray(res.sag_error, dtype=float)
     return _scalar_map(robot, res, err, path, "position error of straight-cable lengths [m]",
                        f"{_plain(res.scenario)}: where straight-cable lengths miss the target "
-                       f"(blank: no straight-cable answer)", "no target has a straight-cable answer", power=0.5)
+                       f"(blank: no straight-cable answer)", "no target has a straight-cable answer", power=0.5,
+                       log=True)
 
 
 def _scalar_map(robot: Robot, res, z, path: Path, label: str, title: str, empty: str, power: float,
-                mark: float | None = None) -> Path:
-    """One scalar field over the grid (power-law colour scale), with anchors and boundary."""
+                mark: float | None = None, log: bool = False) -> Path:
+    """One scalar field over the grid (power-law colour scale; ``log``: logarithmic where the
+    positive values span a decade or more, values below the least positive one at its colour),
+    with anchors and boundary."""
     xs, ys = np.asarray(res.grid.xs).ravel(), np.asarray(res.grid.ys).ravel()
     rng = _range(z) if _grid_shaped(z, ys, xs) else None
+    pos = _finite(z)[_finite(z) > 0] if rng is not None and log else np.empty(0)
+    if pos.size and pos.max() >= 10 * pos.min():
+        rng = (float(pos.min()), float(pos.max()))
+        z = np.where(np.isfinite(z), np.maximum(z, rng[0]), np.nan)
     # a power norm spreads the colours over the many targets close to the field's minimum
-    norm = _norm(*rng, power=power) if rng is not None else None
+    norm = _norm(*rng, power=power, log=log) if rng is not None else None
     page, ax, box, view, cbox, (xs, ys, dx, dy, extent) = _map_page(robot, res, norm, 1, 1)
     _decorate(page, ax, box, robot, res, view)
     if norm is not None:
