@@ -60,23 +60,28 @@ class GridMeasure:
     def text(self, markdown: bool = False) -> str:
         """The estimate, its share of the box and the bracket: one clause of a summary line (short)
         or a report sentence (``markdown``: says what each number is)."""
+        e, box, lo, hi = (_g(v) for v in (self.estimate, self.box, self.inner, self.outer))
+        pct = f"{100 * self.fraction:.1f}%"
         if not markdown:
             u = UNITS[self.dimension]
-            return (f"reachable {self.estimate:.4g} {u} ({100 * self.fraction:.1f}% of the {self.box:.4g} {u} grid box, "
-                    f"trapezoid estimate; grid cells {self.inner:.4g}..{self.outer:.4g} {u})")
+            return f"reachable {e} {u} ({pct} of the {box} {u} grid box, trapezoid estimate; grid cells {lo}..{hi} {u})"
         u = UNITS_MD[self.dimension]
-        return (f"reachable {self.estimate:.4g} {u}, {100 * self.fraction:.1f}% of the {self.box:.4g} {u} grid box "
-                f"(grid points weighted by their share of the box, trapezoid rule; between {self.inner:.4g} {u}, the "
-                f"grid cells all of whose corners are reached, and {self.outer:.4g} {u}, those with any corner reached)")
+        return (f"reachable {e} {u}, {pct} of the {box} {u} grid box (grid points weighted by their share of the box, "
+                f"trapezoid rule; between {lo} {u}, the grid cells all of whose corners are reached, and {hi} {u}, "
+                f"those with any corner reached)")
+
+
+def _g(v: float) -> str:
+    """4 significant digits; whole numbers from 1e4 to 1e9 (18000, not 1.8e+04)."""
+    return f"{v:.0f}" if 1e4 <= abs(v) < 1e9 else f"{v:.4g}"
 
 
 def _weights(n: int) -> np.ndarray:
     """Twice an axis' trapezoid weights in spacings (integers: sums are exact): 1, 2, ..., 2, 1; [1] for one point."""
+    if n == 1:
+        return np.ones(1, dtype=np.int64)
     w = np.full(n, 2, dtype=np.int64)
-    if n > 1:
-        w[0] = w[-1] = 1
-    else:
-        w[:] = 1
+    w[0] = w[-1] = 1
     return w
 
 
