@@ -30,3 +30,10 @@ reference:
   Lambda: [[0.999, 10.36, 8.767, 7.226], [0.9994, 0.9998, 1.0079, 1.0071], [1.0, 0.9993, 1.0063, 1.0106], [1.0062, 1.0104, 1.0009, 0.9992]]
   # The reproduction prescribes, per case, the n-2 most slack cables' Lambda (largest published
   # value) to pin the paper's member of the (n-2)-dimensional family of exact solutions.
+# Paths for `cdpm-nlp path scenarios/csb.yaml NAME` (winch control; docs/scenario-schema.md#paths).
+paths:
+  ring:   {type: circle, centre: [1.0, -1.2], radius: 0.3, start_angle_deg: 0, direction: ccw, turns: 1,
+           speed: 0.19, acceleration: 0.5}
+  sweep:  {type: line, from: [0.6, -1.4], to: [1.4, -1.4], speed: 0.2, acceleration: 0.5}
+  square: {type: polyline, points: [[0.8, -1.0], [1.2, -1.0], [1.2, -1.4], [0.8, -1.4], [0.8, -1.0]],
+           speed: 0.2, acceleration: 1.0}

@@ -20,7 +20,7 @@ from cdpm_nlp.paths import PathSamples, PathSpec, TrapezoidProfile, read_path_cs
 from .conftest import HANG_GUARD_S, SCENARIOS, cli, one_line_error
 
 CSA_TEXT = (SCENARIOS / "csa.yaml").read_text()
-CSB_TEXT = (SCENARIOS / "csb.yaml").read_text()
+CSB_TEXT = (SCENARIOS / "csb.yaml").read_text().split("\npaths:")[0] + "\n"  # the paths below replace its own
 PATHS = """
 paths:
   upback: {type: polyline, points: [[0.7, -0.6], [0.7, 0.1], [0.7, -0.6]], speed: 1.0, acceleration: 5.0}

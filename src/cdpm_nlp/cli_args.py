@@ -100,7 +100,8 @@ SCENARIO = "scenario file (YAML; see README, 'Scenario files')"
 
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="cdpm-nlp",
-                description="Exact positioning of planar CDPMs with sagging elastic cables.\n" + CABLES,
+                description="Exact positioning of cable-driven parallel manipulators (planar or spatial, point-mass or "
+                            "rigid end-effector) with heavy, elastic, sagging cables.\n" + CABLES,
                 epilog=_epilog("cdpm-nlp validate scenarios/csa.yaml",
                                "cdpm-nlp ik scenarios/csb.yaml --target 0.5 -1.2125",
                                "cdpm-nlp run scenarios/csa.yaml"))
