@@ -105,7 +105,7 @@ def test_malformed_spatial_scenarios_name_the_field(edit, field, tmp_path, capsy
     assert text != CRANE
     s = _write(tmp_path, text)
     code, out, err = cli(["validate", s], capsys)
-    assert code == 2 and one_line_error(err) and f"error: {field}" in err, err
+    assert code == 2 and one_line_error(err) and f"error: {s}: {field}" in err, err
 
 
 def test_target_orientation_checks_in_scenarios(tmp_path, capsys):

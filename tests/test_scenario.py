@@ -161,11 +161,12 @@ BAD = [
 BAD_IDS = [b[0] for b in BAD]
 
 
-def check_error(exc: ScenarioError, field: str, reason: str) -> None:
+def check_error(exc: ScenarioError, field: str, reason: str, file=None) -> None:
     assert exc.field == field
     text = str(exc)
-    if field:
-        assert text.startswith(f"{field}: "), text
+    if field:  # a file's errors start with its name (issue 23), then the field
+        where = f"{file}: " if file is not None and str(file) != field else ""
+        assert text.startswith(f"{where}{field}: "), text
     assert reason in text, text
     assert "\n" not in text
 
@@ -206,7 +207,7 @@ def test_bad_files_raise_scenario_error(tmp_path):
     for p, field, reason in bad_files(tmp_path):
         with pytest.raises(ScenarioError) as ei:
             load_scenario(p)
-        check_error(ei.value, field, reason)
+        check_error(ei.value, field, reason, p)
 
 
 def test_bad_files_through_the_cli(tmp_path, capsys):

@@ -30,6 +30,28 @@ def _coords(value, field: str, dim: int | None) -> tuple[float, ...]:
     return tuple(check_number(v, f"{field}[{k}]") for k, v in enumerate(value))
 
 
+def anchor_dimension(anchors) -> tuple[int, str]:
+    """The robot's dimension from its anchors, and where it comes from (for messages): the count of
+    coordinates most anchors have (2 or 3; a tie, or none: cable 1's anchor, else 2)."""
+    counts = [len(a) if isinstance(a, (list, tuple, np.ndarray)) and len(a) in (2, 3) else 0 for a in anchors]
+    k2, k3 = counts.count(2), counts.count(3)
+    kind = lambda d: "spatial" if d == 3 else "planar"  # noqa: E731
+    if k2 != k3:
+        dim = 3 if k3 > k2 else 2
+        return dim, f"the robot is taken as {kind(dim)} from its anchors ({max(k2, k3)} of {len(counts)} have {dim})"
+    dim = counts[0] if counts and counts[0] else 2
+    return dim, f"the robot is taken as {kind(dim)} from cable 1.anchor ({dim} coordinates)"
+
+
+def _dim_coords(value, field: str, dim: int, why: str) -> tuple[float, ...]:
+    """``_coords`` of a point that must have the robot's ``dim`` coordinates; a point of the other
+    dimension is blamed with where the robot's dimension came from (``why``)."""
+    if isinstance(value, (list, tuple, np.ndarray)) and len(value) in (2, 3) and len(value) != dim:
+        want = "[x, y]" if dim == 2 else "[x, y, z]"
+        raise ScenarioError(field, f"has {len(value)} coordinates, but {why}: give {want}")
+    return _coords(value, field, dim)
+
+
 def n_angles(dim: int) -> int:
     """Orientation coordinates of a rigid platform: theta (planar), roll pitch yaw (spatial)."""
     return 1 if dim == 2 else 3
@@ -94,12 +116,12 @@ class BodyRobot(CableArrays):
     def __post_init__(self) -> None:
         if not isinstance(self.cables, (tuple, list)) or len(self.cables) < 2:
             raise ScenarioError("cables", "a CDPM needs at least 2 cables")
-        dim = len(_coords(self.cables[0].anchor, f"{cable_field(0)}.anchor", None))
+        dim, why = anchor_dimension([c.anchor for c in self.cables])
         cables = []
         for i, c in enumerate(self.cables):
             f = cable_field(i)
-            anchor = _coords(c.anchor, f"{f}.anchor", dim)
-            att = (0.0,) * dim if c.attachment is None else _coords(c.attachment, f"{f}.attachment", dim)
+            anchor = _dim_coords(c.anchor, f"{f}.anchor", dim, why)
+            att = (0.0,) * dim if c.attachment is None else _dim_coords(c.attachment, f"{f}.attachment", dim, why)
             tmin = None if c.min_tension is None else check_number(c.min_tension, f"{f}.min_tension", nonneg=True)
             tmax = None if c.max_tension is None else check_number(c.max_tension, f"{f}.max_tension",
                                                                    positive=True, allow_inf=True)
@@ -116,7 +138,7 @@ class BodyRobot(CableArrays):
         if self.center_of_mass is None:
             com = tuple(b[0]) if coincide else (0.0,) * dim
         else:
-            com = _coords(self.center_of_mass, "end_effector.center_of_mass", dim)
+            com = _dim_coords(self.center_of_mass, "end_effector.center_of_mass", dim, why)
             if coincide and np.max(np.abs(np.array(com) - b[0])) > 1e-12 * max(self.span, 1e-300):
                 raise ScenarioError("end_effector.center_of_mass",
                                     f"the attachments all coincide at {list(b[0])} (a point mass), so the centre "

@@ -14,7 +14,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .body import BodyCable, BodyRobot, _coords
+from .body import BodyCable, BodyRobot, _coords, anchor_dimension
 from .errors import ScenarioError
 from .robot import InverseSettings, _typename, check_number
 
@@ -65,8 +65,9 @@ def is_body(doc: dict) -> bool:
     if isinstance(ee, dict) and "center_of_mass" in ee:
         return True
     cables = doc.get("cables") or []
-    first = cables[0] if cables and isinstance(cables[0], dict) else {}
-    if isinstance(first.get("anchor"), list) and len(first["anchor"]) == 3:  # the first anchor sets the dimension
+    if not isinstance(cables, list):
+        return False
+    if anchor_dimension([c.get("anchor") if isinstance(c, dict) else None for c in cables])[0] == 3:
         return True
     return any(isinstance(c, dict) and "attachment" in c for c in cables)
 

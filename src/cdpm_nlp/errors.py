@@ -9,13 +9,16 @@ class CdpmError(Exception):
 class ScenarioError(CdpmError, ValueError):
     """A robot, scenario or setting is malformed or inconsistent.
 
-    ``field`` names the offending entry (``cables[1].EA``), ``reason`` says why.
+    ``field`` names the offending entry (``cable 2.EA``), ``reason`` says why, ``file`` (when the
+    scenario came from one) the file: the message then starts with its name.
     """
 
-    def __init__(self, field: str, reason: str) -> None:
+    def __init__(self, field: str, reason: str, file: str | None = None) -> None:
         self.field = field
         self.reason = reason
-        super().__init__(f"{field}: {reason}" if field else reason)
+        self.file = file
+        text = f"{field}: {reason}" if field else reason
+        super().__init__(f"{file}: {text}" if file and file != field else text)
 
 
 class UsageError(CdpmError, ValueError):

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 
@@ -13,14 +14,31 @@ OBJECTIVES = ("sum", "max", "tension")
 
 
 def _typename(v) -> str:
-    return {dict: "a mapping", list: "a list", str: "a string", type(None): "nothing"}.get(type(v), type(v).__name__)
+    """What a value is, for '..., got X' (a string is echoed: its text is the clue)."""
+    if isinstance(v, str):
+        return f"the string {v[:40] + '…' if len(v) > 40 else v!r}"
+    return {dict: "a mapping", list: "a list", type(None): "nothing"}.get(type(v), type(v).__name__)
+
+
+_NUMBER_AND_UNIT = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([^\d\s.].*?)\s*$")
+
+
+def _string_hint(text: str) -> str:
+    """Why a string is not taken as a number: a unit suffix, or quotes."""
+    try:
+        float(text)
+    except ValueError:
+        m = _NUMBER_AND_UNIT.match(text)
+        return f" (numbers are in SI units without a unit: write {m.group(1)})" if m else ""
+    return " (a quoted number is text: write it without quotes; infinity is .inf)"
 
 
 def check_number(value, name: str, *, positive: bool = False, nonneg: bool = False,
                  allow_inf: bool = False) -> float:
     """A real number for field ``name``, or ScenarioError naming the field and the reason."""
     if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise ScenarioError(name, f"must be a number, got {_typename(value)}")
+        hint = _string_hint(value) if isinstance(value, str) else ""
+        raise ScenarioError(name, f"must be a number, got {_typename(value)}{hint}")
     try:
         v = float(value)
     except OverflowError:

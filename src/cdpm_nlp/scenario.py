@@ -372,8 +372,8 @@ def load_scenario(path: str | os.PathLike) -> Scenario:
     try:
         return parse_scenario(text, default_name=p.stem)
     except ScenarioError as exc:
-        if exc.field:
-            raise
+        if exc.field:  # the message starts with the file's name, then the field
+            raise ScenarioError(exc.field, exc.reason, file=str(p)) from None
         # an error about the document as a whole (not YAML, not a mapping, empty): name the file
         raise ScenarioError(str(p), exc.reason) from None
 
