@@ -246,6 +246,34 @@ def from_planar(robot, bounds: bool = True) -> BodyRobot:
     return BodyRobot(cables, robot.end_effector_mass, None, robot.gravity, robot.name)
 
 
+def _wrap(deg: float) -> float:
+    """An angle [deg] within (-180, 180] (exactly as it is when already there)."""
+    if -180.0 < deg <= 180.0 or not math.isfinite(deg):
+        return deg
+    w = math.remainder(deg, 360.0)
+    return 180.0 if w == -180.0 else w
+
+
+def wrapped_degrees(angles) -> list[float]:
+    """Angles [rad] as degrees within (-180, 180], as every output reports a pose: the same rotation
+    (R(theta) and Rz Ry Rx are 2 pi periodic in each angle)."""
+    return [_wrap(math.degrees(a)) for a in np.asarray(angles, dtype=float).ravel().tolist()]
+
+
+def path_degrees(angles) -> np.ndarray:
+    """A path's angles (samples, n) [rad] in degrees, continuous along the path (no jump of 360 where
+    an angle passes 180 deg) and shifted by whole turns so that its first sample with a value lies
+    within (-180, 180]; NaN (samples not reached) kept."""
+    d = np.degrees(np.asarray(angles, dtype=float))
+    for j in range(d.shape[1] if d.ndim == 2 else 0):
+        ok = np.isfinite(d[:, j])
+        if ok.any():
+            col = np.unwrap(d[ok, j], period=360.0)
+            turns = round((_wrap(float(col[0])) - float(col[0])) / 360.0)
+            d[ok, j] = col + 360.0 * turns if turns else col
+    return d
+
+
 def angles_from_degrees(values, robot: BodyRobot, field: str = "--orientation") -> np.ndarray:
     """Validated orientation in radians from degrees (UsageError for the wrong count)."""
     from .errors import UsageError

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .body import path_degrees
 from .body_path import BodyPathRun
 from .path_report import _rows, columns, path_metadata, write_path_report
 
@@ -23,7 +24,7 @@ def body_path_csv(robot, run: BodyPathRun) -> str:
     axes = tuple(run.samples.axes) + _angle_axes(robot)
     view = run
     if robot.rigid:
-        view = replace(run, position=np.hstack([run.position, np.degrees(run.angles)]))
+        view = replace(run, position=np.hstack([run.position, path_degrees(run.angles)]))
     return _rows(view, axes, t=run.t, rate=run.rate, jump=run.branch_jump)
 
 

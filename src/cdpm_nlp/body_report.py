@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .body import wrapped_degrees
 from .body_ik import BodyInverse
 from .body_result import BodyInverseResult
 from .body_sagcost import BodySagCost, BodySagCostSolver
@@ -119,7 +120,7 @@ def targets_csv(sc: BodyScenario, results: list[BodyInverseResult], costs: list[
         head = [str(k)] + [repr(float(v)) for v in res.target]
         if r.rigid:
             ang = res.angles if res.reached else res.target_angles
-            head += [repr(math.degrees(float(a))) for a in ang] if ang is not None and len(ang) else [""] * r.n_angles
+            head += [repr(a) for a in wrapped_degrees(ang)] if ang is not None and len(ang) else [""] * r.n_angles
         head += [res.status.value, _num(res.required_lambda)]
         tail = []
         if costs is not None:
@@ -147,7 +148,7 @@ def sag_cost_csv(sc: BodyScenario, costs: list[BodySagCost]) -> str:
         row += [""] * r.n if c.lengths is None else [repr(float(v)) for v in c.lengths]
         row += [""] * r.dim if c.position is None else [repr(float(v)) for v in c.position]
         if r.rigid:
-            row += [""] * r.n_angles if c.angles is None else [repr(math.degrees(float(v))) for v in c.angles]
+            row += [""] * r.n_angles if c.angles is None else [repr(v) for v in wrapped_degrees(c.angles)]
         row += [_num(c.error)] + ([_num(c.rotation_error_deg)] if r.rigid else [])
         lines.append(",".join(row + ['"' + c.reason.replace('"', "'") + '"' if c.reason else ""]))
     return "\n".join(lines) + "\n"
@@ -179,7 +180,7 @@ def _target_markdown(sc: BodyScenario, k: int, res: BodyInverseResult) -> list[s
         a = res.angles if res.reached else res.target_angles
         names = ("θ",) if r.dim == 2 else ("roll", "pitch", "yaw")
         if a is not None and len(a):
-            ang = " " + ", ".join(f"{n} {math.degrees(float(v)):.6g}°" for n, v in zip(names, a))
+            ang = " " + ", ".join(f"{n} {v:.6g}°" for n, v in zip(names, wrapped_degrees(a)))
     lines = [f"### Target {k}: ({pos}) m{ang}", ""]
     if not res.reached:
         why = res.reason + (f" ({res.proof})" if res.proof else "")

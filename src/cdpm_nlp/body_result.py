@@ -14,7 +14,7 @@ from functools import lru_cache
 import numpy as np
 
 from .fastcall import Packed
-from .body import BodyRobot, rotation
+from .body import BodyRobot, rotation, wrapped_degrees
 from .body_check import BodyVerification, forces_on_platform
 from .status import IKStatus, SolverStatus
 
@@ -75,7 +75,7 @@ def pose_dict(robot: BodyRobot, position, angles) -> dict:
     R = rotation(angles, robot.dim) if robot.rigid else np.eye(robot.dim)
     return {"dimension": robot.dim, "platform": robot.platform,
             "position": None if position is None else [float(v) for v in position],
-            "orientation": [math.degrees(float(a)) for a in angles] if robot.rigid and angles is not None else None,
+            "orientation": wrapped_degrees(angles) if robot.rigid and angles is not None else None,
             "rotation_matrix": R.tolist()}
 
 
@@ -164,7 +164,7 @@ class BodyInverseResult:
         ang = self.angles if self.angles is not None else self.target_angles
         d = {"status": self.status.value, "target": list(self.target),
              "target_orientation": None if self.target_angles is None or not r.rigid or self.free_orientation
-             else [math.degrees(float(a)) for a in self.target_angles],
+             else wrapped_degrees(self.target_angles),
              "free_orientation": self.free_orientation,
              "lambda_max": _num(self.lambda_max), "objective": self.objective,
              "fixed": {str(i): lam for i, lam in self.fixed}, "required_lambda": _num(self.required_lambda),

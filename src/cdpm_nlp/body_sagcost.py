@@ -19,7 +19,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .body import BodyRobot, rotation
+from .body import BodyRobot, rotation, wrapped_degrees
 from .body_dk import BodyDirect, continuation
 from .body_ik import BodyInverse
 from .body_result import _num
@@ -46,7 +46,7 @@ class BodySagCost:
         return {"straight_lengths_m": None if self.lengths is None else [float(v) for v in self.lengths],
                 "position_m": None if self.position is None else [float(v) for v in self.position],
                 "orientation_deg": None if self.angles is None or self.angles.size == 0 else
-                [float(v) for v in np.degrees(self.angles)],
+                wrapped_degrees(self.angles),
                 "sag_error_m": _num(self.error), "rotation_error_deg": _num(self.rotation_error_deg),
                 "reason": self.reason}
 

@@ -65,11 +65,16 @@ def cmd_dk(args) -> int:
     _check_files(args)
     _announce_compiling(args)
     res = DirectSolver(robot).solve(L0, trial=trial)
+    from .plausible import cable_warnings, warn
+
+    warnings = cable_warnings(robot, res.cables, sc.inverse.max_strain) if res.solved else []
+    warn(warnings)
     if res.solved:
         _write_files(args, robot, res.cables, res.arrays(), res.position,
                      f"{sc.name}: DK, end-effector at ({res.position[0]:.6g}, {res.position[1]:.6g}) m")
     if args.json:
-        print(to_json(res.to_dict()))
+        hint = "an unstable equilibrium (a real end-effector leaves it)" if res.solved and not res.stable else None
+        print(to_json({**res.to_dict(), "warnings": warnings, "hint": hint}))  # the fields of cli_body.dk
     else:
         if res.solved:
             print(f"{sc.name}: solved, end-effector at x = {res.position[0]:.9g} m, y = {res.position[1]:.9g} m "

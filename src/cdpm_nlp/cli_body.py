@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from .body import angles_from_degrees
+from .body import angles_from_degrees, wrapped_degrees
 from .body_scenario import BodyScenario
 from .cli_args import EXIT_FAILED, EXIT_OK, EXIT_UNREACHABLE
 from .errors import UsageError
@@ -66,7 +66,7 @@ def _pose_line(robot, position, angles) -> str:
     if not robot.rigid:
         return f"{pos} m"
     names = ("theta",) if robot.dim == 2 else ("roll", "pitch", "yaw")
-    ang = ", ".join(f"{n} = {math.degrees(a):.9g}" for n, a in zip(names, angles))
+    ang = ", ".join(f"{n} = {a:.9g}" for n, a in zip(names, wrapped_degrees(angles)))
     return f"{pos} m, {ang} deg"
 
 
@@ -79,6 +79,14 @@ def _print_cables(cables, spatial: bool) -> None:
 def _verification(v) -> str:
     return (f"  verification: max position error {v.max_position_error:.2e} m, equilibrium error "
             f"{v.equilibrium_error:.2e} (of the weight), moment error {v.moment_error:.2e}")
+
+
+def start_hint(robot) -> str:
+    """What an unstable DK answer tells the user: another equilibrium may be the one expected."""
+    names = " ".join(AXES[:robot.dim]) + ("" if not robot.rigid else " THETA" if robot.dim == 2 else
+                                          " ROLL PITCH YAW")
+    return (f"an unstable equilibrium (a real platform leaves it); the lengths may have others: give --start "
+            f"{names} near the pose you expect")
 
 
 def dk(args, sc: BodyScenario) -> int:
@@ -111,15 +119,21 @@ def dk(args, sc: BodyScenario) -> int:
             raise UsageError("--trial: an attachment point lies on its anchor")
         start = start or (pos, ang)
     res = BodyDirect(r).solve(L0, start=start)
+    from .plausible import cable_warnings, warn
+
+    warnings = cable_warnings(r, res.cables, sc.inverse.max_strain) if res.solved else []
+    warn(warnings)
+    hint = start_hint(r) if res.solved and not res.stable else None
     if res.solved:
         _write_files(args, r, res.cables, res.position, f"{sc.name}: DK, {_pose_line(r, res.position, res.angles)}")
     if args.json:
-        print(to_json(res.to_dict()))
+        print(to_json({**res.to_dict(), "warnings": warnings, "hint": hint}))
         return EXIT_OK if res.solved else EXIT_FAILED
     if res.solved:
         eig = ", ".join(f"{e:.4g}" for e in res.stiffness_eigenvalues)
+        how = "stable," if res.stable else f"NOT stable: {hint};"
         print(f"{sc.name}: solved, platform at {_pose_line(r, res.position, res.angles)} "
-              f"({'stable' if res.stable else 'NOT stable'}, stiffness eigenvalues {eig})")
+              f"({how} stiffness eigenvalues {eig})")
         _print_cables(res.cables, r.dim == 3)
     else:
         print(f"{sc.name}: FAILED ({res.message})")
