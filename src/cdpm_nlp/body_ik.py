@@ -144,7 +144,8 @@ class BodyInverse:
                                          "no verified min-max Lambda optimum (required Lambda* unknown)",
                                          solve_time=time.perf_counter() - t0, method="proof")
             return BodyInverseResult(IKStatus.FAILED, **base, reason="no verified solution from any start, and no "
-                                     "verified min-max Lambda optimum: no verdict", solver_status=SolverStatus.ERROR,
+                                     "verified min-max Lambda optimum: no verdict" + self.answers.hint(lam_max),
+                                     solver_status=SolverStatus.ERROR,
                                      solve_time=time.perf_counter() - t0, method="multistart")
         need = float(np.max(req["lam"]))
         local = f"min-max Lambda optimum from {req['starts']} starts (local, not certified global)"
@@ -211,6 +212,7 @@ class BodyInverse:
         """Forget the remembered answers (and the DK start) of another pose."""
         if self._memo.get("target") != pose_key:
             self._memo = {"target": pose_key}
+            self.answers.misses = {}
 
     def excluded(self, target, angles=None, lambda_max: float | None = None, screen: bool = False) -> str | None:
         """The sag-bounded certificate (``capped_cone_proof``): a reason no lengths within

@@ -9,7 +9,7 @@ import time
 import numpy as np
 
 from .body import BodyRobot
-from .body_check import check, position_tol
+from .body_check import FORCE_TOL, check, position_tol
 from .body_dk import parameters, scales, stiffness
 from .body_ik_nlp import BodyProblemData
 from .body_result import BodyInverseResult, cable_states
@@ -24,6 +24,69 @@ class Answers:
 
     def __init__(self, robot: BodyRobot, data: BodyProblemData, compiled: bool = False) -> None:
         self.robot, self.data, self.compiled = robot, data, compiled
+        self.misses: dict = {}  # Lambda_max -> (relative shortfall, text): the nearest miss at the pose
+
+    def _missed(self, cand, lam_max: float) -> None:
+        """Remember the bound a verified point comes closest to meeting (the best kept per Lambda_max)."""
+        ta, te = self.tensions(cand)
+        d, out = self.data, []
+        for i in range(self.robot.n):
+            c = f"cable {i + 1}"
+            if cand["lam"][i] > lam_max * (1 + BOUND_TOL):
+                out.append((cand["lam"][i] / lam_max - 1, f"{c}'s Lambda {cand['lam'][i]:.6g} above Lambda_max "
+                                                          f"{lam_max:g}"))
+            top = max(ta[i], te[i])
+            if top > d.tmax[i] * (1 + BOUND_TOL):
+                cap = "the default cap max_strain*EA" if d.no_max[i] else "max_tension"
+                out.append((top / d.tmax[i] - 1, f"{c}'s tension {top:.6g} N above {cap} {d.tmax[i]:.6g} N"))
+            if te[i] < d.tmin[i] * (1 - BOUND_TOL):
+                out.append((1 - te[i] / d.tmin[i], f"{c}'s end tension {te[i]:.6g} N below min_tension "
+                                                   f"{d.tmin[i]:.6g} N"))
+        if not out:
+            return
+        worst = max(out)
+        text = "; ".join(t for _, t in sorted(out, reverse=True)[:2])
+        if lam_max not in self.misses or worst[0] < self.misses[lam_max][0]:
+            self.misses[lam_max] = (worst[0], text)
+
+    def _unclosed(self, h, V, L0, t, ang, error: float, lam_max: float) -> None:
+        """Remember a solver's point whose cables do not reach the platform (the smallest miss kept)
+        and the bounds it sits on: those leave no room."""
+        key = ("unclosed", lam_max)
+        if key in self.misses and self.misses[key][0] <= error:
+            return
+        r, d = self.robot, self.data
+        ta, te = self.tensions({"h": h, "V": V, "L0": L0})
+        lam = L0 / np.linalg.norm(r.attachment_world(t, ang) - r.anchors, axis=1)
+        on = []
+        for i in range(r.n):
+            c = f"cable {i + 1}"
+            if math.isfinite(d.tmax[i]) and max(ta[i], te[i]) >= d.tmax[i] * (1 - 1e-6):
+                on.append(f"{c} at {'the default cap max_strain*EA' if d.no_max[i] else 'max_tension'} "
+                          f"{d.tmax[i]:.6g} N")
+            if d.tmin[i] > 0 and te[i] <= d.tmin[i] * (1 + 1e-6):
+                on.append(f"{c} at min_tension {d.tmin[i]:.6g} N")
+            if math.isfinite(lam_max) and lam[i] >= lam_max * (1 - 1e-6):
+                on.append(f"{c} at Lambda_max {lam_max:g}")
+        self.misses[key] = (error, ", ".join(on))
+
+    def hint(self, lam_max: float) -> str:
+        """For a 'failed' verdict: the nearest miss at this pose (a verified equilibrium off a bound,
+        else the solver's best point, off the platform), or ''."""
+        got = [m for k, m in self.misses.items() if k in (lam_max, math.inf)]
+        if got:
+            short, text = min(got)
+            return (f"; closest: a verified equilibrium with {text} (short by {100 * short:.3g} %): relax that "
+                    "bound (the scenario's cable or inverse settings) or move the target")
+        got = [m for k, m in self.misses.items() if k in (("unclosed", lam_max), ("unclosed", math.inf))]
+        if not got:
+            return ""
+        error, on = min(got)
+        if not on:
+            return f"; closest: the solver's best point leaves a cable end {error:.3g} m off the platform"
+        return (f"; closest: the solver's best point leaves a cable end {error:.3g} m off the platform, with {on}: "
+                "these bounds leave no room here; relax them (the scenario's cable or inverse settings) or move "
+                "the target")
 
     def candidate(self, prob, x, t, a, obj, status):
         """The verified candidate of the NLP point x at pose (t, a) (None unless it passes the
@@ -32,11 +95,14 @@ class Answers:
         h, V, L0, ang = self.data.unpack(prob, x, a)
         ver = check(r, t, ang, h, V, L0)
         if not ver.ok(position_tol(r)):
+            if math.isfinite(ver.max_position_error) and max(ver.equilibrium_error, ver.moment_error) <= FORCE_TOL:
+                self._unclosed(h, V, L0, t, ang, float(ver.max_position_error), prob["lambda_max"])
             return None
         P = r.attachment_world(t, ang)
         lam = L0 / np.linalg.norm(P - r.anchors, axis=1)
         cand = dict(h=h, V=V, L0=L0, angles=ang, lam=lam, ver=ver, status=status, prob=prob, target=t)
         if not self.within(cand, prob["lambda_max"]):
+            self._missed(cand, prob["lambda_max"])
             return None
         for i, v in prob["fixed"]:
             if abs(lam[i - 1] - v) > BOUND_TOL * v:
