@@ -186,7 +186,7 @@ def test_many_targets_of_a_body_robot(tmp_path, capsys):
     g = tmp_path / "c.csv"
     g.write_text("y,x,z\n25,30,10\n25,30,30\n")  # any column order; the second target is above the anchors
     code, out, _ = cli(["ik", "scenarios/crane4.yaml", "--targets", g, "--out", tmp_path / "o"], capsys)
-    assert code == 3 and out == ""
+    assert code == 3 and out == f"crane4: 2 targets: 1 reached, 1 unreachable, 0 failed; wrote {tmp_path / 'o' / 'targets.csv'}\n"
     rows = (tmp_path / "o" / "targets.csv").read_text().splitlines()
     assert rows[-1].split(",")[4] == "unreachable" and rows[1].split(",")[1:4] == ["30.0", "25.0", "10.0"]
     assert rows[0].endswith(",sag_error_m") and float(rows[1].split(",")[-1]) > 1e-4 and rows[-1].endswith(",")

@@ -79,8 +79,8 @@ def test_report_files(csa, tmp_path):
     assert {"workspace.csv", "workspace.json", "report.md", "workspace_reachability.png"} <= names
     assert not list(tmp_path.glob(".*.tmp"))
     header = (tmp_path / "workspace.csv").read_text().splitlines()[0].split(",")
-    assert header[:4] == ["x", "y", "status", "required_lambda"]
-    assert header[4:9] == ["lambda_1", "tension_end_1", "tension_anchor_1", "L0_1", "length_1"]
+    assert header[:4] == ["x_m", "y_m", "status", "required_lambda"]
+    assert header[4:9] == ["lambda_1", "tension_end_1_N", "tension_anchor_1_N", "L0_1_m", "length_1_m"]
 
 
 @pytest.mark.parametrize("name, nx, workers, threads, processes", [

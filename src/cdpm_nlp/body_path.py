@@ -25,8 +25,8 @@ from .status import check_interrupted
 @dataclass
 class BodyPathRun(PathRun):
     """A solved body path: ``PathRun`` plus the platform's angles per sample [rad] (the solution's:
-    prescribed, or found with a free orientation; NaN where not reached) and a few reached
-    samples' answers for the figure."""
+    prescribed, or found with a free orientation; where not reached the commanded ones, kept like
+    the position, NaN for a free orientation) and a few reached samples' answers for the figure."""
 
     angles: np.ndarray | None = None  # (k, n_angles)
     shown: list | None = None  # BodyInverseResult at up to CONFIGURATIONS samples
@@ -66,6 +66,8 @@ def solve_body_path(robot: BodyRobot, settings: InverseSettings | None, samples:
         res = solver.solve(p, a, objective=obj, warm=prev if chained else None, previous=before if chained else None,
                            free_orientation=free, orientation_bound=orientation_bound)
         _record(arr, k, res)
+        if na and not res.reached and not free:
+            ang_out[k] = 0.0 if a is None else a
         if res.reached:
             if na:
                 ang_out[k] = res.angles

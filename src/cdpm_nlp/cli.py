@@ -36,7 +36,9 @@ def cmd_validate(args) -> int:
     extra = f", {len(sc.targets)} targets" if sc.targets else ""
     ws = f", workspace {sc.workspace.nx}x{sc.workspace.ny}" if sc.workspace else ""
     paths = f", {len(sc.paths)} path{'s' if len(sc.paths) != 1 else ''}" if sc.paths else ""
-    print(f"{args.scenario}: ok ({sc.name}: {sc.robot.n} cables{extra}{ws}{paths})")
+    n = sc.robot.n  # described as cli_body.validate describes the other kinds
+    print(f"{args.scenario}: ok ({sc.name}: planar point mass, dimension 2, {n} cables, 2 DOF, redundancy {n - 2}"
+          f"{extra}{ws}{paths})")
     return EXIT_OK
 
 

@@ -150,7 +150,9 @@ def build_parser() -> argparse.ArgumentParser:
     kt.add_argument("--target", nargs="+", type=finite, metavar="X",
                     help="target position X Y (planar) or X Y Z (spatial) of the end-effector [m]")
     kt.add_argument("--targets", default=None, metavar="FILE.csv",
-                    help="many independent targets: a CSV file with the header x,y [m], one target per row; "
+                    help="many independent targets: a CSV file with the header x,y [m] (spatial robots: x,y,z; "
+                         "a rigid platform may add theta_deg, or roll_deg,pitch_deg,yaw_deg; x_m etc. accepted, the "
+                         "tool's result columns skipped: its own targets.csv reads back), one target per row; "
                          "writes one row per target (targets.csv in --out, else to stdout)")
     k.add_argument("--lambda-max", type=positive, default=None,
                    help="sag bound on every L0_i/l_i; 'inf' for none (default: the scenario's, else 1.1)")

@@ -56,8 +56,9 @@ def validate(args, sc: BodyScenario) -> int:
     extra = f", {len(sc.targets)} targets" if sc.targets else ""
     ws = f", workspace {'x'.join(str(n) for n in sc.workspace.shape)}" if sc.workspace else ""
     how = "orientation from equilibrium" if r.orientation_from_equilibrium else f"redundancy {r.redundancy}"
+    paths = f", {len(sc.paths)} path{'s' if len(sc.paths) != 1 else ''}" if sc.paths else ""  # as the planar line
     print(f"{args.scenario}: ok ({sc.name}: {_kind(sc)}, dimension {r.dim}, {r.n} cables, {r.dof} DOF, "
-          f"{how}{extra}{ws})")
+          f"{how}{extra}{ws}{paths})")
     return EXIT_OK
 
 
@@ -144,7 +145,8 @@ def dk(args, sc: BodyScenario) -> int:
 def orientation_columns(path, robot) -> tuple[str, ...]:
     """The orientation columns [deg] a CSV file of poses gives: theta_deg, or roll_deg, pitch_deg,
     yaw_deg, when its header names one of them (rigid platforms whose orientation does not follow
-    from equilibrium only; a usage error for those whose does); else none."""
+    from equilibrium only; a usage error for those whose does, unless the file is the tool's own
+    output, with a status column: its angles are then the solver's, skipped); else none."""
     import csv
     from pathlib import Path
 
@@ -157,8 +159,20 @@ def orientation_columns(path, robot) -> tuple[str, ...]:
     if not (robot.rigid and head & set(angles)):
         return ()
     if robot.orientation_from_equilibrium:
+        if "status" in head:
+            return ()
         raise UsageError(f"{path}: the orientation of this robot follows from equilibrium; give positions only")
     return angles
+
+
+def pose_columns(robot) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """(optional, skipped) orientation columns of a CSV file of poses (``paths.read_table``): the
+    angles a rigid platform may be given, or those of the solver's output where its orientation
+    follows from equilibrium."""
+    if not robot.rigid:
+        return (), ()
+    angles = ("theta_deg",) if robot.dim == 2 else ("roll_deg", "pitch_deg", "yaw_deg")
+    return ((), angles) if robot.orientation_from_equilibrium else (angles, ())
 
 
 def _targets_file(path, robot) -> list[tuple[np.ndarray, np.ndarray | None]]:
@@ -169,7 +183,8 @@ def _targets_file(path, robot) -> list[tuple[np.ndarray, np.ndarray | None]]:
 
     names = tuple("xyz"[:robot.dim])
     angles = orientation_columns(path, robot)
-    table = read_table(path, names + angles, "target")[0]
+    optional, skip = pose_columns(robot)
+    table = read_table(path, names + angles, "target", () if angles else optional, skip)[0]
     with_angles = bool(angles)
     return [(row[:robot.dim], np.radians(row[robot.dim:]) if with_angles else None) for row in table]
 
@@ -179,15 +194,19 @@ def _ik_targets(args, sc: BodyScenario, fixed) -> int:
 
     from .body_ik import BodyInverse
     from .body_report import targets_csv
-    from .cli_common import _check_out
+    from .cli_common import _check_out, _say
     from .io import write_text
 
     for flag in ("plot", "csv", "orientation"):
         if getattr(args, flag, None) is not None:
             raise UsageError(f"--{flag}: goes with --target, not --targets")
+    if args.json:
+        raise UsageError("--json: not with --targets (its output is CSV rows per target)")
     if args.out is not None:
         _check_out(Path(args.out), ("targets.csv",))
     targets = _targets_file(args.targets, sc.robot)
+    say = _say(args)
+    say(f"solving {len(targets)} targets...")
     solver = BodyInverse(sc.robot, sc.inverse)
     free = bool(args.free_orientation)
     bound = None if args.orientation_bound is None else math.radians(args.orientation_bound)
@@ -202,11 +221,17 @@ def _ik_targets(args, sc: BodyScenario, fixed) -> int:
             c, warm = sag.at(p, a, warm)
             costs.append(c)
     text = targets_csv(sc, results, costs)
+    counts = {s: sum(r.status is s for r in results) for s in IKStatus}
+    line = (f"{len(targets)} targets: {counts[IKStatus.REACHED]} reached, {counts[IKStatus.UNREACHABLE]} "
+            f"unreachable, {counts[IKStatus.FAILED]} failed")  # the planar summary (cli_path._ik_targets)
     if args.out is not None:
-        write_text(Path(args.out) / "targets.csv", text)
+        out = Path(args.out) / "targets.csv"
+        write_text(out, text)
+        if not args.quiet:
+            print(f"{sc.name}: {line}; wrote {out}")
     else:
         print(text, end="")
-    counts = {s: sum(r.status is s for r in results) for s in IKStatus}
+        say(line)
     if counts[IKStatus.FAILED]:
         return EXIT_FAILED
     return EXIT_UNREACHABLE if counts[IKStatus.UNREACHABLE] else EXIT_OK

@@ -15,14 +15,15 @@ def _path_csv(path, robot) -> tuple:
     """A CSV path of a body robot: t [s], the position [m] and, for a rigid platform whose
     orientation does not follow from equilibrium, optionally its angles [deg]; (samples, angles
     [rad] or None)."""
-    from .cli_body import orientation_columns
+    from .cli_body import orientation_columns, pose_columns
     from .paths import PLANAR_AXES, SPATIAL_AXES, PathSamples, read_table, velocities
 
     axes = SPATIAL_AXES if robot.dim == 3 else PLANAR_AXES
     names = orientation_columns(path, robot)
     with_angles = bool(names)
     cols = ("t", *(a for a, _ in axes), *names)
-    data, rows = read_table(path, cols, "sample")
+    optional, skip = pose_columns(robot)
+    data, rows = read_table(path, cols, "sample", () if names else optional, skip)
     t = data[:, 0]
     bad = np.flatnonzero(np.diff(t) <= 0)
     if bad.size:

@@ -61,6 +61,8 @@ class DirectResult:
     def to_dict(self) -> dict:
         return {
             "status": self.status,
+            "dimension": 2,
+            "platform": "point",
             "position": [float(v) for v in self.position],
             "stable": self.stable,
             "stiffness_eigenvalues": [float(v) for v in self.stiffness_eigenvalues],

@@ -126,7 +126,9 @@ class InverseResult:
             "objective": self.objective,
             "fixed": {str(i): lam for i, lam in self.fixed},  # cable numbers from 1
             "required_lambda": num(self.required_lambda),
-            "required_lambda_bound": num(self.required_lambda_bound),
+            "required_lambda_lower_bound": num(self.required_lambda_bound),
+            "dimension": 2,
+            "platform": "point",
             "position": None if self.position is None else [float(v) for v in self.position],
             "stable": self.stable,
             "stiffness_eigenvalues": None if self.stiffness_eigenvalues is None

@@ -302,12 +302,18 @@ def _cell(text: str) -> str:
     return repr(text)
 
 
-def read_table(path, columns: tuple[str, ...], what: str) -> tuple[np.ndarray, np.ndarray]:
-    """The numbers of a CSV file with a header naming exactly ``columns`` (any order; spaces around
-    names and values ignored; blank lines skipped), as an array (rows, len(columns)) in the order
-    of ``columns``, and each row's number. Rows are numbered from 1 after the header, blank lines
-    counted (row k is line k + 1 of a file whose header is its first line). Every problem is a
+def read_table(path, columns: tuple[str, ...], what: str, optional: tuple[str, ...] = (),
+               ignore: tuple[str, ...] = ()) -> tuple[np.ndarray, np.ndarray]:
+    """The numbers of a CSV file with a header naming ``columns`` (any order, each with or without
+    its unit: ``t_s``, ``x_m``; spaces around names and values ignored; blank lines skipped; the
+    tool's own result columns and ``ignore`` skipped, ``optional`` named in messages: see
+    ``table_columns``), as an array (rows, len(columns)) in the order of ``columns``, and each
+    row's number. Rows are numbered from 1 after the header, blank lines counted (row k is line
+    k + 1 of a file whose header is its first line). In the tool's own targets.csv of a body robot
+    (a row per target and cable) a target's rows after its first are skipped. Every problem is a
     UsageError naming the file, the row and the column."""
+    from .table_columns import header_order
+
     p = Path(path)
     name = str(p)
     text = _read_text(p)
@@ -319,17 +325,10 @@ def read_table(path, columns: tuple[str, ...], what: str) -> tuple[np.ndarray, n
     if header is None:
         raise UsageError(f"{name}: empty file (expected a header {','.join(columns)} and one row per {what})")
     head = [c.strip() for c in header]
-    for c in head:
-        if c not in columns:
-            raise UsageError(f"{name}: column {_cell(c)}: unknown column (the header names {', '.join(columns)})")
-        if head.count(c) > 1:
-            raise UsageError(f"{name}: column {c!r}: given twice in the header")
-    for c in columns:
-        if c not in head:
-            raise UsageError(f"{name}: column {c!r}: missing from the header (it must name {', '.join(columns)})")
-    order = [head.index(c) for c in columns]
+    order = header_order(name, head, columns, optional, ignore)
+    key = head.index("target") if "target" in head and "cable" in head else None
     header_line = rows.line_num
-    out, numbers = [], []
+    out, numbers, last = [], [], None
     while True:
         try:
             r = next(rows)
@@ -343,6 +342,10 @@ def read_table(path, columns: tuple[str, ...], what: str) -> tuple[np.ndarray, n
         if len(r) > len(head):
             raise UsageError(f"{name}: row {row}, column {len(head) + 1}: {len(r)} values, but the header has "
                              f"{len(head)} columns ({', '.join(head)})")
+        if key is not None:
+            if key < len(r) and r[key].strip() == last:
+                continue  # the same target's next cable
+            last = r[key].strip() if key < len(r) else None
         vals = []
         for j in order:
             col = head[j]

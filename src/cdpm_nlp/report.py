@@ -36,11 +36,12 @@ def _num(v: float | None) -> str:
 
 
 def workspace_csv(res: WorkspaceResult) -> str:
-    """One row per target: x, y, status, required_lambda, then per cable lambda, tensions, lengths."""
+    """One row per target: x, y, status, required_lambda, then per cable lambda, tensions, lengths
+    (units in the header, as every kind of robot's workspace.csv: x_m, tension_end_1_N, L0_1_m)."""
     n = res.n
-    cols = ["x", "y", "status", "required_lambda"]
+    cols = ["x_m", "y_m", "status", "required_lambda"]
     for i in range(1, n + 1):
-        cols += [f"lambda_{i}", f"tension_end_{i}", f"tension_anchor_{i}", f"L0_{i}", f"length_{i}"]
+        cols += [f"lambda_{i}", f"tension_end_{i}_N", f"tension_anchor_{i}_N", f"L0_{i}_m", f"length_{i}_m"]
     if res.sag_error is not None:
         cols.append("sag_error_m")  # where straight-cable lengths put the end-effector, from the target
     lines = [",".join(cols)]
@@ -147,7 +148,7 @@ def write_workspace_files(sc: Scenario, res: WorkspaceResult, out: Path, jobs: i
     out = Path(out)
     files = [write_text(out / "workspace.csv", workspace_csv(res))]
     files.append(write_text(out / "workspace_boundary.csv",
-                            "x,y\n" + "".join(f"{x!r},{y!r}\n" for x, y in sorted(res.boundary))))
+                            "x_m,y_m\n" + "".join(f"{x!r},{y!r}\n" for x, y in sorted(res.boundary))))
     files.append(write_json(out / "workspace.json", workspace_metadata(sc, res)))
     calls = _figure_calls(sc, res, out)
     if jobs > 1:

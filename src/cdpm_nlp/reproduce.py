@@ -179,7 +179,8 @@ def run_scenario(sc: Scenario, out: Path, *, jobs: int | None = None, workspace:
         md += [f"## {ref.get('table_positions', 'Positions')}: targets, DK and IK positions\n",
                "| case | x_T | y_T | x_D paper | y_D paper | x_D ours | y_D ours | x_I paper | y_I paper | ‖LHS‖ paper | IK ours (Λ ≤ Λ_max) | ours: max end error [m] |",
                "|---|---|---|---|---|---|---|---|---|---|---|---|"]
-        csv = ["case,x_T,y_T,x_D_paper,y_D_paper,x_D,y_D,x_I_paper,y_I_paper,lhs_norm_paper,ik_status,ik_max_end_error_m,required_lambda"]
+        csv = ["case,x_T_m,y_T_m,x_D_paper_m,y_D_paper_m,x_D_m,y_D_m,x_I_paper_m,y_I_paper_m,lhs_norm_paper,ik_status,"
+               "ik_max_end_error_m,required_lambda"]  # units in the header, as every CSV of the tool
         for k, (lab, t, d, r_sum, r_max, _) in enumerate(rows):
             err = r_sum.verification.max_position_error if r_sum.reached else None
             req = lambda_star(r_max)
@@ -201,7 +202,8 @@ def run_scenario(sc: Scenario, out: Path, *, jobs: int | None = None, workspace:
                "(marked *) and solves for the rest; *ours (min Σ Λ)* is this tool's default optimum.\n"]
         hdr = " | ".join([f"N{i + 1}" for i in range(n)] + [f"L{i + 1}" for i in range(n)] + [f"Λ{i + 1}" for i in range(n)])
         md += [f"| case | source | {hdr} |", "|---|---|" + "---|" * (3 * n)]
-        ccsv = ["case,source," + ",".join([f"N{i + 1}" for i in range(n)] + [f"L{i + 1}" for i in range(n)] + [f"Lambda{i + 1}" for i in range(n)])]
+        ccsv = ["case,source," + ",".join([f"N_{i + 1}_N" for i in range(n)] + [f"L_{i + 1}_m" for i in range(n)]
+                                          + [f"lambda_{i + 1}" for i in range(n)])]
         for k, (lab, t, d, r_sum, r_max, fx) in enumerate(rows):
             paper = list(ref["N"][k]) + list(ref["L"][k]) + list(ref["Lambda"][k])
             md.append(f"| ({lab}) | paper | " + " | ".join(f"{v:g}" for v in paper) + " |")
