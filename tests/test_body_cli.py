@@ -105,7 +105,7 @@ def test_malformed_spatial_scenarios_name_the_field(edit, field, tmp_path, capsy
     assert text != CRANE
     s = _write(tmp_path, text)
     code, out, err = cli(["validate", s], capsys)
-    assert code == 2 and one_line_error(err) and f"error: {field}" in err, err
+    assert code == 2 and one_line_error(err) and f"error: {s}: {field}" in err, err
 
 
 def test_target_orientation_checks_in_scenarios(tmp_path, capsys):
@@ -186,7 +186,7 @@ def test_many_targets_of_a_body_robot(tmp_path, capsys):
     g = tmp_path / "c.csv"
     g.write_text("y,x,z\n25,30,10\n25,30,30\n")  # any column order; the second target is above the anchors
     code, out, _ = cli(["ik", "scenarios/crane4.yaml", "--targets", g, "--out", tmp_path / "o"], capsys)
-    assert code == 3 and out == ""
+    assert code == 3 and out == f"crane4: 2 targets: 1 reached, 1 unreachable, 0 failed; wrote {tmp_path / 'o' / 'targets.csv'}\n"
     rows = (tmp_path / "o" / "targets.csv").read_text().splitlines()
     assert rows[-1].split(",")[4] == "unreachable" and rows[1].split(",")[1:4] == ["30.0", "25.0", "10.0"]
     assert rows[0].endswith(",sag_error_m") and float(rows[1].split(",")[-1]) > 1e-4 and rows[-1].endswith(",")

@@ -36,7 +36,9 @@ def cmd_validate(args) -> int:
     extra = f", {len(sc.targets)} targets" if sc.targets else ""
     ws = f", workspace {sc.workspace.nx}x{sc.workspace.ny}" if sc.workspace else ""
     paths = f", {len(sc.paths)} path{'s' if len(sc.paths) != 1 else ''}" if sc.paths else ""
-    print(f"{args.scenario}: ok ({sc.name}: {sc.robot.n} cables{extra}{ws}{paths})")
+    n = sc.robot.n  # described as cli_body.validate describes the other kinds
+    print(f"{args.scenario}: ok ({sc.name}: planar point mass, dimension 2, {n} cables, 2 DOF, redundancy {n - 2}"
+          f"{extra}{ws}{paths})")
     return EXIT_OK
 
 
@@ -65,13 +67,18 @@ def cmd_dk(args) -> int:
     _check_files(args)
     _announce_compiling(args)
     res = DirectSolver(robot).solve(L0, trial=trial)
+    from .plausible import cable_warnings, warn
+
+    warnings = cable_warnings(robot, res.cables, sc.inverse.max_strain) if res.solved else []
+    warn(warnings)
     if res.solved:
         from .plots import pose_label
 
         _write_files(args, robot, res.cables, res.arrays(), res.position,
                      f"{sc.name}: DK, end-effector at {pose_label(res.position)}")
     if args.json:
-        print(to_json(res.to_dict()))
+        hint = "an unstable equilibrium (a real end-effector leaves it)" if res.solved and not res.stable else None
+        print(to_json({**res.to_dict(), "warnings": warnings, "hint": hint}))  # the fields of cli_body.dk
     else:
         if res.solved:
             print(f"{sc.name}: solved, end-effector at x = {res.position[0]:.9g} m, y = {res.position[1]:.9g} m "

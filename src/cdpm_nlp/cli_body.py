@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from .body import angles_from_degrees
+from .body import angles_from_degrees, wrapped_degrees
 from .body_scenario import BodyScenario
 from .cli_args import EXIT_FAILED, EXIT_OK, EXIT_UNREACHABLE
 from .errors import UsageError
@@ -56,8 +56,9 @@ def validate(args, sc: BodyScenario) -> int:
     extra = f", {len(sc.targets)} targets" if sc.targets else ""
     ws = f", workspace {'x'.join(str(n) for n in sc.workspace.shape)}" if sc.workspace else ""
     how = "orientation from equilibrium" if r.orientation_from_equilibrium else f"redundancy {r.redundancy}"
+    paths = f", {len(sc.paths)} path{'s' if len(sc.paths) != 1 else ''}" if sc.paths else ""  # as the planar line
     print(f"{args.scenario}: ok ({sc.name}: {_kind(sc)}, dimension {r.dim}, {r.n} cables, {r.dof} DOF, "
-          f"{how}{extra}{ws})")
+          f"{how}{extra}{ws}{paths})")
     return EXIT_OK
 
 
@@ -66,7 +67,7 @@ def _pose_line(robot, position, angles) -> str:
     if not robot.rigid:
         return f"{pos} m"
     names = ("theta",) if robot.dim == 2 else ("roll", "pitch", "yaw")
-    ang = ", ".join(f"{n} = {math.degrees(a):.9g}" for n, a in zip(names, angles))
+    ang = ", ".join(f"{n} = {a:.9g}" for n, a in zip(names, wrapped_degrees(angles)))
     return f"{pos} m, {ang} deg"
 
 
@@ -86,6 +87,14 @@ def _print_cables(cables, spatial: bool) -> None:
 def _verification(v) -> str:
     return (f"  verification: max position error {v.max_position_error:.2e} m, equilibrium error "
             f"{v.equilibrium_error:.2e} (of the weight), moment error {v.moment_error:.2e}")
+
+
+def start_hint(robot) -> str:
+    """What an unstable DK answer tells the user: another equilibrium may be the one expected."""
+    names = " ".join(AXES[:robot.dim]) + ("" if not robot.rigid else " THETA" if robot.dim == 2 else
+                                          " ROLL PITCH YAW")
+    return (f"an unstable equilibrium (a real platform leaves it); the lengths may have others: give --start "
+            f"{names} near the pose you expect")
 
 
 def dk(args, sc: BodyScenario) -> int:
@@ -118,15 +127,21 @@ def dk(args, sc: BodyScenario) -> int:
             raise UsageError("--trial: an attachment point lies on its anchor")
         start = start or (pos, ang)
     res = BodyDirect(r).solve(L0, start=start)
+    from .plausible import cable_warnings, warn
+
+    warnings = cable_warnings(r, res.cables, sc.inverse.max_strain) if res.solved else []
+    warn(warnings)
+    hint = start_hint(r) if res.solved and not res.stable else None
     if res.solved:
         _write_files(args, r, res.cables, res.position, f"{sc.name}: DK, {_pose_title(r, res.position, res.angles)}")
     if args.json:
-        print(to_json(res.to_dict()))
+        print(to_json({**res.to_dict(), "warnings": warnings, "hint": hint}))
         return EXIT_OK if res.solved else EXIT_FAILED
     if res.solved:
         eig = ", ".join(f"{e:.4g}" for e in res.stiffness_eigenvalues)
+        how = "stable," if res.stable else f"NOT stable: {hint};"
         print(f"{sc.name}: solved, platform at {_pose_line(r, res.position, res.angles)} "
-              f"({'stable' if res.stable else 'NOT stable'}, stiffness eigenvalues {eig})")
+              f"({how} stiffness eigenvalues {eig})")
         _print_cables(res.cables, r.dim == 3)
     else:
         print(f"{sc.name}: FAILED ({res.message})")
@@ -137,7 +152,8 @@ def dk(args, sc: BodyScenario) -> int:
 def orientation_columns(path, robot) -> tuple[str, ...]:
     """The orientation columns [deg] a CSV file of poses gives: theta_deg, or roll_deg, pitch_deg,
     yaw_deg, when its header names one of them (rigid platforms whose orientation does not follow
-    from equilibrium only; a usage error for those whose does); else none."""
+    from equilibrium only; a usage error for those whose does, unless the file is the tool's own
+    output, with a status column: its angles are then the solver's, skipped); else none."""
     import csv
     from pathlib import Path
 
@@ -150,8 +166,20 @@ def orientation_columns(path, robot) -> tuple[str, ...]:
     if not (robot.rigid and head & set(angles)):
         return ()
     if robot.orientation_from_equilibrium:
+        if "status" in head:
+            return ()
         raise UsageError(f"{path}: the orientation of this robot follows from equilibrium; give positions only")
     return angles
+
+
+def pose_columns(robot) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """(optional, skipped) orientation columns of a CSV file of poses (``paths.read_table``): the
+    angles a rigid platform may be given, or those of the solver's output where its orientation
+    follows from equilibrium."""
+    if not robot.rigid:
+        return (), ()
+    angles = ("theta_deg",) if robot.dim == 2 else ("roll_deg", "pitch_deg", "yaw_deg")
+    return ((), angles) if robot.orientation_from_equilibrium else (angles, ())
 
 
 def _targets_file(path, robot) -> list[tuple[np.ndarray, np.ndarray | None]]:
@@ -162,7 +190,8 @@ def _targets_file(path, robot) -> list[tuple[np.ndarray, np.ndarray | None]]:
 
     names = tuple("xyz"[:robot.dim])
     angles = orientation_columns(path, robot)
-    table = read_table(path, names + angles, "target")[0]
+    optional, skip = pose_columns(robot)
+    table = read_table(path, names + angles, "target", () if angles else optional, skip)[0]
     with_angles = bool(angles)
     return [(row[:robot.dim], np.radians(row[robot.dim:]) if with_angles else None) for row in table]
 
@@ -172,15 +201,19 @@ def _ik_targets(args, sc: BodyScenario, fixed) -> int:
 
     from .body_ik import BodyInverse
     from .body_report import targets_csv
-    from .cli_common import _check_out
+    from .cli_common import _check_out, _say
     from .io import write_text
 
     for flag in ("plot", "csv", "orientation"):
         if getattr(args, flag, None) is not None:
             raise UsageError(f"--{flag}: goes with --target, not --targets")
+    if args.json:
+        raise UsageError("--json: not with --targets (its output is CSV rows per target)")
     if args.out is not None:
         _check_out(Path(args.out), ("targets.csv",))
     targets = _targets_file(args.targets, sc.robot)
+    say = _say(args)
+    say(f"solving {len(targets)} targets...")
     solver = BodyInverse(sc.robot, sc.inverse)
     free = bool(args.free_orientation)
     bound = None if args.orientation_bound is None else math.radians(args.orientation_bound)
@@ -195,11 +228,17 @@ def _ik_targets(args, sc: BodyScenario, fixed) -> int:
             c, warm = sag.at(p, a, warm)
             costs.append(c)
     text = targets_csv(sc, results, costs)
+    counts = {s: sum(r.status is s for r in results) for s in IKStatus}
+    line = (f"{len(targets)} targets: {counts[IKStatus.REACHED]} reached, {counts[IKStatus.UNREACHABLE]} "
+            f"unreachable, {counts[IKStatus.FAILED]} failed")  # the planar summary (cli_path._ik_targets)
     if args.out is not None:
-        write_text(Path(args.out) / "targets.csv", text)
+        out = Path(args.out) / "targets.csv"
+        write_text(out, text)
+        if not args.quiet:
+            print(f"{sc.name}: {line}; wrote {out}")
     else:
         print(text, end="")
-    counts = {s: sum(r.status is s for r in results) for s in IKStatus}
+        say(line)
     if counts[IKStatus.FAILED]:
         return EXIT_FAILED
     return EXIT_UNREACHABLE if counts[IKStatus.UNREACHABLE] else EXIT_OK
