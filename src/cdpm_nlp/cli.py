@@ -3,9 +3,16 @@
 Exit codes: 0 success (solved / reached), 1 failed solve (or a result file that could not be
 written), 2 bad input (one line ``cdpm-nlp: error: FIELD: reason``, nothing written), 3 unreachable
 target, 130 interrupted. Progress lines go to stderr (``--quiet`` silences them), results to stdout.
-Cables are numbered from 1 everywhere a user reads or writes them.
+Cables are numbered from 1 everywhere a user reads or writes them. A reader that closes stdout
+early (``| head``) changes neither the files nor the exit code: the results are complete, only the
+rest of the printout is dropped (``shutdown``).
 """
 from __future__ import annotations
+
+if __name__ == "__main__":  # python -m cdpm_nlp.cli: own Ctrl-C and stdout before the heavy imports below
+    from cdpm_nlp.shutdown import take_over
+
+    take_over()
 
 import argparse
 import sys
@@ -293,10 +300,13 @@ COMMANDS = {"validate": cmd_validate, "dk": cmd_dk, "ik": cmd_ik, "workspace": c
 
 def main(argv: Sequence[str] | None = None) -> int:
     from .io import output_batch
+    from .shutdown import MESSAGE, take_over
     from .status import ignore_late_interrupts, install_interrupt_handler
 
     program = argv is None  # the process is ours (not a call from Python code)
-    install_interrupt_handler()
+    if program:  # Ctrl-C: exit 130 at once, cleanly; a closed stdout does not stop the command
+        take_over()
+    install_interrupt_handler()  # a call from Python: KeyboardInterrupt (not in the CLI process)
     try:
         args = build_parser().parse_args(argv)
         with output_batch(then=ignore_late_interrupts if program else None):  # all of the files, or none
@@ -306,14 +316,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"cdpm-nlp: error: {msg}", file=sys.stderr)
         return EXIT_FAILED if type(exc).__name__ == "OutputError" else EXIT_INPUT
     except KeyboardInterrupt:
-        print("cdpm-nlp: interrupted before the results were written; previous result files are unchanged",
-              file=sys.stderr)
+        print(MESSAGE, file=sys.stderr)
         return EXIT_INTERRUPT
     except BrokenPipeError:
         return EXIT_OK
     finally:
         if program:
             ignore_late_interrupts()
+            for stream in (sys.stdout, sys.stderr):  # a reader gone: nothing to print, no noise at exit
+                if stream is not None:
+                    stream.flush()
         jit = sys.modules.get(f"{__package__}.jit")
         if jit is not None:  # the notice belongs to this command only (main can be called in-process)
             jit.on_first_compile(None)

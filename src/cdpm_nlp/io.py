@@ -2,15 +2,15 @@
 
 Inside ``output_batch()`` (the CLI runs every command in one) the renames wait for the batch's
 end: a command that fails or is interrupted halfway changes no file at all, and one that completes
-renames all its files at once, with Ctrl-C held back for those few milliseconds.
+renames all its files at once, with Ctrl-C held back for those few milliseconds. Every temporary
+file is known from the moment it exists, so an interrupted CLI process (``shutdown``) deletes them all.
 """
 from __future__ import annotations
 
 import json
 import math
 import os
-import signal
-import tempfile
+import secrets
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Callable
@@ -18,6 +18,9 @@ from typing import Callable
 import numpy as np
 
 from .errors import OutputError
+from .shutdown import held
+
+_TEMPS: set[Path] = set()  # every temporary file that exists now
 
 
 def atomic_write(path: str | os.PathLike, writer: Callable[[Path], None]) -> Path:
@@ -30,25 +33,61 @@ def atomic_write(path: str | os.PathLike, writer: Callable[[Path], None]) -> Pat
                 top = top.parent
             _BATCH[-1].created.append((path.parent, top))
         path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-        os.close(fd)
     except OSError as exc:
         raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
-    tmp_path = Path(tmp)
+    tmp_path = _temporary(path)
     try:
         writer(tmp_path)
-        os.chmod(tmp_path, 0o666 & ~_umask())  # mkstemp creates 0600: give a new file's usual mode
+        os.chmod(tmp_path, 0o666 & ~_umask())  # created 0600 (as by mkstemp): give a new file's usual mode
         if _BATCH:
             _BATCH[-1].staged.append((tmp_path, path))
             return path
         os.replace(tmp_path, path)
+        _TEMPS.discard(tmp_path)
     except OSError as exc:
-        tmp_path.unlink(missing_ok=True)
+        _unlink(tmp_path)
         raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
     except BaseException:
-        tmp_path.unlink(missing_ok=True)
+        _unlink(tmp_path)
         raise
     return path
+
+
+def _temporary(path: Path) -> Path:
+    """A new empty file ``.NAME.XXXXXXXX.tmp`` beside ``path``, in ``_TEMPS`` before it exists (an
+    interrupted process deletes what is there, whenever the interrupt comes)."""
+    for _ in range(100):
+        tmp = path.parent / f".{path.name}.{secrets.token_hex(4)}.tmp"
+        _TEMPS.add(tmp)
+        try:
+            os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600))
+            return tmp
+        except FileExistsError:  # not ours: try another name
+            _TEMPS.discard(tmp)
+        except OSError as exc:
+            _TEMPS.discard(tmp)
+            raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
+        except BaseException:
+            _unlink(tmp)
+            raise
+    raise OutputError(f"{path}: cannot write: no free temporary file name in {path.parent}")
+
+
+def _unlink(tmp: Path) -> None:
+    """Delete a temporary file, as far as possible (a clean-up: an error here must not hide the cause)."""
+    try:
+        tmp.unlink(missing_ok=True)
+    except OSError:
+        pass
+    _TEMPS.discard(tmp)
+
+
+def discard_all() -> None:
+    """Delete every temporary file and the new folders of the batch (an interrupted process)."""
+    for tmp in list(_TEMPS):
+        _unlink(tmp)
+    for batch in _BATCH:
+        batch.abort()
 
 
 class _Batch:
@@ -60,30 +99,24 @@ class _Batch:
 
     def abort(self) -> None:
         for tmp, _ in self.staged:
-            tmp.unlink(missing_ok=True)
+            _unlink(tmp)
         for folder, top in reversed(self.created):
             _remove_empty(folder, top)
 
     def commit(self, then: Callable[[], None] | None = None) -> None:
-        """Rename every staged file; ``then()`` runs before Ctrl-C is let through again."""
-        block = hasattr(signal, "pthread_sigmask") and bool(self.staged)
-        if block:  # a Ctrl-C now would leave half the files renamed: take it after the renames
-            old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-        try:
+        """Rename every staged file; ``then()`` runs before Ctrl-C is let through again (a Ctrl-C
+        during these few milliseconds is dropped: the command completed)."""
+        with held(drop=True):  # a Ctrl-C now would leave half the files renamed: it waits, then is dropped
             for i, (tmp, path) in enumerate(self.staged):
                 try:
                     os.replace(tmp, path)
+                    _TEMPS.discard(tmp)
                 except OSError as exc:
                     for t, _ in self.staged[i:]:
-                        t.unlink(missing_ok=True)
+                        _unlink(t)
                     raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
             if then is not None:
                 then()
-        finally:
-            if block:
-                if hasattr(signal, "sigtimedwait") and signal.SIGINT not in old:
-                    signal.sigtimedwait({signal.SIGINT}, 0)  # the command completed: drop a late Ctrl-C
-                signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 _BATCH: list[_Batch] = []
@@ -99,14 +132,15 @@ def output_batch(then: Callable[[], None] | None = None):
         return
     batch = _Batch()
     _BATCH.append(batch)
-    try:
-        yield
-    except BaseException:
+    try:  # the batch stays listed until it is done: an interrupted process discards what it holds
+        try:
+            yield
+        except BaseException:
+            batch.abort()
+            raise
+        batch.commit(then)
+    finally:
         _BATCH.pop()
-        batch.abort()
-        raise
-    _BATCH.pop()
-    batch.commit(then)
 
 
 def _remove_empty(folder: Path, top: Path) -> None:

@@ -186,7 +186,9 @@ def shared_library(name: str, key: str, sources: Callable[[], dict[str, str]], q
 
 def _compile(cc: str, source: str, name: str, folder: Path, lib: Path, flags: tuple[str, ...] = FLAGS,
              headers: dict[str, str] | None = None) -> None:
-    with tempfile.TemporaryDirectory(dir=folder, prefix=".build-") as tmp:
+    from .shutdown import removed_if_interrupted
+
+    with tempfile.TemporaryDirectory(dir=folder, prefix=".build-") as tmp, removed_if_interrupted(tmp):
         c_file = Path(tmp) / f"{name}.c"
         c_file.write_text(source)
         for hname, text in (headers or {}).items():

@@ -1,10 +1,12 @@
 """A process-parallel map that always stops cleanly.
 
 The workers ignore SIGINT (a Ctrl-C in a terminal reaches the whole process group); the parent
-alone turns it into KeyboardInterrupt, kills its workers and joins them before it re-raises. A
-failing task stops the map with the task's own exception; a worker that dies stops it with a
-``WorkerError``; a worker whose parent is killed exits by itself. There is no manager thread in
-the parent (``concurrent.futures`` can hang in its shutdown when workers die mid-queue).
+alone handles it: it kills and joins its workers before a KeyboardInterrupt goes on, and an
+interrupted CLI process (``shutdown``) kills every live worker (``kill_workers``) before it exits.
+A failing task stops the map with the task's own exception; a worker that dies stops it with a
+``WorkerError``; a worker whose parent dies, even by SIGKILL, is killed with it (Linux) or exits
+by itself within half a second. There is no manager thread in the parent (``concurrent.futures``
+can hang in its shutdown when workers die mid-queue).
 """
 from __future__ import annotations
 
@@ -20,6 +22,8 @@ import traceback
 from typing import Any, Callable, Sequence
 
 from .errors import CdpmError
+
+_LIVE: dict[int, Any] = {}  # pid -> the worker process, while a map runs
 
 
 class WorkerError(CdpmError, RuntimeError):
@@ -46,6 +50,7 @@ def pmap(fn: Callable[[Any], Any], tasks: Sequence[Any], jobs: int,
             r, w = ctx.Pipe(duplex=False)
             p = ctx.Process(target=_work, args=(fn, tasks, counter, w, os.getpid()), daemon=True)
             p.start()
+            _LIVE[p.pid] = p
             w.close()
             procs.append(p)
             conns.append(r)
@@ -56,8 +61,20 @@ def pmap(fn: Callable[[Any], Any], tasks: Sequence[Any], jobs: int,
                 p.kill()
         for p in procs:
             p.join()
+            _LIVE.pop(p.pid, None)
         for c in conns:
             c.close()
+
+
+def kill_workers() -> None:
+    """Kill every worker of a running map and wait for it (an interrupted process, about to exit)."""
+    for pid in list(_LIVE):
+        try:
+            os.kill(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
+        except OSError:  # already gone, or reaped by its map
+            pass
+        _LIVE.pop(pid, None)
 
 
 def _collect(conns, total: int, on_result) -> list:
@@ -84,6 +101,7 @@ def _collect(conns, total: int, on_result) -> list:
 def _work(fn, tasks, counter, conn, parent: int) -> None:
     """Worker loop: take the next index, send back ``(kind, index, payload)``."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _die_with_parent()
     _watch_parent(parent)
     try:
         while True:
@@ -115,6 +133,17 @@ def _revive(payload) -> BaseException:
     if isinstance(payload, BaseException):
         return payload
     return WorkerError(f"a task failed in a worker process: {payload.strip().splitlines()[-1]}")
+
+
+def _die_with_parent() -> None:
+    """Linux: the kernel kills this process when the parent (the thread that forked it) dies."""
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            pass
 
 
 def _watch_parent(parent: int) -> None:

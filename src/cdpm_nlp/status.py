@@ -42,19 +42,17 @@ class IKStatus(str, Enum):
 
 
 # Ctrl-C inside IPOPT is caught by CasADi and comes back as "NonIpopt_Exception_Thrown"; a handler
-# that records the signal lets the solvers turn it back into KeyboardInterrupt.
+# that records the signal lets the solvers turn it back into KeyboardInterrupt. (The CLI process
+# itself ends at once on Ctrl-C instead: ``shutdown.take_over``.)
 INTERRUPTED = threading.Event()
 
 
-def _on_sigint(signum, frame):  # pragma: no cover - exercised through the CLI in a subprocess
-    INTERRUPTED.set()
-    raise KeyboardInterrupt
-
-
 def install_interrupt_handler() -> None:
-    """Route SIGINT through INTERRUPTED (call from the main thread, e.g. the CLI)."""
-    if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGINT, _on_sigint)
+    """Route SIGINT through INTERRUPTED, raising KeyboardInterrupt (call from the main thread, e.g.
+    ``cli.main`` called from Python; a no-op in the CLI process, which ``shutdown`` owns)."""
+    from .shutdown import raise_on_interrupt
+
+    raise_on_interrupt()
 
 
 def ignore_late_interrupts() -> None:

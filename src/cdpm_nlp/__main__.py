@@ -1,0 +1,18 @@
+"""``cdpm-nlp`` (the console script) and ``python -m cdpm_nlp``: the CLI process takes Ctrl-C and
+stdout over (``shutdown``) before the heavy imports of ``cli``, so an interrupt during them is clean too."""
+from __future__ import annotations
+
+import sys
+
+from .shutdown import take_over
+
+
+def main() -> int:
+    take_over()
+    from .cli import main as cli_main
+
+    return cli_main()
+
+
+if __name__ == "__main__":
+    sys.exit(main())
