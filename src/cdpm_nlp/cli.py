@@ -23,8 +23,8 @@ import numpy as np
 
 from .cli_args import (EXIT_FAILED, EXIT_INPUT, EXIT_INTERRUPT, EXIT_OK, EXIT_UNREACHABLE, build_parser, finite,
                        positive_int)
-from .cli_common import (_announce_compiling, _body, _check_files, _check_out, _planar_only, _print_cables, _say,
-                         _slug, _write_files)
+from .cli_common import (RUN_FILES, _announce_compiling, _body, _check_files, _check_out, _planar_only,
+                         _print_cables, _retire_stale, _say, _slug, _write_files)
 from .cli_path import _ik_targets, cmd_path
 from .errors import CdpmError, ScenarioError, UsageError
 from .io import to_json
@@ -226,14 +226,11 @@ def cmd_workspace(args) -> int:
                    sag_cost=args.sag_cost, while_waiting=plots.preload)
     say(f"writing report to {out}/...")
     files = write_workspace_report(sc, result, out, result.jobs)  # written only once the sweep is complete
+    _retire_stale(out, "workspace")  # e.g. the sag-error map of an earlier --sag-cost run
     if not args.quiet:
         print(result.summary_line())
         print(f"wrote {len(files)} files to {out}/")
     return EXIT_OK if result.counts.get("failed", 0) == 0 else EXIT_FAILED
-
-
-RUN_FILES = ("report.md", "run.json", "positions.csv", "cables.csv", "configurations.png", "timings.json",
-             "sag_cost.csv")
 
 
 def cmd_run(args) -> int:
@@ -247,11 +244,14 @@ def cmd_run(args) -> int:
         from . import cli_body
 
         _announce_compiling(args)
-        return cli_body.run(args, sc, out, _check_out, _say(args))
+        code = cli_body.run(args, sc, out, _check_out, _say(args))
+        _retire_stale(out, "run")
+        return code
     _check_out(out, (*RUN_FILES, *WORKSPACE_FILES))
     _announce_compiling(args)
     summary = run_scenario(sc, out, jobs=args.jobs, workspace=not args.no_workspace, progress=not args.quiet,
                            say=_say(args))
+    _retire_stale(out, "run")  # e.g. the workspace files of an earlier run, after --no-workspace
     if not args.quiet:
         for line in summary.lines:
             print(line)

@@ -296,6 +296,7 @@ def workspace(args, sc: BodyScenario, slug: str, check_out, say) -> int:
 
     from .body_report import WORKSPACE_FILES, workspace_markdown, write_workspace_files
     from .body_workspace import sweep
+    from .cli_common import _retire_stale
     from .io import write_text
     from .report import TIMINGS, write_timings
 
@@ -313,6 +314,7 @@ def workspace(args, sc: BodyScenario, slug: str, check_out, say) -> int:
     files = write_workspace_files(sc, res, out)
     files.append(write_text(out / "report.md", f"# {sc.name}: workspace\n\n" + workspace_markdown(sc, res)))
     files.append(write_timings(out, {"wall_s": res.wall_time, "jobs": res.jobs}))
+    _retire_stale(out, "workspace")  # e.g. the sag-error figure of an earlier --sag-cost run
     if not args.quiet:
         print(res.summary_line())
         print(f"wrote {len(files)} files to {out}/")

@@ -37,7 +37,7 @@ def path(args, sc: BodyScenario, say) -> int:
     """`path` for a body robot: every sample from the previous one, exact rates, branch check."""
     from .body_path import solve_body_path
     from .body_path_report import body_path_metadata, write_body_path_report
-    from .cli_common import _exit_of
+    from .cli_common import _exit_of, _retire_stale
     from .cli_path import path_out, path_samples, print_path_summary
 
     r = sc.robot
@@ -57,6 +57,7 @@ def path(args, sc: BodyScenario, say) -> int:
                           free_orientation=args.free_orientation, orientation_bound=bound, say=say)
     say(f"writing report to {out}/...")
     files = write_body_path_report(sc, run, out)
+    _retire_stale(out, "path")
     if args.json:
         print(to_json(body_path_metadata(sc, run), indent=2))
     elif not args.quiet:

@@ -42,6 +42,22 @@ def _check_out(out: Path, names) -> None:
         raise UsageError(f"--out: {why}")
 
 
+def _retire_stale(out: Path, command: str) -> None:
+    """Files of ``command``'s own report (for any kind of robot) that this run does not write are
+    results of an earlier run: removed when the output batch commits (``io.retire``)."""
+    from . import body_report, path_report, report
+    from .io import retire
+
+    names = {"workspace": (*report.WORKSPACE_FILES, *body_report.WORKSPACE_FILES, "report.md", report.TIMINGS),
+             "run": (*RUN_FILES, *report.WORKSPACE_FILES, *body_report.RUN_FILES, *body_report.WORKSPACE_FILES),
+             "path": (*path_report.PATH_FILES, report.TIMINGS)}[command]
+    retire(out, dict.fromkeys(names))
+
+
+RUN_FILES = ("report.md", "run.json", "positions.csv", "cables.csv", "configurations.png", "timings.json",
+             "sag_cost.csv")  # a planar point-mass robot's `run` (body robots: body_report.RUN_FILES)
+
+
 def _fmt(x: float, width: int = 10) -> str:
     return f"{x:{width}.6g}"
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .cli_common import _announce_compiling, _body, _check_out, _exit_of, _planar_only, _say, _slug
+from .cli_common import _announce_compiling, _body, _check_out, _exit_of, _planar_only, _retire_stale, _say, _slug
 from .errors import UsageError
 from .io import to_json
 
@@ -99,6 +99,7 @@ def cmd_path(args) -> int:
                      sag_cost=not args.no_sag_cost, rate_hz=rate, say=say)
     say(f"writing report to {out}/...")
     files = write_path_report(sc, run, out)  # written only once every sample is solved
+    _retire_stale(out, "path")
     if args.json:
         print(to_json(path_metadata(sc, run), indent=2))
     elif not args.quiet:

@@ -2,8 +2,9 @@
 
 Inside ``output_batch()`` (the CLI runs every command in one) the renames wait for the batch's
 end: a command that fails or is interrupted halfway changes no file at all, and one that completes
-renames all its files at once, with Ctrl-C held back for those few milliseconds. Every temporary
-file is known from the moment it exists, so an interrupted CLI process (``shutdown``) deletes them all.
+renames all its files at once (and removes the files of its own report that it no longer writes,
+``retire``), with Ctrl-C held back for those few milliseconds. Every temporary file is known from
+the moment it exists, so an interrupted CLI process (``shutdown``) deletes them all.
 """
 from __future__ import annotations
 
@@ -82,6 +83,15 @@ def _unlink(tmp: Path) -> None:
     _TEMPS.discard(tmp)
 
 
+def retire(folder: str | os.PathLike, names) -> None:
+    """The files ``folder/NAME`` (``names``: a command's own report files) that this output batch
+    does not write are stale results of an earlier run: they are deleted when the batch commits,
+    with its renames. Nothing else in the folder is touched, nor a NAME that is a folder. Outside
+    a batch nothing is removed (there is no record of what was written)."""
+    if _BATCH:
+        _BATCH[-1].retired += [Path(folder) / name for name in names]
+
+
 def discard_all() -> None:
     """Delete every temporary file and the new folders of the batch (an interrupted process)."""
     for tmp in list(_TEMPS):
@@ -96,6 +106,7 @@ class _Batch:
     def __init__(self) -> None:
         self.staged: list[tuple[Path, Path]] = []  # (temporary file, target)
         self.created: list[tuple[Path, Path]] = []  # (new folder, its topmost new ancestor)
+        self.retired: list[Path] = []  # files of a command's report, deleted at the commit unless written
 
     def abort(self) -> None:
         for tmp, _ in self.staged:
@@ -104,8 +115,8 @@ class _Batch:
             _remove_empty(folder, top)
 
     def commit(self, then: Callable[[], None] | None = None) -> None:
-        """Rename every staged file; ``then()`` runs before Ctrl-C is let through again (a Ctrl-C
-        during these few milliseconds is dropped: the command completed)."""
+        """Rename every staged file and delete the retired ones; ``then()`` runs before Ctrl-C is
+        let through again (a Ctrl-C during these few milliseconds is dropped: the command completed)."""
         with held(drop=True):  # a Ctrl-C now would leave half the files renamed: it waits, then is dropped
             for i, (tmp, path) in enumerate(self.staged):
                 try:
@@ -115,6 +126,14 @@ class _Batch:
                     for t, _ in self.staged[i:]:
                         _unlink(t)
                     raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
+            written = {os.path.abspath(p) for _, p in self.staged}
+            for path in self.retired:
+                if os.path.abspath(path) not in written and (path.is_symlink() or path.is_file()):
+                    try:
+                        path.unlink()
+                    except OSError as exc:
+                        raise OutputError(f"{path}: cannot remove this stale result of an earlier run: "
+                                          f"{exc.strerror or exc}") from None
             if then is not None:
                 then()
 
