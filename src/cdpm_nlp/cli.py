@@ -3,9 +3,16 @@
 Exit codes: 0 success (solved / reached), 1 failed solve (or a result file that could not be
 written), 2 bad input (one line ``cdpm-nlp: error: FIELD: reason``, nothing written), 3 unreachable
 target, 130 interrupted. Progress lines go to stderr (``--quiet`` silences them), results to stdout.
-Cables are numbered from 1 everywhere a user reads or writes them.
+Cables are numbered from 1 everywhere a user reads or writes them. A reader that closes stdout
+early (``| head``) changes neither the files nor the exit code: the results are complete, only the
+rest of the printout is dropped (``shutdown``).
 """
 from __future__ import annotations
+
+if __name__ == "__main__":  # python -m cdpm_nlp.cli: own Ctrl-C and stdout before the heavy imports below
+    from cdpm_nlp.shutdown import take_over
+
+    take_over()
 
 import argparse
 import sys
@@ -16,8 +23,8 @@ import numpy as np
 
 from .cli_args import (EXIT_FAILED, EXIT_INPUT, EXIT_INTERRUPT, EXIT_OK, EXIT_UNREACHABLE, build_parser, finite,
                        positive_int)
-from .cli_common import (_announce_compiling, _body, _check_files, _check_out, _planar_only, _print_cables, _say,
-                         _slug, _write_files)
+from .cli_common import (RUN_FILES, _announce_compiling, _body, _check_files, _check_out, _planar_only,
+                         _print_cables, _retire_stale, _say, _slug, _write_files)
 from .cli_path import _ik_targets, cmd_path
 from .errors import CdpmError, ScenarioError, UsageError
 from .io import to_json
@@ -228,14 +235,11 @@ def cmd_workspace(args) -> int:
                    sag_cost=args.sag_cost, while_waiting=plots.preload)
     say(f"writing report to {out}/...")
     files = write_workspace_report(sc, result, out, result.jobs)  # written only once the sweep is complete
+    _retire_stale(out, "workspace")  # e.g. the sag-error map of an earlier --sag-cost run
     if not args.quiet:
         print(result.summary_line())
         print(f"wrote {len(files)} files to {out}/")
     return EXIT_OK if result.counts.get("failed", 0) == 0 else EXIT_FAILED
-
-
-RUN_FILES = ("report.md", "run.json", "positions.csv", "cables.csv", "configurations.png", "timings.json",
-             "sag_cost.csv")
 
 
 def cmd_run(args) -> int:
@@ -249,11 +253,14 @@ def cmd_run(args) -> int:
         from . import cli_body
 
         _announce_compiling(args)
-        return cli_body.run(args, sc, out, _check_out, _say(args))
+        code = cli_body.run(args, sc, out, _check_out, _say(args))
+        _retire_stale(out, "run")
+        return code
     _check_out(out, (*RUN_FILES, *WORKSPACE_FILES))
     _announce_compiling(args)
     summary = run_scenario(sc, out, jobs=args.jobs, workspace=not args.no_workspace, progress=not args.quiet,
                            say=_say(args))
+    _retire_stale(out, "run")  # e.g. the workspace files of an earlier run, after --no-workspace
     if not args.quiet:
         for line in summary.lines:
             print(line)
@@ -302,10 +309,13 @@ COMMANDS = {"validate": cmd_validate, "dk": cmd_dk, "ik": cmd_ik, "workspace": c
 
 def main(argv: Sequence[str] | None = None) -> int:
     from .io import output_batch
+    from .shutdown import MESSAGE, take_over
     from .status import ignore_late_interrupts, install_interrupt_handler
 
     program = argv is None  # the process is ours (not a call from Python code)
-    install_interrupt_handler()
+    if program:  # Ctrl-C: exit 130 at once, cleanly; a closed stdout does not stop the command
+        take_over()
+    install_interrupt_handler()  # a call from Python: KeyboardInterrupt (not in the CLI process)
     try:
         args = build_parser().parse_args(argv)
         with output_batch(then=ignore_late_interrupts if program else None):  # all of the files, or none
@@ -315,14 +325,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"cdpm-nlp: error: {msg}", file=sys.stderr)
         return EXIT_FAILED if type(exc).__name__ == "OutputError" else EXIT_INPUT
     except KeyboardInterrupt:
-        print("cdpm-nlp: interrupted before the results were written; previous result files are unchanged",
-              file=sys.stderr)
+        print(MESSAGE, file=sys.stderr)
         return EXIT_INTERRUPT
     except BrokenPipeError:
         return EXIT_OK
     finally:
         if program:
             ignore_late_interrupts()
+            for stream in (sys.stdout, sys.stderr):  # a reader gone: nothing to print, no noise at exit
+                if stream is not None:
+                    stream.flush()
         jit = sys.modules.get(f"{__package__}.jit")
         if jit is not None:  # the notice belongs to this command only (main can be called in-process)
             jit.on_first_compile(None)
