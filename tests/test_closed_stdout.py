@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-from .conftest import SCENARIOS
+from .conftest import HANG_GUARD_S, SCENARIOS
 
 pytestmark = pytest.mark.slow
 NOISE = ("Traceback", "Exception ignored", "BrokenPipeError", "Error")
@@ -35,7 +35,7 @@ def _closed_stdout(args, cwd, buffered: bool, stderr_too: bool = False):
     p.stdout.close()  # like `| head -c 0`: the reader is gone before the first byte
     try:
         err = "" if stderr_too else p.stderr.read()
-        p.wait(timeout=600)
+        p.wait(timeout=HANG_GUARD_S)
     finally:
         if p.poll() is None:
             p.kill()

@@ -17,7 +17,7 @@ import pytest
 
 from cdpm_nlp.shutdown import MESSAGE
 
-from .conftest import SCENARIOS
+from .conftest import HANG_GUARD_S, SCENARIOS, wait_until
 
 LINUX = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 # per command: at most TRIALS interrupts, fewer once BUDGET_S is spent (at least 2); more: CDPM_INTERRUPT_TRIALS=20
@@ -61,7 +61,7 @@ def _start(args, cwd):
 
 def _finish(p):
     try:
-        out, err = p.communicate(timeout=300)
+        out, err = p.communicate(timeout=HANG_GUARD_S)
     finally:
         if p.poll() is None:
             os.killpg(p.pid, signal.SIGKILL)
@@ -135,10 +135,7 @@ def test_ctrl_c_at_any_moment(tmp_path, name):
         what = f"trial {k} ({name}, SIGINT after {delay:.2f} s of {runtime:.2f} s): exit {p.returncode}\n{err}"
         lines = [line for line in err.splitlines() if line.strip() and _shape(line, target) not in progress]
         assert "Traceback" not in err + out and "WARNING" not in err + out, what
-        deadline = time.monotonic() + 10
-        while _group(p.pid) and time.monotonic() < deadline:
-            time.sleep(0.05)
-        assert not _group(p.pid), f"{what}\nprocesses of the command still run"
+        assert wait_until(lambda: not _group(p.pid), 0.05), f"{what}\nprocesses of the command still run"
         assert not _leftovers(tmp_path), f"{what}\n{_leftovers(tmp_path)}"
         if p.returncode == 130:
             assert lines == [MESSAGE], what
@@ -193,7 +190,8 @@ sys.exit(cli.main())
 def test_ctrl_c_inside_casadi_is_one_line(tmp_path, where):
     script = tmp_path / "command.py"
     script.write_text(textwrap.dedent(_SCRIPT))
-    run = subprocess.run([sys.executable, str(script), where], capture_output=True, text=True, timeout=300)
+    run = subprocess.run([sys.executable, str(script), where], capture_output=True, text=True,
+                         timeout=HANG_GUARD_S)
     assert run.returncode == 130, run.stderr
     assert run.stderr == MESSAGE + "\n" and run.stdout == ""
 

@@ -1,16 +1,17 @@
 """No test asserts a wall-clock time: CI machines are shared and busy, and speed belongs to
 ``make bench`` (benchmarks/), which prints figures. A test may read a clock only to stop waiting for
-something that hangs, against ``conftest.HANG_GUARD_S``."""
+something that hangs (``conftest.wait_until``, ``conftest.HANG_GUARD_S``) or to pace itself."""
 from __future__ import annotations
 
 import re
 from pathlib import Path
 
 TESTS = Path(__file__).resolve().parent
-CLOCKS = re.compile(r"\b(?:perf_counter|process_time|thread_time)(?:_ns)?\s*\(|\btime\.time\s*\(|\bmonotonic\s*\(")
+# the clocks one times code with (a monotonic clock may pace a test: spread signals over a run)
+CLOCKS = re.compile(r"\b(?:perf_counter|process_time|thread_time)(?:_ns)?\s*\(|\btime\.time\s*\(|\bassert\b.*\bmonotonic\s*\(")
 
 
-def test_no_test_reads_a_clock_except_against_the_hang_guard():
+def test_no_test_times_code():
     offending = []
     for path in sorted(TESTS.rglob("*.py")):
         if path.name in (Path(__file__).name, "conftest.py"):  # conftest.wait_until holds the one guard
