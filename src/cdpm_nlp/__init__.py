@@ -1,6 +1,6 @@
-"""cdpm_nlp: exact positioning of planar cable-driven parallel manipulators with heavy, elastic,
-sagging cables (Irvine's elastic catenary), direct kinematics and sag-bounded inverse kinematics
-as a CasADi/IPOPT NLP."""
+"""cdpm_nlp: exact positioning of cable-driven parallel manipulators (planar or spatial, point-mass
+or rigid end-effector) with heavy, elastic, sagging cables (Irvine's elastic catenary), direct
+kinematics and sag-bounded inverse kinematics as a CasADi/IPOPT NLP."""
 from importlib import import_module
 
 # Lazy attributes (PEP 562): ``import cdpm_nlp`` stays light, so the CLI takes over Ctrl-C before
