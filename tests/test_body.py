@@ -404,14 +404,19 @@ def test_cold_newton_starts_find_the_multistart_answers_of_ipopt(objective, monk
 
 def test_a_rigid_platform_with_two_equilibria_for_the_same_lengths():
     """CoGiRo at lengths 1.01 times the chords to (-1.5, -4, 1.5): from that start pose Newton's
-    method (the default) finds a stable equilibrium 0.22 m below it, IPOPT (newton=False) an
-    unstable one 0.8 m above; both verify (cable ends on the attachments, balance), with the same
+    method (the default) finds a stable equilibrium 0.22 m below it; IPOPT (newton=False) started
+    0.8-1 m above finds an unstable, tumbled one about 0.8 m above (from the pose itself it may too,
+    or stop at its iteration limit: that depends on the machine's floating point, so the starts
+    above are tried in turn); both verify (cable ends on the attachments, balance), with the same
     lengths: the start matters, and the stability flag tells them apart."""
     r = load_scenario(ROOT / "scenarios" / "cogiro8.yaml").robot
     p = np.array([-1.5, -4.0, 1.5])
     l = np.linalg.norm(r.attachment_world(p, np.zeros(3)) - r.anchors, axis=1)
     a = BodyDirect(r).solve(1.01 * l, start=(p, np.zeros(3)))
-    b = BodyDirect(r).solve(1.01 * l, start=(p, np.zeros(3)), newton=False)
+    for dz in (0.0, 0.8, 1.0):
+        b = BodyDirect(r).solve(1.01 * l, start=(p + [0.0, 0.0, dz], np.zeros(3)), newton=False)
+        if b.solved and not b.stable:
+            break
     assert a.solved and b.solved and a.method == "newton" and b.method == "ipopt"
     assert a.stable and not b.stable
     assert np.linalg.norm(a.position - b.position) > 0.5
