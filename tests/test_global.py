@@ -580,3 +580,58 @@ def test_the_scan_skips_only_table_points_whose_h_cannot_span_the_gap():
     found = ok & (np.abs(Ls - L0[keep]) <= 1e-6 * L0[keep])
     assert found[lam[keep] > 1.5].all()  # the slack ones: where the skip could have struck
     assert found.mean() > 0.97
+
+
+def _count_local_solves(monkeypatch):
+    """A counter of the inverse solver's local NLP solves (``LocalSolver.verified``)."""
+    from cdpm_nlp import ik_local
+
+    calls = []
+    orig = ik_local.LocalSolver.verified
+    monkeypatch.setattr(ik_local.LocalSolver, "verified", lambda self, *a, **k: calls.append(1) or orig(self, *a, **k))
+    return calls
+
+
+@pytest.mark.parametrize("target", [(1e-3, -1.2125), (0.5 + 1e-2, -0.5), (2.0 - 1e-4, -1.2125)])
+def test_scan_members_near_a_vertical_balance_the_weight(target):
+    """The family scan's members are roots of the vertical balance (each cable's (H, V, L0) from
+    its table): along a coarse grid axis the balance is far from linear near an anchor's vertical,
+    and the chord between two grid points gave members up to 7 weights off balance whose Lambdas
+    (5.6 at CSB's (1e-3, -1.2125), where 91 is the least) ranked them first: every one was polished
+    in vain (48 local solves, 8 s)."""
+    sc = load_scenario(ROOT / "scenarios" / "csb.yaml")
+    r = sc.robot
+    ik = InverseSolver(r, sc.inverse)
+    for thorough in (False, True):
+        cand = ik.family.scan(target, (), thorough)[0]
+        assert cand.size > 0
+        fy = (cand.V - r.weight_per_length * cand.L0).sum(axis=1)
+        np.testing.assert_allclose(fy, r.weight, rtol=1e-9)
+        np.testing.assert_allclose(cand.H.sum(axis=1), 0.0, atol=1e-12 * r.weight)
+
+
+def test_a_target_a_hair_off_a_vertical_costs_no_more_solves_than_an_ordinary_one(monkeypatch):
+    """CSB 1 mm right of the first anchor's vertical, lambda_max 1.01: unreachable, proven (a lone
+    cable bounds Lambda* from below), with Lambda* from a solution that the reference re-verifies
+    and that a held-cable reference search does not beat; found with at most twice the local
+    solves of an ordinary target (it took 48, six times as many, while the scan's members were
+    off balance)."""
+    sc = load_scenario(ROOT / "scenarios" / "csb.yaml")
+    r = sc.robot
+    calls = _count_local_solves(monkeypatch)
+    InverseSolver(r, sc.inverse).solve((0.3, -1.2125), lambda_max=1.01)
+    ordinary = len(calls)
+    target = (1e-3, -1.2125)
+    for obj in ("sum", "max"):
+        del calls[:]
+        res = InverseSolver(r, sc.inverse).solve(target, lambda_max=1.01, objective=obj)
+        assert res.status.value == "unreachable", (obj, res.reason)
+        assert len(calls) <= 2 * ordinary, (obj, len(calls), ordinary)
+        req, bound = res.required_lambda, res.required_lambda_bound
+        assert bound is not None and 1.01 < bound <= req
+    witness = InverseSolver(r, sc.inverse).solve(target, lambda_max=req * (1 + 1e-9), objective="max")
+    assert witness.reached
+    assert gs.solution_check(gs.problem(r, target), *witness.raw, lambda_max=req * (1 + 1e-9)) is None
+    assert float(np.max(witness.raw[2] / gs.problem(r, target).l)) == pytest.approx(req, rel=1e-9)
+    upper, _ = gs.witness_search(r, target, values=tuple(np.geomspace(1.0, 400.0, 7)), free=[0, 2, 3], n_random=0)
+    assert req <= upper

@@ -12,7 +12,8 @@ parameters: an exhaustive scan of the (n - 2)-dimensional family, dense for few 
 its anchor's vertical (H = 0) is parameterised by its vertical force instead, both branches: hanging
 (pulling up) and folded (hanging below the end-effector, pulling it down, V - w L0 < 0).
 
-The roots are approximate (tables, linear interpolation): each is a start for the exact NLP, so that
+The roots are approximate (tables, linear interpolation; each bracketed root of the balance is
+refined on them by the Illinois method): each is a start for the exact NLP, so that
 the best local optimum over the family's branches is the global one up to the scan's resolution.
 For a cable parameterised by H the catenary is solved in closed form for an inextensible cable,
     kappa = w X/H, mu = w Y/H, s = sinh(kappa/2), A = asinh(mu/(2 s)),
@@ -38,6 +39,8 @@ ZOOM_BRANCHES = 3  # ... at most this many members (the nearest to a bound, one 
 ZOOM_PROMISE = 1e-4  # ... and around a change of branch that may hold a better member by this (relative)
 PER_BRANCH = 3  # starts per branch at most (``pick``)
 DISTINCT = 0.05  # ... each differing from the others in some log Lambda by more than this
+ROOT_STEPS = 40  # Illinois steps refining each bracketed root of the vertical balance (``_bracketed``)
+ROOT_TOL = 1e-10  # ... to this residual, relative to the force scale
 
 
 @dataclass(frozen=True)
@@ -321,12 +324,16 @@ def scan(anchors, target, w, EA, weight, tmin, tmax, vertical, fixed=(), force=N
             hit = np.isfinite(s0) & np.isfinite(s1) & (np.sign(s0) != np.sign(s1))
             if not hit.any():
                 continue
-            th = s0[hit] / (s0[hit] - s1[hit])
-            tp = []
-            for q in range(P):
-                m = np.moveaxis(mesh[q], ax, -1)
-                m0, m1 = m[..., :-1][hit], m[..., 1:][hit]
-                tp.append(m0 + th * (m1 - m0))
+            tp = [np.moveaxis(mesh[q], ax, -1)[..., :-1][hit] for q in range(P)]
+
+            def resid(t_ax, tp=tp, ax=ax):
+                H, V, L = evaluate(tp[:ax] + [t_ax] + tp[ax + 1:])
+                return (V - w[:, None] * L).sum(axis=0) - weight
+
+            # the root itself, not the chord's: along a coarse axis the balance is far from linear
+            # (near a vertical, members 7 weights off balance ranked best and were polished in vain)
+            tp[ax] = _bracketed(resid, tp[ax], np.moveaxis(mesh[ax], ax, -1)[..., 1:][hit], s0[hit], s1[hit],
+                                ROOT_TOL * F)
             pts.append(tp)
         if not pts:
             return Candidates(np.empty((0, n)), np.empty((0, n)), np.empty((0, n)))
@@ -347,6 +354,28 @@ def scan(anchors, target, w, EA, weight, tmin, tmax, vertical, fixed=(), force=N
     return _zoomed(out, spacing, w, np.asarray(tmin, float), np.asarray(tmax, float),
                    lambda r: scan(anchors, target, w, EA, weight, tmin, tmax, vertical, tuple(fixed.items()), F,
                                   zoom=False, ranges=r, reuse=curves), l)
+
+
+def _bracketed(fun, a, b, fa, fb, ftol: float, steps: int = ROOT_STEPS) -> np.ndarray:
+    """Roots of ``fun`` (vectorised; continuous on each bracket [a, b], fa and fb of opposite signs)
+    by the Illinois method, to |fun| <= ftol; where an evaluation is not finite, the last finite
+    estimate."""
+    a, b, fa, fb = (np.array(x, dtype=float) for x in (a, b, fa, fb))
+    c = b - fb * (b - a) / (fb - fa)
+    done = np.zeros(c.shape, bool)
+    for _ in range(steps):
+        fc = fun(c)
+        lost = ~done & ~np.isfinite(fc)
+        c = np.where(lost, b, c)  # b: the last iterate (or end) with a finite value
+        done |= lost | (np.abs(fc) <= ftol) | (np.abs(b - a) <= 1e-14 * np.maximum(1.0, np.abs(c)))
+        ok = ~done
+        if not ok.any():
+            break
+        flip = ok & (np.sign(fc) != np.sign(fb))
+        a, fa = np.where(flip, b, a), np.where(flip, fb, np.where(ok, 0.5 * fa, fa))
+        b, fb = np.where(ok, c, b), np.where(ok, fc, fb)
+        c = np.where(ok, b - fb * (b - a) / (fb - fa), c)
+    return c
 
 
 def _dependent(nonv: list[int], signs) -> int:
