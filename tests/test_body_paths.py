@@ -3,6 +3,7 @@ rates against finite differences, closed paths, unreachable stretches, the CLI a
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -175,3 +176,113 @@ def test_the_sag_column_of_a_path_equals_one_off_sag_costs():
         assert abs(one.at(p)[0].error - run.sag_error[k]) <= 1e-9
         L0 = [c.L0 for c in ik.solve(p).cables]
         assert np.max(np.abs(np.array(L0) - run.L0[k])) <= 1e-9
+
+
+def _three_cable_platform():
+    """scenarios/planar_rigid4.yaml without its lower-left cable: 3 cables for 3 DOF. At (2, 1.5)
+    no tension distribution holds the platform level; with a free orientation it turns by -8 deg."""
+    sc = load_scenario("scenarios/planar_rigid4.yaml")
+    return replace(sc.robot, cables=sc.robot.cables[:3]), sc.inverse
+
+
+def _three_cable_file(tmp_path) -> str:
+    text = open("scenarios/planar_rigid4.yaml").read()
+    lines = [ln for ln in text.splitlines() if "name: lower-left" not in ln]
+    assert len(lines) == len(text.splitlines()) - 1
+    s = tmp_path / "rigid3.yaml"
+    s.write_text("\n".join(lines) + "\npaths:\n  l: {type: line, from: [1.8, 1.4], to: [2.2, 1.6], speed: 0.5, "
+                 "acceleration: 1.0}\n")
+    return s
+
+
+def _count_ipopt(monkeypatch) -> list:
+    calls = []
+    orig = BodyInverse._run
+    monkeypatch.setattr(BodyInverse, "_run", lambda self, *a, **k: calls.append(1) or orig(self, *a, **k))
+    return calls
+
+
+def test_a_free_orientation_path_is_compared_with_the_straight_models_own_answer(monkeypatch):
+    """With a free orientation the straight-cable model chooses its own orientation too (it was
+    held level, where this platform has no tension distribution: every sag_error_m was empty and
+    each sample's straight IK failed after a multistart, 294 s for 371 samples). Each number is
+    checked: the straight lengths hold the weightless robot at the target, in the orientation the
+    straight model chose; the real robot, with the same lengths, lies sag_error_m away. The
+    comparison needs no more IPOPT solves than the path itself."""
+    from cdpm_nlp import body_path
+    from cdpm_nlp.body_dk import BodyDirect
+    from cdpm_nlp.body_sagcost import straight_body
+
+    robot, settings = _three_cable_platform()
+    spec = PathSpec("l", "line", 0.5, 1.0, points=((1.8, 1.4), (2.2, 1.6)))
+    samples = sample_path(spec, 10.0)
+    calls, phase = _count_ipopt(monkeypatch), {}
+    column = body_path.sag_column
+
+    def timed(arr, costs_of, say=None):
+        phase["before"] = len(calls)
+        column(arr, costs_of, say)
+        phase["sag"] = len(calls) - phase["before"]
+
+    monkeypatch.setattr(body_path, "sag_column", timed)
+    run = solve_body_path(robot, settings, samples, spec=spec, sag_cost=True, free_orientation=True, compiled=False)
+    K = len(samples)
+    assert run.counts["reached"] == K and np.ptp(run.angles) > 0
+    assert np.all(np.isfinite(run.sag_error)) and run.summary()["sag_error_missing"] == []
+    assert phase["sag"] <= max(phase["before"], 2), phase
+    straight = straight_body(robot)
+    ik = BodyInverse(straight, replace(settings, lambda_max=float("inf"), objective="tension"))
+    for k in (0, K // 2, K - 1):
+        p = samples.position[k]
+        ans = ik.solve(p, None, free_orientation=True)
+        assert ans.reached
+        L0 = np.array([c.L0 for c in ans.cables])
+        back = BodyDirect(straight).solve(L0, start=(p, ans.angles), describe=False)
+        assert back.solved and np.max(np.abs(back.position - p)) <= 1e-9
+        assert abs(float(back.angles[0] - ans.angles[0])) <= 1e-9
+        real = BodyDirect(robot).solve(L0, start=(p, ans.angles), describe=False)
+        assert real.solved
+        err = float(np.linalg.norm(real.position - p))
+        assert 0 < err < 1e-2 and abs(err - run.sag_error[k]) <= 1e-9
+
+
+def test_where_the_straight_model_has_no_answer_the_path_says_why(monkeypatch, tmp_path, capsys):
+    """A reached sample without a sag_error_m is counted with its reason: in path.json's summary,
+    the report and the command's summary (here the straight model is made to fail beyond x = 2)."""
+    from cdpm_nlp.body_sagcost import BodySagCost, BodySagCostSolver
+
+    orig = BodySagCostSolver.at
+    why = "straight-cable IK unreachable: no tension distribution (test)"
+
+    def at(self, target, angles=None, warm=None):
+        if target[0] > 2.0:
+            return BodySagCost(None, None, None, float("nan"), float("nan"), why), None
+        return orig(self, target, angles, warm)
+
+    monkeypatch.setattr(BodySagCostSolver, "at", at)
+    s, out = _three_cable_file(tmp_path), tmp_path / "o"
+    code, text, err = cli(["path", s, "l", "--free-orientation", "--out", out], capsys)
+    assert code == 0, err
+    rows = [ln.split(",") for ln in (out / "path.csv").read_text().splitlines()]
+    col, x = rows[0].index("sag_error_m"), rows[0].index("x_m")
+    beyond = [r for r in rows[1:] if float(r[x]) > 2.0]
+    assert beyond and all(r[col] == "" for r in beyond)
+    assert all(r[col] != "" for r in rows[1:] if float(r[x]) <= 2.0)
+    gaps = json.loads((out / "path.json").read_text())["summary"]["sag_error_missing"]
+    assert gaps == [{"reason": why, "samples": len(beyond), "first_sample": rows[1:].index(beyond[0]),
+                     "first_t_s": float(beyond[0][0])}]
+    assert f"sag_error_m empty at {len(beyond)} reached samples" in text and why in text
+    assert why in (out / "report.md").read_text()
+
+
+def test_ik_targets_with_a_free_orientation_fills_the_sag_column(tmp_path, capsys):
+    s = _three_cable_file(tmp_path)
+    f = tmp_path / "t.csv"
+    f.write_text("x,y\n2.0,1.5\n1.8,1.4\n2.2,1.6\n")
+    code, text, err = cli(["ik", s, "--targets", f, "--free-orientation"], capsys)
+    assert code == 0, err
+    rows = [ln.split(",") for ln in text.splitlines()]
+    col = rows[0].index("sag_error_m")
+    assert len(rows) == 1 + 3 * 3 and all(0 < float(r[col]) < 1e-2 for r in rows[1:])
+    assert "sag_error_m empty" not in err
+

@@ -45,9 +45,10 @@ def solve_body_path(robot: BodyRobot, settings: InverseSettings | None, samples:
     settings = settings or InverseSettings()
     obj = settings.objective if objective is None else objective
     solver = BodyInverse(robot, settings, compiled=compiled)
-    sag = BodySagCostSolver(robot, settings, compiled=compiled) if sag_cost else None
     K, n, na = len(samples), robot.n, robot.n_angles
     free = bool(robot.rigid and (free_orientation or robot.orientation_from_equilibrium))
+    sag = BodySagCostSolver(robot, settings, compiled=compiled, free_orientation=free,
+                            orientation_bound=orientation_bound) if sag_cost else None
     cmd = None if angles is None or free else np.asarray(angles, dtype=float).reshape(K, na)
     omega = None if cmd is None else velocities(samples.t, cmd)
     arr = _empty(K, n, samples.position.shape[1], sag_cost)
@@ -79,7 +80,7 @@ def solve_body_path(robot: BodyRobot, settings: InverseSettings | None, samples:
         progress(k + 1)
         check_interrupted()
     if sag is not None:  # the reached samples' straight-cable comparison at once
-        sag_column(arr, lambda ok: sag.along(samples.position[ok], None if cmd is None else cmd[ok]))
+        sag_column(arr, lambda ok: sag.along(samples.position[ok], None if cmd is None else cmd[ok]), say)
     run = BodyPathRun(**arr, wall_time=time.perf_counter() - t_start, name=name, source=source, spec=spec,
                       samples=samples, objective=obj, lambda_max=settings.lambda_max, rate_hz=rate_hz, rate=rate,
                       angles=ang_out, shown=shown, free=free)

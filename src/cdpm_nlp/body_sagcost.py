@@ -7,7 +7,10 @@ minimum-2-norm distribution (the 'tension' objective of ``body_ik`` on the weigh
 held, no sag bound). Given to the winches of the real robot (heavy, sagging cables), they put the
 platform where its direct problem says (``body_dk``, started at the target pose): the differences
 are the position error [m] and, for a rigid platform, the rotation error [deg] (the angle of
-R_dk R_target^T). Both solves are this tool's own, verified as every answer is; where the
+R_dk R_target^T). With a free orientation (``free_orientation``, or a rigid platform whose
+orientation follows from equilibrium) the straight model is asked the same question: the position,
+its own orientation free (within the same bound), and its answer is the target pose; the rotation
+error is then measured from the orientation the straight model chose. Both solves are this tool's own, verified as every answer is; where the
 least-norm tensions lie strictly within their bounds they are the straight IK's optimum in closed
 form (``sagcost.least_norm_tensions``). The planar point mass has its own module (``sagcost``),
 with the same definition.
@@ -69,9 +72,13 @@ def rotation_angle_deg(R1: np.ndarray, R2: np.ndarray) -> float:
 class BodySagCostSolver:
     """Straight-cable lengths and the pose they really give, for poses of one body robot."""
 
-    def __init__(self, robot: BodyRobot, settings: InverseSettings | None = None, *, compiled: bool = False) -> None:
+    def __init__(self, robot: BodyRobot, settings: InverseSettings | None = None, *, compiled: bool = False,
+                 free_orientation: bool = False, orientation_bound: float | None = None) -> None:
         s = settings or InverseSettings()
         self.robot = robot
+        # the straight model picks its own orientation (bounded by orientation_bound [rad])
+        self.free = bool(robot.rigid and (free_orientation or robot.orientation_from_equilibrium))
+        self.orientation_bound = orientation_bound
         self._ik = BodyInverse(straight_body(robot), replace(s, lambda_max=math.inf, objective="tension", fixed=()),
                                compiled=compiled)
         self._dk = BodyDirect(robot, compiled=compiled)
@@ -81,7 +88,7 @@ class BodySagCostSolver:
     def _closed_form(self, target, angles):
         """The straight model's lengths at the pose from ``least_norm_tensions``, or None."""
         r = self.robot
-        if r.orientation_from_equilibrium:
+        if self.free:
             return None
         a = np.zeros(r.n_angles) if angles is None else np.asarray(angles, dtype=float)
         l = np.linalg.norm(r.attachment_world(np.asarray(target, dtype=float), a) - r.anchors, axis=1)
@@ -92,18 +99,19 @@ class BodySagCostSolver:
         return None if T is None else (l / (1 + T / r.EA), a)
 
     def at(self, target, angles=None, warm=None) -> tuple[BodySagCost, object]:
-        """The sag cost at the pose (target [m], angles [rad]; None: zero or, where the
-        orientation follows from equilibrium, the straight model's own) and a warm start for the
+        """The sag cost at the pose (target [m], angles [rad]; None: zero or, with a free
+        orientation (``free``), the straight model's own) and a warm start for the
         next pose (the straight-cable answer and the real robot's equilibrium: continuation)."""
         r = self.robot
         nan = math.nan
-        free = r.orientation_from_equilibrium
+        free = self.free
         w_ik, chain = warm if warm is not None else (None, None)
         closed = self._closed_form(target, angles)
         if closed is not None:
             (L0, goal_angles), res = closed, w_ik
         else:
-            res = self._ik.solve(target, None if free else angles, warm=w_ik)
+            res = self._ik.solve(target, None if free else angles, warm=w_ik, free_orientation=free,
+                                 orientation_bound=self.orientation_bound if free else None)
             if not res.reached:
                 return BodySagCost(None, None, None, nan, nan, f"straight-cable IK {res.status.value}: {res.reason}"), None
             L0 = np.array([c.L0 for c in res.cables])
@@ -161,7 +169,7 @@ class BodySagCostSolver:
         rows = [None] * K if angles is None else list(np.asarray(angles, dtype=float).reshape(K, r.n_angles))
         out: list[BodySagCost | None] = [None] * K
         one = angles is None or bool(np.all(np.asarray(angles, dtype=float).reshape(K, r.n_angles) == rows[0]))
-        if one and not r.orientation_from_equilibrium:  # one orientation for all: stacked
+        if one and not self.free:  # one orientation for all: stacked
             idx, L0, A, F = self._closed_forms(pts, rows[0])
         else:
             closed = [self._closed_form(pts[k], rows[k]) for k in range(K)]

@@ -183,10 +183,17 @@ def _ik_targets(args, sc: BodyScenario, fixed) -> int:
     if not args.no_sag_cost:  # what ignoring sag costs, per target (warm-started from the previous one)
         from .body_sagcost import BodySagCostSolver
 
-        sag, costs, warm = BodySagCostSolver(sc.robot, sc.inverse), [], None
+        sag = BodySagCostSolver(sc.robot, sc.inverse, free_orientation=free, orientation_bound=bound)
+        costs, warm = [], None
         for p, a in targets:
             c, warm = sag.at(p, a, warm)
             costs.append(c)
+        from .cli_common import _say
+        from .path_solve import sag_gaps
+
+        for g in sag_gaps([r.reached for r in results], [c.error for c in costs], [c.reason for c in costs]):
+            _say(args)(f"sag_error_m empty at {g['samples']} reached targets (the first in row "
+                       f"{g['first_sample'] + 1}): {g['reason']}")
     text = targets_csv(sc, results, costs)
     if args.out is not None:
         write_text(Path(args.out) / "targets.csv", text)

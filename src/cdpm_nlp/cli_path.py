@@ -30,6 +30,9 @@ def _ik_targets(args, sc, fixed) -> int:
     run = solve_targets(sc.robot, sc.inverse, points, objective=args.objective, lambda_max=args.lambda_max,
                         fixed=fixed, sag_cost=not args.no_sag_cost, say=say)
     text = targets_csv(run, PLANAR_AXES)
+    for g in run.sag_gaps() or []:
+        say(f"sag_error_m empty at {g['samples']} reached targets (the first in row {g['first_sample'] + 1}): "
+            f"{g['reason']}")
     c = run.counts
     if out is not None:
         write_text(out / "targets.csv", text)
@@ -115,6 +118,9 @@ def print_path_summary(scenario: str, name: str, run, out: Path, files) -> None:
     for st in sm["stretches"]:
         print(f"  {st['status']} from t = {st['start_t_s']:.6g} s to {st['end_t_s']:.6g} s "
               f"({st['samples']} samples): {st['reason']}")
+    for g in sm.get("sag_error_missing") or []:
+        print(f"  sag_error_m empty at {g['samples']} reached samples (the first at t = {g['first_t_s']:.6g} s): "
+              f"{g['reason']}")
     for f in sm["flagged_steps"][:10]:
         print(f"  possible branch jump from t = {f['from_t_s']:.6g} s to {f['to_t_s']:.6g} s "
               f"(cables {', '.join(map(str, f['cables']))})")

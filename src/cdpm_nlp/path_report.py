@@ -219,8 +219,14 @@ def path_markdown(sc: Scenario, run: PathRun, m: dict | None = None) -> str:
              f"| largest \\|dL0/dt\\| | {_g(sm['max_abs_dL0dt_m_per_s'], '.6g', ' m/s')} |",
              f"| largest tension (either end) | {_g(sm['max_tension_N'], '.6g', ' N')} |",
              f"| largest Λ_i | {_g(sm['max_lambda'], '.6g')} |"]
+    gaps = (sm.get("sag_error_missing") or []) if st["sag_cost"] else []
     if st["sag_cost"]:
         lines.append(f"| largest position error of straight-cable lengths | {_g(sm['max_sag_error_m'], '.3g', ' m')} |")
+    if gaps:
+        lines.append(f"| reached samples without a straight-cable comparison | {sum(g['samples'] for g in gaps)} |")
+        lines += ["", "Reached samples whose `sag_error_m` is empty (the straight-cable model has no answer there):\n"]
+        lines += [f"- {g['samples']} samples, the first at t = {g['first_t_s']:.6g} s: "
+                  + " ".join(str(g["reason"]).split()) for g in gaps]
     lines += ["", "## Stretches not reached\n"]
     if sm["stretches"]:
         lines += ["| status | from t [s] | to t [s] | samples | largest Λ* needed | reason |", "|---|---|---|---|---|---|"]

@@ -86,6 +86,11 @@ class PointsRun:
     sample_time: np.ndarray  # (k,) s: solve, rates and sag cost of each sample (the sag column's batch shared)
     optimal: np.ndarray | None = None  # (k,) False: reached (verified) but its optimality not certified
     wall_time: float = 0.0
+    sag_reason: list[str] | None = None  # (k,) why a reached sample's sag_error is NaN ("" where it is not)
+
+    def sag_gaps(self) -> list[dict] | None:
+        """``sag_gaps`` of the run (None without the sag cost)."""
+        return None if self.sag_error is None else sag_gaps(self.reached, self.sag_error, self.sag_reason)
 
     @property
     def counts(self) -> dict[str, int]:
@@ -153,7 +158,20 @@ class PathRun(PointsRun):
             "max_tension_per_cable_N": [_nanmax(tmax[:, i]) for i in range(self.n)] if tmax.size else None,
             "max_lambda": float(np.nanmax(self.lam[ok])) if ok.any() else None,
             "max_sag_error_m": _nanmax(self.sag_error[ok]) if self.sag_error is not None else None,
+            # reached samples whose straight-cable comparison has no number, and why
+            "sag_error_missing": None if self.sag_error is None else
+            [{**g, "first_t_s": float(self.t[g["first_sample"]])} for g in self.sag_gaps()],
         }
+
+
+def sag_gaps(reached, error, reason=None) -> list[dict]:
+    """The reached samples (or targets) whose sag error is NaN, grouped by ``reason`` (one string
+    per sample): [{"reason", "samples", "first_sample"}], the most frequent first."""
+    groups: dict[str, list[int]] = {}
+    for k in np.flatnonzero(np.asarray(reached) & ~np.isfinite(np.asarray(error, dtype=float))):
+        groups.setdefault((reason[k] if reason is not None else "") or "not computed", []).append(int(k))
+    return [{"reason": why, "samples": len(ks), "first_sample": ks[0]}
+            for why, ks in sorted(groups.items(), key=lambda g: (-len(g[1]), g[1][0]))]
 
 
 def _nanmax(a) -> float | None:
@@ -186,7 +204,7 @@ def _empty(k: int, n: int, dim: int, sag: bool) -> dict:
     return dict(n=n, position=nan(k, dim), status=np.array(["failed"] * k, dtype=object), reason=[""] * k,
                 required_lambda=nan(k), L0=nan(k, n), H=nan(k, n), V=nan(k, n), tension_end=nan(k, n),
                 tension_anchor=nan(k, n), lam=nan(k, n), sag_error=nan(k) if sag else None, method=[""] * k,
-                sample_time=np.zeros(k), optimal=np.ones(k, dtype=bool))
+                sample_time=np.zeros(k), optimal=np.ones(k, dtype=bool), sag_reason=[""] * k if sag else None)
 
 
 def _record(arr: dict, k: int, res) -> None:
@@ -214,7 +232,7 @@ class _Progress:
         self.next = max(total // 10, 1)
 
     def __call__(self, k: int) -> None:
-        if self.say is None or k < self.next:
+        if self.say is None or (k < self.next and k < self.total):
             return
         now = time.perf_counter()
         self.next = k + max(self.total // 10, 1)
@@ -280,7 +298,7 @@ def solve_path(robot: Robot, settings: InverseSettings | None, samples: PathSamp
         progress(k)
         check_interrupted()
     if sag is not None:
-        sag_column(arr, lambda ok: sag.along(samples.position[ok]))
+        sag_column(arr, lambda ok: sag.along(samples.position[ok]), say)
     wall = time.perf_counter() - t_start
     run = PathRun(**arr, wall_time=wall, name=name, source=source, spec=spec, samples=samples, objective=obj,
                   lambda_max=settings.lambda_max, rate_hz=rate_hz, rate=rate)
@@ -325,15 +343,20 @@ def _tracked(tracker, arr: dict, rate: np.ndarray, samples: PathSamples, k: int)
     return k + m
 
 
-def sag_column(arr: dict, costs_of) -> None:
+def sag_column(arr: dict, costs_of, say=None) -> None:
     """The straight-cable comparison (``sag_error``) of the reached samples, all at once:
     ``costs_of(indices)`` gives their costs (an ``along`` of a sag cost solver: no sample depends
     on another); its time is shared among them in ``sample_time``."""
     ok = np.flatnonzero(arr["status"] == "reached")
     if not ok.size:
         return
+    if say is not None:
+        say(f"  straight-cable comparison of the {ok.size} reached samples...")
     t0 = time.perf_counter()
-    arr["sag_error"][ok] = [c.error for c in costs_of(ok)]
+    costs = costs_of(ok)
+    arr["sag_error"][ok] = [c.error for c in costs]
+    for k, c in zip(ok, costs):
+        arr["sag_reason"][k] = "" if math.isfinite(c.error) else (c.reason or "not computed")
     arr["sample_time"][ok] += (time.perf_counter() - t0) / ok.size
     check_interrupted()
 
