@@ -286,3 +286,31 @@ def test_ik_targets_with_a_free_orientation_fills_the_sag_column(tmp_path, capsy
     assert len(rows) == 1 + 3 * 3 and all(0 < float(r[col]) < 1e-2 for r in rows[1:])
     assert "sag_error_m empty" not in err
 
+
+def test_poses_no_orientation_holds_are_proven_unreachable_without_a_solve(monkeypatch):
+    """With a free orientation, beside the frame (every anchor on one side of any attachment) or
+    above it (the cables' caps cannot lift the weight) the verdict is an exact 'unreachable' with
+    no solve (it was 'failed' after two multistarts, seconds each); every DK equilibrium of random
+    lengths, within the caps, escapes both arguments."""
+    from cdpm_nlp.body_dk import BodyDirect
+
+    calls = _count_ipopt(monkeypatch)
+    rng = np.random.default_rng(5)
+    for robot, settings in (_three_cable_platform(), (load_scenario("scenarios/planar_rigid4.yaml").robot, None)):
+        ik = BodyInverse(robot, settings)
+        for p in ((-0.5, 1.5), (4.6, 0.5), (2.0, 3.6)):
+            del calls[:]
+            res = ik.solve(np.array(p), None, free_orientation=True)
+            assert res.status.value == "unreachable" and res.method == "proof" and not calls, (p, res.reason)
+        from cdpm_nlp.body_proof import any_orientation_proof
+
+        dk, seen = BodyDirect(robot), 0
+        for _ in range(40):
+            p, a = rng.uniform([0.8, 0.6], [3.2, 2.4]), rng.uniform(-0.3, 0.3, 1)
+            L0 = np.linalg.norm(robot.attachment_world(p, a) - robot.anchors, axis=1) * rng.uniform(0.995, 1.03, robot.n)
+            eq = dk.solve(L0, start=(p, a))
+            if not eq.solved or max(max(c.tension_end, c.tension_anchor) for c in eq.cables) > np.min(ik.data.tmax):
+                continue
+            seen += 1
+            assert any_orientation_proof(robot, eq.position, ik.data.tmax) is None, (eq.position, eq.angles)
+        assert seen >= 10

@@ -21,7 +21,7 @@ from . import newton
 from .body import BodyRobot
 from .body_dk import BodyDirect
 from .body_certificate import capped_cone_proof, certified_lambda_bound, fixed_cable_proof
-from .body_proof import cone_of_chords
+from .body_proof import any_orientation_proof, cone_of_chords
 from .body_ik_answer import BOUND_TOL, Answers
 from .body_ik_nlp import BodyProblemData, build, check_fixed
 from .body_result import BodyInverseResult
@@ -117,6 +117,9 @@ class BodyInverse:
         why = cone_of_chords(r, t)
         if why is not None:
             return _proven(base, why, "cone of chords (exact)", t0)
+        why = any_orientation_proof(r, t, self.data.tmax) if free else None
+        if why is not None:  # (a fixed orientation has its certificates below, after the solves)
+            return _proven(base, why, "cone of chords of every orientation (exact)", t0)
         seed = None if warm is None or not warm.reached else _predicted(warm, previous, t, a)
         best = self._best(t, a, lam_max, obj, fx, free, orientation_bound, seed)
         if best is not None:

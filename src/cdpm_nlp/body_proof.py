@@ -1,4 +1,5 @@
-"""Exact unreachability of a point-mass target, planar or spatial: the cone of chords.
+"""Exact unreachability of a point-mass target, planar or spatial: the cone of chords (and, for a
+rigid platform of any orientation, ``any_orientation_proof``).
 
 A sagging cable's pull on the mass lies in its vertical plane, points horizontally toward its
 anchor, and points no higher than its chord: in the plane of the cable the elastic catenary's
@@ -69,3 +70,38 @@ def _lp_max(e: np.ndarray, c: np.ndarray) -> float | None:
             v = float(s @ c[[i, j, k]])
             best = v if best is None else max(best, v)
     return best
+
+
+def any_orientation_proof(robot: BodyRobot, target, tmax) -> str | None:
+    """A reason no orientation, lengths or sag hold a rigid platform with its body origin at
+    ``target`` [m], or None (``tmax``: the tension caps per cable [N], inf for none). Whatever the
+    orientation, attachment i lies within |b_i| of the target (b_i in the body frame), and a cable
+    pulls horizontally toward its anchor and no higher than its chord (module docstring). Exact, by
+    either of: (1) along some horizontal direction every anchor lies farther than its attachment
+    can reach, so no horizontal pulls balance (all H > 0, or all zero and nothing holds the weight);
+    (2) the largest upward pulls, each cable's cap times the sine of the steepest chord from its
+    ball of attachments (at most 0 when that chord points down), cannot carry the weight."""
+    if not robot.rigid:
+        return None
+    t = np.asarray(target, dtype=float)
+    d = robot.anchors - t
+    rho = np.linalg.norm(robot.attachments, axis=1)
+    tol = MARGIN * max(robot.span, 1.0)
+    dh = d[:, :-1]
+    if robot.dim == 2:
+        dirs = np.array([[1.0], [-1.0]])
+    else:
+        phi = np.linspace(0.0, 2 * np.pi, 720, endpoint=False)
+        dirs = np.column_stack([np.cos(phi), np.sin(phi)])
+    if np.any(np.all(dirs @ dh.T > rho + tol, axis=1)):
+        return ("every anchor lies on one side of the platform, whatever its orientation: the cables' horizontal "
+                "pulls cannot balance")
+    dist = np.linalg.norm(d, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        steep = np.arctan2(d[:, -1], np.linalg.norm(dh, axis=1)) + np.arcsin(np.minimum(rho / dist, 1.0))
+        up = np.where(dist > rho + tol, np.sin(np.minimum(steep, np.pi / 2)) + MARGIN, 1.0)
+        cap = np.where(up > 0, np.asarray(tmax, dtype=float) * np.maximum(up, 0.0), 0.0)
+    if float(np.sum(cap)) < robot.weight * (1 - 1e-9):
+        return (f"the cables can pull up by at most {float(np.sum(cap)):.6g} N in any orientation (their caps "
+                f"along their steepest chords), less than the weight {robot.weight:.6g} N")
+    return None
