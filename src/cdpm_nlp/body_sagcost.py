@@ -10,9 +10,9 @@ are the position error [m] and, for a rigid platform, the rotation error [deg] (
 R_dk R_target^T). With a free orientation (``free_orientation``, or a rigid platform whose
 orientation follows from equilibrium) the straight model is asked the same question: the position,
 its own orientation free (within the same bound), and its answer is the target pose; the rotation
-error is then measured from the orientation the straight model chose. Both solves are this tool's own, verified as every answer is; where the
-least-norm tensions lie strictly within their bounds they are the straight IK's optimum in closed
-form (``sagcost.least_norm_tensions``). The planar point mass has its own module (``sagcost``),
+error is then measured from the orientation the straight model chose. Both solves are this tool's
+own, verified as every answer is; where the least-norm tensions lie strictly within their bounds
+they are the straight IK's optimum in closed form (``sagcost.least_norm_tensions``). The planar point mass has its own module (``sagcost``),
 with the same definition.
 """
 from __future__ import annotations

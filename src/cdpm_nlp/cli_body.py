@@ -191,9 +191,10 @@ def _ik_targets(args, sc: BodyScenario, fixed) -> int:
         from .cli_common import _say
         from .path_solve import sag_gaps
 
+        say = _say(args)
         for g in sag_gaps([r.reached for r in results], [c.error for c in costs], [c.reason for c in costs]):
-            _say(args)(f"sag_error_m empty at {g['samples']} reached targets (the first in row "
-                       f"{g['first_sample'] + 1}): {g['reason']}")
+            say(f"sag_error_m empty at {g['samples']} reached targets (the first in row {g['first_sample'] + 1}): "
+                f"{g['reason']}")
     text = targets_csv(sc, results, costs)
     if args.out is not None:
         write_text(Path(args.out) / "targets.csv", text)

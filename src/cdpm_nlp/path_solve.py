@@ -346,7 +346,8 @@ def _tracked(tracker, arr: dict, rate: np.ndarray, samples: PathSamples, k: int)
 def sag_column(arr: dict, costs_of, say=None) -> None:
     """The straight-cable comparison (``sag_error``) of the reached samples, all at once:
     ``costs_of(indices)`` gives their costs (an ``along`` of a sag cost solver: no sample depends
-    on another); its time is shared among them in ``sample_time``."""
+    on another); its time is shared among them in ``sample_time``, the reason of each NaN goes to
+    ``sag_reason``; ``say``: a progress line first."""
     ok = np.flatnonzero(arr["status"] == "reached")
     if not ok.size:
         return
