@@ -14,7 +14,8 @@ table and writes the JSON atomically (temp file + os.replace), only once every p
 
 This file drives the run; each part is a module beside it: _common (settings, timers, machine),
 _targets, _ik, _dk, _spatial (the 8-cable spatial robot), _paths (samples per second of a path), _export (the C export's step), _workspace (sweep, figures, command), _baseline (random search, least
-squares), _lower_bound, _report (goals and the printed table).
+squares), _lower_bound, _corners (slow corners: near a vertical, a free-orientation path), _report (goals and
+the printed table).
 """
 from __future__ import annotations
 
@@ -31,6 +32,7 @@ import numpy as np  # noqa: E402
 from _common import (IK_PASSES, OBJECTIVES, ROOT, SEED, STUDIES, X_RANGE, Y_RANGE,  # noqa: E402  (first: puts
                      CpuMeter, machine_info, noise_probe, peak_rss_mb, say)  # this checkout's src/ on sys.path)
 from _baseline import DE_DEFAULTS, DE_SETTINGS, bench_baselines, casadi_residual  # noqa: E402
+from _corners import bench_corners, corners_report  # noqa: E402
 from _dk import bench_dk  # noqa: E402
 from _ik import bench_ik, bench_trajectory  # noqa: E402
 from _lower_bound import bench_lower_bound  # noqa: E402
@@ -142,6 +144,10 @@ def main(argv=None) -> int:
     res["spatial"]["cogiro8"]["export"] = bench_export_body(load_scenario(ROOT / "scenarios" / "cogiro8.yaml"),
                                                             runs=1 if quick else 3)
     res["cpu_load"]["cogiro8_export"] = m.read()
+    say("[corners] a one-off IK next to CSB's first vertical; a free-orientation path of a 3-cable platform ...")
+    m = CpuMeter()
+    res["corners"] = bench_corners(quick)
+    res["cpu_load"]["corners"] = m.read()
     res["targets"] = goals(res, sweep_key, full_grid=(grid.nx, grid.ny) == (41, 41))
     res["targets"] += spatial_goals(res["spatial"]["cogiro8"])
     res["machine"]["loadavg_end"] = list(os.getloadavg()) if hasattr(os, "getloadavg") else None
@@ -152,6 +158,7 @@ def main(argv=None) -> int:
     res["machine"]["peak_rss_mb"] = {"self": rss["self"], "largest_child": child_rss,
                                      "largest_child_incl_command": rss["largest_child"]}
     print(report(res, sweep_key))
+    print(corners_report(res["corners"]))
     out = Path(args.out)
     write_json(out, res)
     print(f"\nwrote {out}")
