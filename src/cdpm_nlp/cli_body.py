@@ -231,9 +231,10 @@ def _ik_targets(args, sc: BodyScenario, fixed) -> int:
         from .cli_common import _say
         from .path_solve import sag_gaps
 
+        say = _say(args)
         for g in sag_gaps([r.reached for r in results], [c.error for c in costs], [c.reason for c in costs]):
-            _say(args)(f"sag_error_m empty at {g['samples']} reached targets (the first in row "
-                       f"{g['first_sample'] + 1}): {g['reason']}")
+            say(f"sag_error_m empty at {g['samples']} reached targets (the first in row {g['first_sample'] + 1}): "
+                f"{g['reason']}")
     text = targets_csv(sc, results, costs)
     counts = {s: sum(r.status is s for r in results) for s in IKStatus}
     line = (f"{len(targets)} targets: {counts[IKStatus.REACHED]} reached, {counts[IKStatus.UNREACHABLE]} "
