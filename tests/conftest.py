@@ -29,6 +29,22 @@ SCENARIOS = ROOT / "scenarios"
 HANG_GUARD_S = 900.0
 
 
+def live_processes(field: int, value: int) -> list[int]:
+    """Pids of the live (not zombie) processes whose /proc stat field ``field`` (after the command
+    name: 0 state, 1 parent pid, 2 process group) is ``value`` (Linux)."""
+    found = []
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                with open(f"/proc/{d}/stat") as fh:
+                    fields = fh.read().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if fields[0] != "Z" and int(fields[field]) == value:
+                found.append(int(d))
+    return found
+
+
 def wait_until(condition, poll_s: float = 0.1) -> bool:
     """Poll ``condition()`` until it is true (True) or HANG_GUARD_S has passed (False)."""
     import time

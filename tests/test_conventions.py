@@ -18,6 +18,7 @@ from cdpm_nlp import ScenarioError, load_scenario, parse_scenario
 from cdpm_nlp.body import rotation
 
 from .conftest import SCENARIOS, cli, one_line_error
+from .test_body_cli import RIGID2  # the 2-cable rigid platform of the body CLI tests
 
 COGIRO = SCENARIOS / "cogiro8.yaml"
 CRANE = SCENARIOS / "crane4.yaml"
@@ -310,13 +311,6 @@ def test_a_near_miss_of_a_verified_equilibrium_names_the_bound_and_the_shortfall
     assert f"cable {i}'s Lambda" in hint and "above Lambda_max" in hint and "short by 0.1 %" in hint
 
 
-RIGID2 = """
-name: rigid2
-end_effector: {mass: 10.0, center_of_mass: [0.0, -0.05]}
-cables:
-  - {anchor: [0.0, 3.0], attachment: [-0.2, 0.0], EA: 1.0e5, mass_per_length: 0.05}
-  - {anchor: [4.0, 3.0], attachment: [0.2, 0.0], EA: 1.0e5, mass_per_length: 0.05}
-"""
 
 
 def test_the_solvers_angles_in_its_own_output_are_skipped_where_orientation_follows_from_equilibrium(tmp_path):

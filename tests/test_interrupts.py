@@ -17,7 +17,7 @@ import pytest
 
 from cdpm_nlp.shutdown import MESSAGE
 
-from .conftest import HANG_GUARD_S, SCENARIOS, wait_until
+from .conftest import HANG_GUARD_S, SCENARIOS, live_processes, wait_until
 
 LINUX = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 # per command: at most TRIALS interrupts, fewer once BUDGET_S is spent (at least 2); more: CDPM_INTERRUPT_TRIALS=20
@@ -37,17 +37,7 @@ def _handler_in_place(pid: int) -> bool:
 
 def _group(pgid: int) -> list[int]:
     """Live (not zombie) processes of the process group ``pgid``."""
-    found = []
-    for d in os.listdir("/proc"):
-        if d.isdigit():
-            try:
-                with open(f"/proc/{d}/stat") as fh:
-                    fields = fh.read().rsplit(")", 1)[1].split()
-            except OSError:
-                continue
-            if int(fields[2]) == pgid and fields[0] != "Z":
-                found.append(int(d))
-    return found
+    return live_processes(2, pgid)
 
 
 def _start(args, cwd):

@@ -11,7 +11,7 @@ from cdpm_nlp.cli import main
 from cdpm_nlp.errors import OutputError
 from cdpm_nlp.io import atomic_write, write_text
 
-from .conftest import HANG_GUARD_S, SCENARIOS, wait_until
+from .conftest import HANG_GUARD_S, SCENARIOS, live_processes, wait_until
 
 CSA = str(SCENARIOS / "csa.yaml")
 
@@ -82,16 +82,7 @@ def test_json_of_non_finite_numbers_is_strict():
 
 
 def _children(pid: int) -> list[int]:
-    out = []
-    for d in os.listdir("/proc"):
-        if d.isdigit():
-            try:
-                with open(f"/proc/{d}/stat") as fh:
-                    if int(fh.read().rsplit(")", 1)[1].split()[1]) == pid:
-                        out.append(int(d))
-            except (OSError, ValueError, IndexError):
-                pass
-    return out
+    return live_processes(1, pid)
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
