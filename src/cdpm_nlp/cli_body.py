@@ -228,10 +228,8 @@ def _ik_targets(args, sc: BodyScenario, fixed) -> int:
         for p, a in targets:
             c, warm = sag.at(p, a, warm)
             costs.append(c)
-        from .cli_common import _say
         from .path_solve import sag_gaps
 
-        say = _say(args)
         for g in sag_gaps([r.reached for r in results], [c.error for c in costs], [c.reason for c in costs]):
             say(f"sag_error_m empty at {g['samples']} reached targets (the first in row {g['first_sample'] + 1}): "
                 f"{g['reason']}")
