@@ -11,8 +11,8 @@ import numpy as np
 
 from _common import SEED
 from cdpm_nlp import InverseSolver, lengths_from_trial
-from cdpm_nlp import cable as cable_mod
-from cdpm_nlp.verify import cable_ends, net_force
+from cdpm_nlp.statics import cable as cable_mod
+from cdpm_nlp.statics.verify import cable_ends, net_force
 
 # Random-search baselines (scipy differential evolution, no local polish: a pure global search)
 # - defaults: SciPy's default settings (the search as a user would run it);
@@ -98,7 +98,7 @@ class Residual:
 
 def casadi_residual(robot, literal: bool = False) -> ca.Function:
     """CasADi Function (u [3n], target [2]) -> (residual, Jacobian w.r.t. u), built from
-    cdpm_nlp.cable.end_point: the 2n + 2 scaled rows of Residual, or with ``literal`` the paper's
+    cdpm_nlp.statics.cable.end_point: the 2n + 2 scaled rows of Residual, or with ``literal`` the paper's
     3n rows of Eq. (6) as printed (equilibrium 2, end_i - end_1 for i >= 2, |end_i - target|)."""
     n = robot.n
     u = ca.SX.sym("u", 3 * n)

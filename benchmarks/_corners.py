@@ -75,8 +75,8 @@ def three_cable_platform():
 
 
 def bench_free_orientation(passes: int, rate_hz: float) -> dict:
-    from cdpm_nlp.body_path import solve_body_path
-    from cdpm_nlp.paths import PathSpec, sample_path
+    from cdpm_nlp.paths.pose import solve_body_path
+    from cdpm_nlp.model.paths import PathSpec, sample_path
 
     robot, settings = three_cable_platform()
     out = {"robot": "planar_rigid4 without cable 4 (3 cables, 3 DOF)", "rate_hz": rate_hz}

@@ -18,7 +18,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from cdpm_nlp import export
+from cdpm_nlp.export import paper as export
 
 GOAL_US = 20.0  # per sample, CSB (the issue's goal)
 CIRCLE = dict(centre=(0.9, -1.3), radius=0.15)
@@ -90,7 +90,7 @@ def bench_export(sc, runs: int = 3) -> dict:
 
 def bench_export_body(sc, runs: int = 3) -> dict:
     """The same on a body robot (``export_body``; CoGiRo in ``make bench``)."""
-    from cdpm_nlp import export_body
+    from cdpm_nlp.export import pose as export_body
 
     cx, cy, cz = BODY_CIRCLE["centre"]
     r = BODY_CIRCLE["radius"]

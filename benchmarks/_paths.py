@@ -19,9 +19,9 @@ import numpy as np
 
 from _common import Timer
 from cdpm_nlp import InverseSolver
-from cdpm_nlp.path_solve import solve_path
-from cdpm_nlp.paths import PathSpec, sample_path
-from cdpm_nlp.sensitivity import length_rates
+from cdpm_nlp.paths.follow import solve_path
+from cdpm_nlp.model.paths import PathSpec, sample_path
+from cdpm_nlp.inverse.rates import length_rates
 
 PATH = dict(centre=(1.0, -1.2), radius=0.3, speed=0.19, acceleration=2.0, rate_hz=100.0)
 
@@ -67,7 +67,7 @@ def bench_paths(sc, passes: int, context: bool = True) -> dict:
                     "c_step_samples": sum(m == "c-newton" for m in run.method)}
         if key == "path_command":
             with tempfile.TemporaryDirectory() as d:
-                from cdpm_nlp.path_report import write_path_report
+                from cdpm_nlp.reports.path import write_path_report
 
                 a = time.perf_counter()
                 write_path_report(sc, run, Path(d))

@@ -9,12 +9,12 @@ import time
 
 import numpy as np
 
-from cdpm_nlp.body_dk import BodyDirect
-from cdpm_nlp.body_ik import BodyInverse
-from cdpm_nlp.body_scenario import BodyGrid
-from cdpm_nlp.body_path import solve_body_path
-from cdpm_nlp.body_workspace import sweep
-from cdpm_nlp.paths import PathSpec, sample_path
+from cdpm_nlp.direct.pose import BodyDirect
+from cdpm_nlp.inverse.pose import BodyInverse
+from cdpm_nlp.model.platform_scenario import BodyGrid
+from cdpm_nlp.paths.pose import solve_body_path
+from cdpm_nlp.workspace.pose_sweep import sweep
+from cdpm_nlp.model.paths import PathSpec, sample_path
 
 GOAL_COLD_MS, GOAL_WARM_MS, GOAL_DK_MS, GOAL_SWEEP_S, GOAL_PATH_SPS = 5.0, 1.5, 5.0, 30.0, 500.0
 # a 10 s circle (radius 0.8 m at z = 2 m, 0.55 m/s, ramps of 0.5 s): about 1,000 samples at 100 Hz

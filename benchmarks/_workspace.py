@@ -18,7 +18,7 @@ import numpy as np
 
 from _common import ROOT, CpuMeter
 from cdpm_nlp import WorkspaceGrid
-from cdpm_nlp.workspace import sweep
+from cdpm_nlp.workspace.grid_sweep import sweep
 
 
 def bench_sweep(sc, grid: WorkspaceGrid, jobs_list=(1, 2)) -> tuple[dict, dict]:
@@ -40,7 +40,7 @@ def bench_sweep(sc, grid: WorkspaceGrid, jobs_list=(1, 2)) -> tuple[dict, dict]:
 def _figure_calls(sc, res, out: Path):
     """The five workspace figures, as report.write_workspace_files draws them in one process."""
     from cdpm_nlp import plots
-    from cdpm_nlp.report import FIGURES, _figure_calls as calls
+    from cdpm_nlp.reports.paper import FIGURES, _figure_calls as calls
 
     key = {v: k for k, v in FIGURES.items()}
     return [(key[path.name], lambda name=name, before=before, path=path, after=after:
@@ -51,8 +51,8 @@ def _parallel_figures(sc, res, out: Path, jobs: int) -> float:
     """Wall time [s] of the figures as the workspace command draws them with ``jobs`` worker
     processes (report.write_workspace_files: drawn in the workers, written here)."""
     from cdpm_nlp.io import atomic_write
-    from cdpm_nlp.pool import pmap
-    from cdpm_nlp.report import _figure_calls as calls, _render
+    from cdpm_nlp.workspace.pool import pmap
+    from cdpm_nlp.reports.paper import _figure_calls as calls, _render
 
     c = calls(sc, res, out)
     a = time.perf_counter()
@@ -65,7 +65,7 @@ def bench_figures(sc, res, passes: int = 3) -> dict:
     """Wall time of the five workspace figures drawn in this process from a sweep result: the
     first pass pays for importing matplotlib (recorded apart when this process has not imported
     it yet), later passes are warm; medians over the warm passes."""
-    from cdpm_nlp.report import FIGURES
+    from cdpm_nlp.reports.paper import FIGURES
 
     fresh = "matplotlib" not in sys.modules
     with tempfile.TemporaryDirectory(prefix="cdpm-bench-figures-") as tmp:

@@ -72,7 +72,7 @@ except ImportError:  # pragma: no cover
 
 def cli(args, capsys):
     """Run the CLI in this process: (exit code, stdout, stderr)."""
-    from cdpm_nlp.cli import main
+    from cdpm_nlp.cli.main import main
 
     code = main([str(a) for a in args])
     out, err = capsys.readouterr()

@@ -8,16 +8,16 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from cdpm_nlp.body import BodyCable, BodyRobot, rotation
-from cdpm_nlp.body_check import position_tol
-from cdpm_nlp.body_dk import BodyDirect
-from cdpm_nlp.body_ik import BodyInverse
-from cdpm_nlp.body_start import structure_matrix
-from cdpm_nlp.direct import DirectSolver
+from cdpm_nlp.model.platform import BodyCable, BodyRobot, rotation
+from cdpm_nlp.statics.verify_pose import position_tol
+from cdpm_nlp.direct.pose import BodyDirect
+from cdpm_nlp.inverse.pose import BodyInverse
+from cdpm_nlp.statics.start import structure_matrix
+from cdpm_nlp.direct.paper import DirectSolver
 from cdpm_nlp.errors import ScenarioError
-from cdpm_nlp.inverse import InverseSolver
-from cdpm_nlp.robot import InverseSettings
-from cdpm_nlp.scenario import load_scenario
+from cdpm_nlp.inverse.scan import InverseSolver
+from cdpm_nlp.model.robot import InverseSettings
+from cdpm_nlp.model.scenario import load_scenario
 
 ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
 CRANE = [(0.0, 0.0, 25.0), (60.0, 0.0, 25.0), (60.0, 50.0, 25.0), (0.0, 50.0, 25.0)]
@@ -211,7 +211,7 @@ def test_cone_of_chords_proves_targets_above_or_outside_unreachable(target):
 
 def test_cone_of_chords_claims_nothing_where_a_solution_exists():
     rng = np.random.default_rng(5)
-    from cdpm_nlp.body_proof import cone_of_chords
+    from cdpm_nlp.inverse.pose_proofs import cone_of_chords
 
     r = crane()
     for _ in range(200):
@@ -229,8 +229,8 @@ def test_cone_of_chords_claims_nothing_where_a_solution_exists():
 def test_sweep_never_calls_unreachable_what_a_one_off_solve_reaches():
     """Continuation can carry the min-max solve into a far local optimum (CoGiRo low at the edge:
     Lambda* 28.7 continued, where the target is reached with Lambda < 1): the sweep re-solves afresh."""
-    from cdpm_nlp.body_scenario import BodyGrid
-    from cdpm_nlp.body_workspace import sweep
+    from cdpm_nlp.model.platform_scenario import BodyGrid
+    from cdpm_nlp.workspace.pose_sweep import sweep
 
     sc = load_scenario("scenarios/cogiro8.yaml")
     grid = BodyGrid(((0.0, 0.0, 1), (-4.0, 4.0, 5), (0.5, 0.5, 1)), (0.0, 0.0, 0.0))
@@ -259,7 +259,7 @@ def test_capped_cone_certificate_proves_a_too_weak_crane_unreachable():
 def test_capped_cone_certificate_never_excludes_an_equilibrium():
     """At DK equilibria, with caps just above the DK's own largest tensions and floors just below its
     end tensions, the proof never fires."""
-    from cdpm_nlp.body_certificate import capped_cone_proof
+    from cdpm_nlp.inverse.pose_certificate import capped_cone_proof
 
     rng = np.random.default_rng(11)
     sc = load_scenario("scenarios/cogiro8.yaml")
@@ -289,7 +289,7 @@ def test_capped_cone_certificate_never_excludes_an_equilibrium():
 def test_minimum_tension_cut_of_the_certificate_is_needed_and_sound():
     """Two capped cables from above and one from below with a large floor: the lower cable must pull
     down by at least floor/sqrt(2), more than the capped upper ones can carry with the weight."""
-    from cdpm_nlp.body_certificate import capped_cone_proof
+    from cdpm_nlp.inverse.pose_certificate import capped_cone_proof
 
     three = BodyRobot((BodyCable((0.0, 2.0), 1e9, 1e-4), BodyCable((4.0, 2.0), 1e9, 1e-4),
                        BodyCable((3.0, -2.0), 1e9, 1e-4)), 1.0)
@@ -358,7 +358,7 @@ def test_sag_cost_is_zero_for_weightless_cables_and_the_straight_lengths_are_the
     robot, so its lengths put the platform on the target; with heavy cables they are
     l_i / (1 + T_i/EA_i) with the least-norm tensions T = pinv(A) w (bounds inactive), and the
     platform really settles where the DK of those lengths says, away from the target."""
-    from cdpm_nlp.body_sagcost import BodySagCostSolver
+    from cdpm_nlp.straight.pose import BodySagCostSolver
 
     light = BodyRobot(tuple(BodyCable(a, 1e6, 0.0) for a in CRANE), 30.0)
     target = np.array([21.0, 17.0, 12.0])

@@ -8,12 +8,12 @@ import math
 import numpy as np
 import pytest
 
-from cdpm_nlp.body import BodyCable, BodyRobot
-from cdpm_nlp.body_certificate import capped_cone_proof, strip
-from cdpm_nlp.body_dk import BodyDirect
-from cdpm_nlp.body_ik import BodyInverse
-from cdpm_nlp.scenario import load_scenario
-from cdpm_nlp.status import IKStatus
+from cdpm_nlp.model.platform import BodyCable, BodyRobot
+from cdpm_nlp.inverse.pose_certificate import capped_cone_proof, strip
+from cdpm_nlp.direct.pose import BodyDirect
+from cdpm_nlp.inverse.pose import BodyInverse
+from cdpm_nlp.model.scenario import load_scenario
+from cdpm_nlp.compiled.status import IKStatus
 
 
 def _random_robot(rng, dim: int) -> BodyRobot:
@@ -112,8 +112,8 @@ def test_cogiro_edge_workspace_has_verdicts_and_agrees_with_the_full_solve():
     """A grid across CoGiRo's low edge (y up to 4 m, z 0.5-2 m; before: a third of it 'failed'):
     every point gets a verdict, each 'unreachable' one is excluded by the certificate, and each
     agrees with a one-off solve of its own (which tries every start)."""
-    from cdpm_nlp.body_scenario import BodyGrid
-    from cdpm_nlp.body_workspace import sweep
+    from cdpm_nlp.model.platform_scenario import BodyGrid
+    from cdpm_nlp.workspace.pose_sweep import sweep
 
     sc = load_scenario("scenarios/cogiro8.yaml")
     grid = BodyGrid(((0.0, 2.0, 2), (3.0, 4.0, 3), (0.5, 1.5, 3)), (0.0, 0.0, 0.0))
@@ -135,7 +135,7 @@ def test_fixed_cable_proof_is_exact_both_ways():
     with that cable prescribed at its own Lambda, bounds just around its own tensions never fire
     the proof, and a floor just above its end tension (or a cap just below its largest tension)
     always does."""
-    from cdpm_nlp.body_certificate import fixed_cable_proof
+    from cdpm_nlp.inverse.pose_certificate import fixed_cable_proof
 
     checked = 0
     for robot, dk in _equilibria(9, 20):
@@ -173,7 +173,7 @@ def test_certified_lambda_bound_never_exceeds_a_verified_lambda_star():
     min-max Lambda optimum the solver finds at CoGiRo's edge (local optima, all above any true
     minimum): a bound above one would be an unsound certificate. It is at least Lambda_max, and the
     certificate holds at it."""
-    from cdpm_nlp.body_certificate import certified_lambda_bound
+    from cdpm_nlp.inverse.pose_certificate import certified_lambda_bound
 
     sc = load_scenario("scenarios/cogiro8.yaml")
     ik = BodyInverse(sc.robot, sc.inverse)

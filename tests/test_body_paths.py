@@ -8,12 +8,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from cdpm_nlp.body import BodyRobot
-from cdpm_nlp.body_ik import BodyInverse
-from cdpm_nlp.body_path import solve_body_path
-from cdpm_nlp.body_rates import pose_rates
-from cdpm_nlp.paths import PathSpec, sample_path
-from cdpm_nlp.scenario import load_scenario
+from cdpm_nlp.model.platform import BodyRobot
+from cdpm_nlp.inverse.pose import BodyInverse
+from cdpm_nlp.paths.pose import solve_body_path
+from cdpm_nlp.inverse.pose_rates import pose_rates
+from cdpm_nlp.model.paths import PathSpec, sample_path
+from cdpm_nlp.model.scenario import load_scenario
 
 from .conftest import cli, one_line_error
 from .test_body import CRANE, crane, planar_rigid
@@ -162,7 +162,7 @@ def test_a_rigid_planar_platform_on_two_cables_finds_its_orientation_along_a_pat
 def test_the_sag_column_of_a_path_equals_one_off_sag_costs():
     """Along a path the straight-cable DK starts from the last two samples' equilibria (a secant
     predictor) and the IK from the last two answers: the same numbers as solves from scratch."""
-    from cdpm_nlp.body_sagcost import BodySagCostSolver
+    from cdpm_nlp.straight.pose import BodySagCostSolver
 
     sc = load_scenario(COGIRO)
     spec = PathSpec("segment", "line", 0.5, 2.0, points=((-0.5, 0.2, 1.8), (0.5, -0.1, 2.3)))
@@ -209,9 +209,9 @@ def test_a_free_orientation_path_is_compared_with_the_straight_models_own_answer
     checked: the straight lengths hold the weightless robot at the target, in the orientation the
     straight model chose; the real robot, with the same lengths, lies sag_error_m away. The
     comparison needs no more IPOPT solves than the path itself."""
-    from cdpm_nlp import body_path
-    from cdpm_nlp.body_dk import BodyDirect
-    from cdpm_nlp.body_sagcost import straight_body
+    from cdpm_nlp.paths import pose as body_path
+    from cdpm_nlp.direct.pose import BodyDirect
+    from cdpm_nlp.straight.pose import straight_body
 
     robot, settings = _three_cable_platform()
     spec = PathSpec("l", "line", 0.5, 1.0, points=((1.8, 1.4), (2.2, 1.6)))
@@ -249,7 +249,7 @@ def test_a_free_orientation_path_is_compared_with_the_straight_models_own_answer
 def test_where_the_straight_model_has_no_answer_the_path_says_why(monkeypatch, tmp_path, capsys):
     """A reached sample without a sag_error_m is counted with its reason: in path.json's summary,
     the report and the command's summary (here the straight model is made to fail beyond x = 2)."""
-    from cdpm_nlp.body_sagcost import BodySagCost, BodySagCostSolver
+    from cdpm_nlp.straight.pose import BodySagCost, BodySagCostSolver
 
     orig = BodySagCostSolver.at
     why = "straight-cable IK unreachable: no tension distribution (test)"
@@ -292,7 +292,7 @@ def test_poses_no_orientation_holds_are_proven_unreachable_without_a_solve(monke
     above it (the cables' caps cannot lift the weight) the verdict is an exact 'unreachable' with
     no solve (it was 'failed' after two multistarts, seconds each); every DK equilibrium of random
     lengths, within the caps, escapes both arguments."""
-    from cdpm_nlp.body_dk import BodyDirect
+    from cdpm_nlp.direct.pose import BodyDirect
 
     calls = _count_ipopt(monkeypatch)
     rng = np.random.default_rng(5)
@@ -302,7 +302,7 @@ def test_poses_no_orientation_holds_are_proven_unreachable_without_a_solve(monke
             del calls[:]
             res = ik.solve(np.array(p), None, free_orientation=True)
             assert res.status.value == "unreachable" and res.method == "proof" and not calls, (p, res.reason)
-        from cdpm_nlp.body_proof import any_orientation_proof
+        from cdpm_nlp.inverse.pose_proofs import any_orientation_proof
 
         dk, seen = BodyDirect(robot), 0
         for _ in range(40):

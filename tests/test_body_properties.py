@@ -9,11 +9,11 @@ import numpy as np
 from hypothesis import assume, event, given
 from hypothesis import strategies as st
 
-from cdpm_nlp.body import BodyCable, BodyRobot, rotation
-from cdpm_nlp.body_check import check
-from cdpm_nlp.body_dk import BodyDirect
-from cdpm_nlp.body_ik import BodyInverse
-from cdpm_nlp.robot import InverseSettings
+from cdpm_nlp.model.platform import BodyCable, BodyRobot, rotation
+from cdpm_nlp.statics.verify_pose import check
+from cdpm_nlp.direct.pose import BodyDirect
+from cdpm_nlp.inverse.pose import BodyInverse
+from cdpm_nlp.model.robot import InverseSettings
 
 
 @st.composite

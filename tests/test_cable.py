@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from scipy.integrate import IntegrationWarning, quad
 
-from cdpm_nlp import cable
-from cdpm_nlp.robot import Cable, Robot
-from cdpm_nlp.verify import cable_ends
+from cdpm_nlp.statics import cable
+from cdpm_nlp.model.robot import Cable, Robot
+from cdpm_nlp.statics.verify import cable_ends
 
 F = cable.functions()
 
@@ -380,7 +380,7 @@ def test_spatial_form_is_smooth_through_a_vertical_cable(V, L0, w, EA):
 def test_numpy_spatial_offsets_match_casadi_and_the_planar_ones():
     """The independent NumPy form (verify.spatial_end_offsets) against the CasADi one, over every
     regime rotated about the vertical, and on h = (H, 0) against verify.end_offsets bit for bit."""
-    from cdpm_nlp.verify import end_offsets, spatial_end_offsets
+    from cdpm_nlp.statics.verify import end_offsets, spatial_end_offsets
 
     for H, V, L0, w, EA in REGIMES.values():
         planar = end_offsets(H, V, L0, w, EA)[0]

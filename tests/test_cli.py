@@ -4,7 +4,7 @@ import sys
 
 import pytest
 
-from cdpm_nlp.cli import main
+from cdpm_nlp.cli.main import main
 
 from .conftest import SCENARIOS
 

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from cdpm_nlp import ScenarioError, load_scenario, parse_scenario
-from cdpm_nlp.body import rotation
+from cdpm_nlp.model.platform import rotation
 
 from .conftest import SCENARIOS, cli, one_line_error
 from .test_body_cli import RIGID2  # the 2-cable rigid platform of the body CLI tests
@@ -38,8 +38,8 @@ def _angles_in_range(values) -> bool:
 
 # ------------------------------------------------------------------------------ 7. angles, DK stability
 def test_reported_angles_are_wrapped_and_mean_the_same_rotation():
-    from cdpm_nlp.body import wrapped_degrees
-    from cdpm_nlp.body_result import pose_dict
+    from cdpm_nlp.model.platform import wrapped_degrees
+    from cdpm_nlp.direct.pose_result import pose_dict
 
     sc = load_scenario(COGIRO)
     raw = np.radians([-583.776744, -49.308587, 1610.54341])
@@ -52,7 +52,7 @@ def test_reported_angles_are_wrapped_and_mean_the_same_rotation():
 
 
 def test_path_angles_stay_continuous_and_start_within_one_turn():
-    from cdpm_nlp.body import path_degrees
+    from cdpm_nlp.model.platform import path_degrees
 
     # yaw passes 180 deg along the path: no jump of 360; a path starting at 370 deg is shifted a turn
     yaw = np.radians([170.0, 179.0, -172.0, np.nan, -160.0])
@@ -83,7 +83,7 @@ def test_dk_answer_without_start_is_wrapped_and_an_unstable_one_says_so(capsys):
 
 
 def test_dk_unstable_answer_points_to_start_for_every_kind(capsys, monkeypatch):
-    from cdpm_nlp.body_dk import BodyDirect
+    from cdpm_nlp.direct.pose import BodyDirect
 
     solve = BodyDirect.solve
     monkeypatch.setattr(BodyDirect, "solve", lambda self, *a, **k: replace(solve(self, *a, **k), stable=False))
@@ -279,7 +279,7 @@ FLOOR = "max_tension: 600.0}"
 
 
 def test_a_failed_ik_verdict_says_which_bounds_leave_no_room():
-    from cdpm_nlp.body_ik import BodyInverse
+    from cdpm_nlp.inverse.pose import BodyInverse
 
     # floors of 485 N on every cable with caps of 600 N: the straight-cable certificate does not
     # exclude the pose, and no start finds lengths that close the cables within both
@@ -295,7 +295,7 @@ def test_a_failed_ik_verdict_says_which_bounds_leave_no_room():
 
 
 def test_a_near_miss_of_a_verified_equilibrium_names_the_bound_and_the_shortfall():
-    from cdpm_nlp.body_ik import BodyInverse
+    from cdpm_nlp.inverse.pose import BodyInverse
 
     sc = load_scenario(RIGID4)
     solver = BodyInverse(sc.robot, sc.inverse)
@@ -314,7 +314,7 @@ def test_a_near_miss_of_a_verified_equilibrium_names_the_bound_and_the_shortfall
 
 
 def test_the_solvers_angles_in_its_own_output_are_skipped_where_orientation_follows_from_equilibrium(tmp_path):
-    from cdpm_nlp.cli_body_path import _path_csv
+    from cdpm_nlp.cli.pose_path import _path_csv
     from cdpm_nlp.errors import UsageError
 
     robot = parse_scenario(RIGID2).robot

@@ -9,9 +9,10 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from cdpm_nlp import InverseSolver, ctrack, jit
-from cdpm_nlp.path_solve import solve_path
-from cdpm_nlp.paths import PathSpec, sample_path
+from cdpm_nlp import InverseSolver, jit
+from cdpm_nlp.export import ctrack
+from cdpm_nlp.paths.follow import solve_path
+from cdpm_nlp.model.paths import PathSpec, sample_path
 
 needs_cc = pytest.mark.skipif(not jit.enabled(), reason="no C compiler (or compilation switched off)")
 pytestmark = needs_cc
@@ -118,8 +119,11 @@ def test_a_result_the_c_step_cannot_take_is_refused(csb):
 
 
 # ---------------------------------------------------------------------------------------------- sweeps
-from cdpm_nlp import WorkspaceGrid, workspace, workspace_edge, workspace_track  # noqa: E402
-from cdpm_nlp.workspace import sweep  # noqa: E402
+from cdpm_nlp import WorkspaceGrid  # noqa: E402
+from cdpm_nlp.workspace import edge as workspace_edge  # noqa: E402
+from cdpm_nlp.workspace import grid_sweep as workspace  # noqa: E402
+from cdpm_nlp.workspace import track as workspace_track  # noqa: E402
+from cdpm_nlp.workspace.grid_sweep import sweep  # noqa: E402
 
 
 @pytest.mark.parametrize("study, objective", [("csa", None), ("csb", "max"), ("csb", "tension")])

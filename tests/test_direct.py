@@ -11,8 +11,8 @@ from scipy.integrate import IntegrationWarning, quad
 from scipy.optimize import fsolve
 
 from cdpm_nlp import DirectSolver, UsageError, lengths_from_trial, load_scenario, solve_direct
-from cdpm_nlp import cable
-from cdpm_nlp.robot import Cable, Robot
+from cdpm_nlp.statics import cable
+from cdpm_nlp.model.robot import Cable, Robot
 
 from .conftest import SCENARIOS
 

@@ -7,8 +7,8 @@ import shlex
 
 import pytest
 
-from cdpm_nlp.cli_args import build_parser
-from cdpm_nlp.scenario import load_scenario
+from cdpm_nlp.cli.args import build_parser
+from cdpm_nlp.model.scenario import load_scenario
 
 from .conftest import ROOT
 

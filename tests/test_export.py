@@ -12,10 +12,11 @@ import textwrap
 import numpy as np
 import pytest
 
-from cdpm_nlp import Cable, InverseSettings, InverseSolver, Robot, export
-from cdpm_nlp.cli import main
-from cdpm_nlp.ik_nlp import ProblemData
-from cdpm_nlp.robot import Scenario
+from cdpm_nlp import Cable, InverseSettings, InverseSolver, Robot
+from cdpm_nlp.export import paper as export
+from cdpm_nlp.cli.main import main
+from cdpm_nlp.inverse.scan_nlp import ProblemData
+from cdpm_nlp.model.robot import Scenario
 
 from .conftest import HANG_GUARD_S, SCENARIOS
 
@@ -204,7 +205,7 @@ def test_kkt_matrix_is_block_arrowhead_in_the_exported_order(csb, objective):
     """The C step gathers and refines only a cable block's own and the border's columns: the check
     behind that accepts the exported order and refuses one where a cable's unknown is put in
     another cable's block."""
-    from cdpm_nlp.export_linalg import check_arrowhead
+    from cdpm_nlp.export.linalg import check_arrowhead
 
     b = export.bake(csb.robot, csb.inverse, objective, 1.1, (), (0.8, -1.2))
     ev = export.eval_function(b, "ev")

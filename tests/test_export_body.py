@@ -12,10 +12,11 @@ import subprocess
 import numpy as np
 import pytest
 
-from cdpm_nlp import export, export_body
-from cdpm_nlp.body_ik import BodyInverse
-from cdpm_nlp.body_ik_nlp import BodyProblemData
-from cdpm_nlp.scenario import load_scenario
+from cdpm_nlp.export import paper as export
+from cdpm_nlp.export import pose as export_body
+from cdpm_nlp.inverse.pose import BodyInverse
+from cdpm_nlp.inverse.pose_nlp import BodyProblemData
+from cdpm_nlp.model.scenario import load_scenario
 
 from .conftest import HANG_GUARD_S, cli, one_line_error
 

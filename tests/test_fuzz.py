@@ -8,7 +8,7 @@ random bytes, empty and deeply nested documents, alias bombs, very long strings 
 
 The contract: ``parse_scenario`` / ``load_scenario`` return a Scenario or raise ScenarioError, never
 anything else (no wall-clock limits: the inputs that could explode, alias bombs and deep nesting,
-are refused by rule and tested below; speed belongs to ``make bench``); ``cdpm_nlp.cli.main`` returns 0/1/2/3, and on 2 prints exactly one
+are refused by rule and tested below; speed belongs to ``make bench``); ``cdpm_nlp.cli.main.main`` returns 0/1/2/3, and on 2 prints exactly one
 stderr line starting 'cdpm-nlp: error:' (never a traceback).
 
 Bugs it found in src/ are fixed; each keeps a regression test below.
@@ -27,8 +27,8 @@ import pytest
 import yaml
 
 from cdpm_nlp import Scenario, ScenarioError
-from cdpm_nlp.cli import main
-from cdpm_nlp.scenario import load_scenario, parse_scenario
+from cdpm_nlp.cli.main import main
+from cdpm_nlp.model.scenario import load_scenario, parse_scenario
 
 from .conftest import HANG_GUARD_S, SCENARIOS
 

@@ -27,7 +27,7 @@ import numpy as np
 import pytest
 
 from cdpm_nlp import Cable, DirectSolver, InverseSettings, InverseSolver, Robot
-from cdpm_nlp.scenario import load_scenario
+from cdpm_nlp.model.scenario import load_scenario
 from tests.reference import global_scan as gs
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -441,7 +441,7 @@ def test_two_cable_solution_is_the_only_one(seed):
     """Two cables, the target below both anchors: the solution ``two_cable_proof`` rests on is the
     DK equilibrium that put the end-effector there (random lengths, light and heavy cables), and the
     reference's own enumeration of the isolated solutions finds that one only."""
-    from cdpm_nlp.reachability import two_cable_solution
+    from cdpm_nlp.inverse.proofs import two_cable_solution
 
     rng = np.random.default_rng(4242 + seed)
     checked = 0
@@ -561,8 +561,8 @@ def test_the_scan_skips_only_table_points_whose_h_cannot_span_the_gap():
     the scanned cap, by the bound X <= H L0/EA + (2H/w) asinh(w L0/(2H)) (Eq. 3; tight for a
     symmetric catenary). The bound holds on random cables, with equality when V = w L0/2, and
     slack cables built forward from (H, V, L0), aspect ratios up to the cap, are all recovered."""
-    from cdpm_nlp import family
-    from cdpm_nlp.verify import end_offsets
+    from cdpm_nlp.inverse import family
+    from cdpm_nlp.statics.verify import end_offsets
 
     rng = np.random.default_rng(11)
     m = 4000
@@ -593,7 +593,7 @@ def test_the_scan_skips_only_table_points_whose_h_cannot_span_the_gap():
 
 def _count_local_solves(monkeypatch):
     """A counter of the inverse solver's local NLP solves (``LocalSolver.verified``)."""
-    from cdpm_nlp import ik_local
+    from cdpm_nlp.inverse import scan_local as ik_local
 
     calls = []
     orig = ik_local.LocalSolver.verified

@@ -147,8 +147,8 @@ _SCRIPT = """
 import os, signal, sys, threading, time
 import casadi as ca
 import numpy as np
-import cdpm_nlp.cli as cli
-from cdpm_nlp.status import check_interrupted
+import cdpm_nlp.cli.main as cli
+from cdpm_nlp.compiled.status import check_interrupted
 
 def ipopt(args):  # CasADi checks for signals inside IPOPT (PyErr_CheckSignals) and warns about an exception
     x = ca.SX.sym("x", 300)
@@ -191,7 +191,7 @@ def test_ctrl_c_during_the_final_renames_waits_and_is_dropped(tmp_path, monkeypa
     of the process (BLAS, IPOPT) than the one renaming, and a Ctrl-C then changes nothing: the
     command has completed."""
     from cdpm_nlp import io
-    from cdpm_nlp.status import install_interrupt_handler
+    from cdpm_nlp.compiled.status import install_interrupt_handler
 
     for k in range(4):
         (tmp_path / f"r{k}.txt").write_text("old\n")

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from cdpm_nlp import Cable, InverseSettings, InverseSolver, Robot
-from cdpm_nlp.status import IKStatus
-from cdpm_nlp.verify import cable_ends
+from cdpm_nlp.compiled.status import IKStatus
+from cdpm_nlp.statics.verify import cable_ends
 
 TARGETS = {"csa": [(0.3, -1.0), (0.5, -1.6), (1.4, -0.7), (1.0, -2.0)],
            "csb": [(0.25, -0.975), (0.5, -1.2125), (1.1, -0.5), (1.75, -1.925)]}
@@ -163,7 +163,7 @@ def test_mirror_symmetry_of_ik(csb):
 
 def _ipopt_only(monkeypatch):
     """Switch the active-set Newton fast paths off: every solve goes to IPOPT."""
-    from cdpm_nlp import newton
+    from cdpm_nlp.compiled import newton
 
     def refuse(kkt, p, x0, lam_g0, *a, **k):
         x = np.asarray(x0, dtype=float)
@@ -197,7 +197,7 @@ def test_cold_newton_matches_ipopt(name, objective, request, monkeypatch):
 def test_continuation_solves_long_warm_jumps(csb, a, b, monkeypatch):
     """0.25 m warm jumps in CSB (objective max) where Newton from the neighbour fails: by way of
     midpoints it succeeds, with the answer of the IPOPT fallback."""
-    from cdpm_nlp import ik_local
+    from cdpm_nlp.inverse import scan_local as ik_local
 
     ik = InverseSolver(csb.robot, csb.inverse)
     start = ik.solve(a, objective="max", required=False)

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from cdpm_nlp import DirectSolver, InverseSolver, jit, lengths_from_trial
-from cdpm_nlp.direct_nlp import _oracle, _state
-from cdpm_nlp.fastcall import Packed
-from cdpm_nlp.inverse import build_nlp
+from cdpm_nlp.direct.paper_nlp import _oracle, _state
+from cdpm_nlp.compiled.fastcall import Packed
+from cdpm_nlp.inverse.scan import build_nlp
 
 pytestmark = pytest.mark.skipif(not jit.enabled(), reason="no C compiler (or CDPM_NLP_JIT=0)")
 

@@ -4,8 +4,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from cdpm_nlp import newton
-from cdpm_nlp.fastcall import Packed, pack
+from cdpm_nlp.compiled import newton
+from cdpm_nlp.compiled.fastcall import Packed, pack
 
 
 def _nlp(f_of, g_of, nx=3, npar=1):

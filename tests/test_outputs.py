@@ -7,7 +7,7 @@ import time
 
 import pytest
 
-from cdpm_nlp.cli import main
+from cdpm_nlp.cli.main import main
 from cdpm_nlp.errors import OutputError
 from cdpm_nlp.io import atomic_write, write_text
 
@@ -156,7 +156,7 @@ def _dies(i):
 
 
 def test_process_map_keeps_order_and_stops_on_errors():
-    from cdpm_nlp.pool import WorkerError, pmap
+    from cdpm_nlp.workspace.pool import WorkerError, pmap
 
     seen = []
     assert pmap(abs, range(-20, 0), 2, on_result=seen.append) == list(range(20, 0, -1))

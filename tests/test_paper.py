@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from cdpm_nlp import DirectSolver, InverseSolver, lengths_from_trial
-from cdpm_nlp.status import IKStatus
+from cdpm_nlp.compiled.status import IKStatus
 
 
 @pytest.mark.parametrize("name", ["csa", "csb"])

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from cdpm_nlp import InverseSolver, ScenarioError, parse_scenario
-from cdpm_nlp.path_solve import JUMP_FLOOR_M, PathRun, _check_branches, solve_path
-from cdpm_nlp.paths import PathSamples, PathSpec, TrapezoidProfile, read_path_csv, sample_path, sample_times
+from cdpm_nlp.paths.follow import JUMP_FLOOR_M, PathRun, _check_branches, solve_path
+from cdpm_nlp.model.paths import PathSamples, PathSpec, TrapezoidProfile, read_path_csv, sample_path, sample_times
 
 from .conftest import HANG_GUARD_S, SCENARIOS, cli, one_line_error
 
@@ -186,7 +186,7 @@ def test_closed_circle_returns_to_its_first_lengths(csb):
 def test_rates_match_finite_differences(csb):
     """Exact dL0/dt (sensitivity.length_rates) along a smooth path against central differences of
     the L0 solution, h = 1e-6 m along the velocity."""
-    pytest.importorskip("cdpm_nlp.sensitivity")
+    pytest.importorskip("cdpm_nlp.inverse.rates")
     spec = parse_scenario(CSB_TEXT + PATHS).paths["across"]
     s = sample_path(spec, 10.0)
     run = solve_path(csb.robot, csb.inverse, s, spec=spec, sag_cost=False)
@@ -294,9 +294,9 @@ def test_rate_with_a_csv_path_is_refused(tmp_path, capsys):
 
 @pytest.mark.parametrize("where", ["existing file", "below a file", "a reproduction"])
 def test_bad_out_fails_before_solving_and_writes_nothing(scenario_files, tmp_path, capsys, monkeypatch, where):
-    import cdpm_nlp.path_solve
+    import cdpm_nlp.paths.follow
 
-    monkeypatch.setattr(cdpm_nlp.path_solve, "solve_path", lambda *a, **k: pytest.fail("solved before checking --out"))
+    monkeypatch.setattr(cdpm_nlp.paths.follow, "solve_path", lambda *a, **k: pytest.fail("solved before checking --out"))
     blocker = tmp_path / "README.md"
     blocker.write_text("keep me\n")
     out = {"existing file": blocker, "below a file": blocker / "sub", "a reproduction": tmp_path / "repro"}[where]
@@ -374,9 +374,9 @@ def _csa():
     ("", "empty file"),
 ])
 def test_a_bad_targets_row_names_the_row_and_the_column(tmp_path, capsys, monkeypatch, text, message):
-    import cdpm_nlp.path_solve
+    import cdpm_nlp.paths.follow
 
-    monkeypatch.setattr(cdpm_nlp.path_solve, "solve_targets", lambda *a, **k: pytest.fail("solved a bad file"))
+    monkeypatch.setattr(cdpm_nlp.paths.follow, "solve_targets", lambda *a, **k: pytest.fail("solved a bad file"))
     f = tmp_path / "t.csv"
     f.write_text(text)
     code, out, err = cli(["ik", SCENARIOS / "csa.yaml", "--targets", f, "--out", tmp_path / "o"], capsys)
@@ -432,8 +432,8 @@ def test_the_documented_path_examples_parse():
 def test_without_rates_every_step_is_unchecked_and_the_rate_columns_empty(csb, monkeypatch):
     """A build without sensitivity.length_rates (a stand-in returning no rates): no step is flagged
     or checked, the dL0dt columns are empty, the rest is solved as usual."""
-    import cdpm_nlp.path_solve as ps
-    from cdpm_nlp.path_report import path_csv
+    import cdpm_nlp.paths.follow as ps
+    from cdpm_nlp.reports.path import path_csv
 
     monkeypatch.setattr(ps, "_length_rates", lambda: None)
     spec = parse_scenario(CSB_TEXT + PATHS).paths["across"]

@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 from cdpm_nlp import plots
-from cdpm_nlp.body_scenario import BodyGrid
-from cdpm_nlp.body_workspace import BodyWorkspaceResult
+from cdpm_nlp.model.platform_scenario import BodyGrid
+from cdpm_nlp.workspace.pose_sweep import BodyWorkspaceResult
 from cdpm_nlp.plots import _layout
-from cdpm_nlp.plots import body as bplots
-from cdpm_nlp.scenario import load_scenario
+from cdpm_nlp.plots import pose as bplots
+from cdpm_nlp.model.scenario import load_scenario
 
 from .conftest import cli
 
@@ -166,7 +166,7 @@ def test_csb_ik_tension_labels_sit_off_the_cables(csb, pages, tmp_path):
 
 
 def test_rigid_solution_labels_name_both_ends(pages, tmp_path):
-    from cdpm_nlp.body_ik import BodyInverse
+    from cdpm_nlp.inverse.pose import BodyInverse
 
     sc = load_scenario("scenarios/planar_rigid4.yaml")
     res = BodyInverse(sc.robot, sc.inverse).solve([2.0, 1.5], np.zeros(1))

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from cdpm_nlp import WorkspaceGrid, plots
-from cdpm_nlp.workspace import SweepSettings, WorkspaceResult
+from cdpm_nlp.workspace.grid_sweep import SweepSettings, WorkspaceResult
 
 from .conftest import HANG_GUARD_S
 
@@ -148,7 +148,7 @@ def test_configuration_figure_cases(csa, tmp_path, k):
 
 
 def test_importing_plots_does_not_import_matplotlib():
-    code = "import sys, cdpm_nlp.plots, cdpm_nlp.report; sys.exit('matplotlib' in sys.modules)"
+    code = "import sys, cdpm_nlp.plots, cdpm_nlp.reports.paper; sys.exit('matplotlib' in sys.modules)"
     assert subprocess.run([sys.executable, "-c", code], timeout=HANG_GUARD_S).returncode == 0
 
 

@@ -15,7 +15,7 @@ deterministically until fixed) and as strict-xfail regression tests at the end o
 bug is fixed its tests XPASS, which fails the run: remove the marker (and the @example's xfail).
 
 Every solution called 'solved' or 'reached' is re-checked here with numbers computed in this file
-(cable ends via ``cdpm_nlp.verify.cable_ends``, forces summed here, bounds re-derived here).
+(cable ends via ``cdpm_nlp.statics.verify.cable_ends``, forces summed here, bounds re-derived here).
 """
 from __future__ import annotations
 
@@ -29,9 +29,9 @@ from hypothesis import strategies as st
 
 from cdpm_nlp import (Cable, CdpmError, DirectSolver, InverseSettings, InverseSolver, Robot,
                       lengths_from_trial, reachability_precheck)
-from cdpm_nlp import cable as cable_mod
-from cdpm_nlp.status import IKStatus
-from cdpm_nlp.verify import cable_ends, verify
+from cdpm_nlp.statics import cable as cable_mod
+from cdpm_nlp.compiled.status import IKStatus
+from cdpm_nlp.statics.verify import cable_ends, verify
 
 
 # The IK properties cost up to a second per example; shrinking a failure of theirs can take many

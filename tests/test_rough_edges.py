@@ -10,7 +10,7 @@ import sys
 import pytest
 
 from cdpm_nlp import ScenarioError, load_scenario, parse_scenario
-from cdpm_nlp.cli import build_parser
+from cdpm_nlp.cli.main import build_parser
 
 from .conftest import HANG_GUARD_S, ROOT, SCENARIOS, cli, one_line_error
 
@@ -163,14 +163,14 @@ def test_single_point_grid_axis_reports_no_area_not_nan(tmp_path, capsys):
 @pytest.mark.parametrize("command", ["workspace", "run"])
 @pytest.mark.parametrize("where", ["existing file", "below a file"])
 def test_bad_out_fails_before_solving_and_writes_nothing(tmp_path, capsys, monkeypatch, command, where):
-    import cdpm_nlp.reproduce
-    import cdpm_nlp.workspace
+    import cdpm_nlp.reports.reproduce
+    import cdpm_nlp.workspace.grid_sweep
 
     def no_solving(*a, **k):
         raise AssertionError("solved before checking --out")
 
-    monkeypatch.setattr(cdpm_nlp.workspace, "sweep", no_solving)
-    monkeypatch.setattr(cdpm_nlp.reproduce, "run_scenario", no_solving)
+    monkeypatch.setattr(cdpm_nlp.workspace.grid_sweep, "sweep", no_solving)
+    monkeypatch.setattr(cdpm_nlp.reports.reproduce, "run_scenario", no_solving)
     blocker = tmp_path / "README.md"
     blocker.write_text("keep me\n")
     out = blocker if where == "existing file" else blocker / "sub"

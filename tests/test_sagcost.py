@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from cdpm_nlp import Cable, DirectSolver, InverseSolver, Robot
-from cdpm_nlp.sagcost import SagCostSolver, straight_robot
-from cdpm_nlp.scenario import load_scenario
+from cdpm_nlp.straight.paper import SagCostSolver, straight_robot
+from cdpm_nlp.model.scenario import load_scenario
 
 ANCHORS = [(0.0, 0.0), (0.5, -0.1), (1.25, 0.25), (2.0, 0.15)]
 
@@ -58,7 +58,7 @@ def test_closed_form_straight_lengths_equal_the_straight_ik(name):
     """Where the least-norm tensions are strictly within their bounds the sag cost uses them in
     closed form: the lengths and the error equal those of the straight-cable IK (the NLP) within
     1e-9 m, and the closed form is used at most targets (it is not a dead branch)."""
-    from cdpm_nlp.body_sagcost import BodySagCostSolver
+    from cdpm_nlp.straight.pose import BodySagCostSolver
 
     sc = load_scenario(f"scenarios/{name}.yaml")
     rng = np.random.default_rng(4)
@@ -112,7 +112,7 @@ def test_many_targets_at_once_give_the_sag_costs_of_one_off_solves(name):
     each target's one-off sag cost within 1e-9 m; the batch solves every target it takes (those
     with the straight model in closed form, most of them); the others (a cable at its tension
     bound, or beside every anchor: no straight solution) fall back to one-off solves."""
-    from cdpm_nlp import dk_batch
+    from cdpm_nlp.direct import batch as dk_batch
 
     sc = load_scenario(f"scenarios/{name}.yaml")
     xs = sc.robot.anchors[:, 0]
@@ -126,7 +126,7 @@ def test_many_targets_at_once_give_the_sag_costs_of_one_off_solves(name):
         calls.append(out)
         return out
 
-    import cdpm_nlp.sagcost as module
+    import cdpm_nlp.straight.paper as module
 
     module.solve_many = spy
     try:
@@ -146,11 +146,11 @@ def test_many_targets_at_once_give_the_sag_costs_of_one_off_solves(name):
 def test_batch_check_matches_the_one_off_check():
     """``dk_batch.check_many`` is ``body_check.check(...).ok`` stacked: on solved equilibria and on
     perturbed ones (a length, a force, the position), point mass and rigid platform alike."""
-    from cdpm_nlp.body import from_planar
-    from cdpm_nlp.body_check import check, position_tol
-    from cdpm_nlp.body_dk import BodyDirect
-    from cdpm_nlp.dk_batch import check_many
-    from cdpm_nlp.scenario import load_scenario as load
+    from cdpm_nlp.model.platform import from_planar
+    from cdpm_nlp.statics.verify_pose import check, position_tol
+    from cdpm_nlp.direct.pose import BodyDirect
+    from cdpm_nlp.direct.batch import check_many
+    from cdpm_nlp.model.scenario import load_scenario as load
 
     cases = []
     for name in ("csb", "cogiro8", "planar_rigid4"):
@@ -185,7 +185,7 @@ def test_many_poses_at_once_give_the_sag_costs_of_one_off_solves(name, per_pose)
     """The body robots' ``along``: each pose's one-off sag cost (position within 1e-9 m, rotation
     within 1e-7 deg), outside poses included; orientations given per pose for a rigid platform
     (``per_pose``), or one for all (the closed forms stacked)."""
-    from cdpm_nlp.body_sagcost import BodySagCostSolver
+    from cdpm_nlp.straight.pose import BodySagCostSolver
 
     sc = load_scenario(f"scenarios/{name}.yaml")
     r = sc.robot

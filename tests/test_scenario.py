@@ -7,8 +7,8 @@ import pytest
 import yaml
 
 from cdpm_nlp import ScenarioError, load_scenario, parse_scenario
-from cdpm_nlp.cli import main
-from cdpm_nlp.scenario import MAX_BYTES
+from cdpm_nlp.cli.main import main
+from cdpm_nlp.model.scenario import MAX_BYTES
 
 from .conftest import SCENARIOS
 

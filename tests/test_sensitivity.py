@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from cdpm_nlp import Cable, InverseSolver, Robot
-from cdpm_nlp.sensitivity import length_rates
+from cdpm_nlp.inverse.rates import length_rates
 
 FRAME = Robot(tuple(Cable(a, 2e6, 0.5) for a in [(0.0, 0.0), (10.0, 0.0), (10.0, 5.0), (0.0, 5.0)]), 20.0)
 

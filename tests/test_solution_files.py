@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from cdpm_nlp.cli import main
+from cdpm_nlp.cli.main import main
 
 CSB = str(Path(__file__).resolve().parents[1] / "scenarios" / "csb.yaml")
 

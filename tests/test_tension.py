@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from cdpm_nlp import Cable, InverseSolver, Robot
-from cdpm_nlp.cli import main
+from cdpm_nlp.cli.main import main
 
 SUSPENDED = [(0.0, 0.0), (0.5, -0.1), (1.25, 0.25), (2.0, 0.15)]
 

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from cdpm_nlp import Cable, DirectSolver, InverseSettings, InverseSolver, Robot, UsageError
-from cdpm_nlp.status import IKStatus
-from cdpm_nlp.verify import cable_ends
+from cdpm_nlp.compiled.status import IKStatus
+from cdpm_nlp.statics.verify import cable_ends
 
 # The issue's reproducer: cable 2 hangs on its anchor's vertical, folded (its lowest point below the
 # end-effector, which it pulls down). Its DK lengths put the end-effector on the target.
@@ -148,7 +148,7 @@ def test_lone_cable_proof_never_excludes_a_dk_equilibrium():
     """Soundness of reachability.lone_cable_proof: a DK equilibrium is a solution, so no proof may
     exclude its own Lambda (with its own tensions inside the bounds). Targets near a lone cable's
     vertical are made by giving that cable a length close to its vertical drop."""
-    from cdpm_nlp.reachability import lone_cable_proof
+    from cdpm_nlp.inverse.proofs import lone_cable_proof
 
     rng = np.random.default_rng(11)
     checked = 0

@@ -9,11 +9,11 @@ import math
 import numpy as np
 import pytest
 
-from cdpm_nlp.body_report import workspace_markdown, workspace_metadata
-from cdpm_nlp.body_scenario import BodyGrid
-from cdpm_nlp.body_workspace import BodyWorkspaceResult
-from cdpm_nlp.grid_measure import grid_measure
-from cdpm_nlp.scenario import load_scenario
+from cdpm_nlp.reports.pose import workspace_markdown, workspace_metadata
+from cdpm_nlp.model.platform_scenario import BodyGrid
+from cdpm_nlp.workspace.pose_sweep import BodyWorkspaceResult
+from cdpm_nlp.workspace.measure import grid_measure
+from cdpm_nlp.model.scenario import load_scenario
 
 from .conftest import cli
 
@@ -115,7 +115,7 @@ def test_crane4_workspace_stays_inside_its_box(tmp_path, capsys):
 # ------------------------------------------------------------------------------ planar point mass
 def _planar(csb, status: np.ndarray):
     from cdpm_nlp import WorkspaceGrid
-    from cdpm_nlp.workspace import SweepSettings, WorkspaceResult
+    from cdpm_nlp.workspace.grid_sweep import SweepSettings, WorkspaceResult
 
     ny, nx = status.shape
     grid = WorkspaceGrid(0.0, 2.0, nx, -2.2, -0.2, ny)
@@ -131,9 +131,9 @@ def test_planar_area_is_the_refined_boundarys_and_inside_the_box(csb, monkeypatc
     """Crossings anywhere on the edges (here at random fractions, instead of the Lambda* root):
     the area is at most the box, exactly the box's (to rounding) when every point is reached, and
     the summary, report and JSON say it is the area inside the refined boundary."""
-    from cdpm_nlp import workspace_edge
-    from cdpm_nlp.report import workspace_markdown as planar_markdown
-    from cdpm_nlp.report import workspace_metadata as planar_metadata
+    from cdpm_nlp.workspace import edge as workspace_edge
+    from cdpm_nlp.reports.paper import workspace_markdown as planar_markdown
+    from cdpm_nlp.reports.paper import workspace_metadata as planar_metadata
 
     rng = np.random.default_rng(5)
 

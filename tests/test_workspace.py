@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 from cdpm_nlp import WorkspaceGrid
-from cdpm_nlp.report import workspace_csv, write_workspace_report
-from cdpm_nlp.verify import cable_ends
-from cdpm_nlp.workspace import sweep
+from cdpm_nlp.reports.paper import workspace_csv, write_workspace_report
+from cdpm_nlp.statics.verify import cable_ends
+from cdpm_nlp.workspace.grid_sweep import sweep
 
 
 @pytest.fixture(scope="module")

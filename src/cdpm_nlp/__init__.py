@@ -6,18 +6,18 @@ from importlib import import_module
 # Lazy attributes (PEP 562): ``import cdpm_nlp`` stays light, so the CLI takes over Ctrl-C before
 # CasADi loads; ``cdpm_nlp.InverseSolver`` etc. import their module on first use.
 _LAZY = {
-    "CableState": "direct", "DirectResult": "direct", "DirectSolver": "direct", "lengths_from_trial": "direct",
-    "solve_direct": "direct", "CdpmError": "errors", "OutputError": "errors", "ScenarioError": "errors",
-    "UsageError": "errors", "InverseResult": "inverse", "InverseSolver": "inverse",
-    "reachability_precheck": "inverse", "solve_inverse": "inverse", "Cable": "robot", "InverseSettings": "robot",
-    "Robot": "robot", "Scenario": "robot", "WorkspaceGrid": "robot", "load_scenario": "scenario",
-    "parse_scenario": "scenario", "IKStatus": "status", "SolverStatus": "status",
+    "CableState": "direct.paper", "DirectResult": "direct.paper", "DirectSolver": "direct.paper", "lengths_from_trial": "direct.paper",
+    "solve_direct": "direct.paper", "CdpmError": "errors", "OutputError": "errors", "ScenarioError": "errors",
+    "UsageError": "errors", "InverseResult": "inverse.scan", "InverseSolver": "inverse.scan",
+    "reachability_precheck": "inverse.scan", "solve_inverse": "inverse.scan", "Cable": "model.robot", "InverseSettings": "model.robot",
+    "Robot": "model.robot", "Scenario": "model.robot", "WorkspaceGrid": "model.robot", "load_scenario": "model.scenario",
+    "parse_scenario": "model.scenario", "IKStatus": "compiled.status", "SolverStatus": "compiled.status",
 }
 
 
 def __getattr__(name: str):
     if name == "jit":
-        return import_module(f"{__name__}.jit")
+        return import_module(f"{__name__}.compiled.jit")
     if name in _LAZY:
         value = getattr(import_module(f"{__name__}.{_LAZY[name]}"), name)
         globals()[name] = value

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import sys
 
-from .shutdown import take_over
+from cdpm_nlp.shutdown import take_over
 
 
 def main() -> int:
     take_over()
-    from .cli import main as cli_main
+    from cdpm_nlp.cli.main import main as cli_main
 
     return cli_main()
 

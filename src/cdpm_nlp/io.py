@@ -18,8 +18,8 @@ from typing import Callable
 
 import numpy as np
 
-from .errors import OutputError
-from .shutdown import held
+from cdpm_nlp.errors import OutputError
+from cdpm_nlp.shutdown import held
 
 _TEMPS: set[Path] = set()  # every temporary file that exists now
 

@@ -1,7 +1,7 @@
 """Independent global reference for the sag-bounded inverse problem of planar CDPMs.
 
-Nothing here imports the tool's solvers (``cdpm_nlp.cable``, ``verify``, ``direct``, ``inverse``):
-only ``cdpm_nlp.robot`` for the robot data. The physics is written again from Irvine's elastic
+Nothing here imports the tool's solvers (``cdpm_nlp.statics.cable``, ``verify``, ``direct``, ``inverse``):
+only ``cdpm_nlp.model.robot`` for the robot data. The physics is written again from Irvine's elastic
 catenary, in NumPy.
 
 Per cable (anchor a, chord d = t - a, w = m g > 0, EA), with H the horizontal tension (sign of d_x)
@@ -1079,7 +1079,7 @@ def random_robot(rng: np.random.Generator, n: int = 3, *, heavy: bool | None = N
     """A random planar CDPM: span 0.5-50 m, EA 1e3-1e7 N, m 1e-4-2 kg/m, M 0.01-100 kg (log-
     uniform); anchors spread in x over the span, heights within +-20 % of it. heavy: cables whose
     own weight dominates the payload."""
-    from cdpm_nlp.robot import Cable, Robot
+    from cdpm_nlp.model.robot import Cable, Robot
 
     span = float(np.exp(rng.uniform(math.log(0.5), math.log(50.0))))
     x = np.sort(rng.uniform(0, 1, n))

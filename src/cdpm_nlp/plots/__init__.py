@@ -20,10 +20,10 @@ value) and then draws what exists with a note instead of failing.
 """
 from __future__ import annotations
 
-from ._layout import _CAPTURE, _tick_labels, pose_label, pose_number, preload  # noqa: F401 (_tick_labels: tests)
-from .figures import (configuration_figure, path_lambda_figure, path_lengths_figure, path_rates_figure,
+from cdpm_nlp.plots._layout import _CAPTURE, _tick_labels, pose_label, pose_number, preload  # noqa: F401 (_tick_labels: tests)
+from cdpm_nlp.plots.figures import (configuration_figure, path_lambda_figure, path_lengths_figure, path_rates_figure,
                       path_robot_figure, path_tensions_figure, solution_figure)
-from .maps import cable_maps, reachability_map, required_lambda_map, sag_error_map
+from cdpm_nlp.plots.maps import cable_maps, reachability_map, required_lambda_map, sag_error_map
 
 
 def render(name: str, *args) -> bytes:

@@ -11,8 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io import atomic_write
-from ..robot import Robot
+from cdpm_nlp.io import atomic_write
+from cdpm_nlp.model.robot import Robot
 
 
 DPI = 100  # pixels per inch of the PNG files

@@ -7,9 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..robot import Robot
-from ._labels import place_labels
-from ._layout import ANCHOR_KW, _Page, _gc_paused, _legend_handles, _note, _plain, _robot_axes
+from cdpm_nlp.model.robot import Robot
+from cdpm_nlp.plots._labels import place_labels
+from cdpm_nlp.plots._layout import ANCHOR_KW, _Page, _gc_paused, _legend_handles, _note, _plain, _robot_axes
 
 
 @_gc_paused
@@ -19,7 +19,7 @@ def configuration_figure(robot: Robot, cases: list[dict], path: Path, title: str
     Each case: {"label", "target", "dk": (H, V, L0) or None, "ik": (H, V, L0) or None, "note"}.
     With no cases: the anchors alone, with a note.
     """
-    from ..shapes import cable_profiles
+    from cdpm_nlp.statics.shapes import cable_profiles
 
     cases = list(cases)
     k = len(cases)
@@ -76,7 +76,7 @@ def configuration_figure(robot: Robot, cases: list[dict], path: Path, title: str
 def solution_figure(robot: Robot, raw, position, path: Path, title: str) -> Path:
     """One solution at a glance: catenary profiles, chords, anchors, end-effector, and each cable's
     tensions labelled (anchor / end-effector end). ``raw``: (H, V, L0) [N, N, m]."""
-    from ..shapes import cable_profiles
+    from cdpm_nlp.statics.shapes import cable_profiles
 
     H, V, L0 = (np.asarray(v, dtype=float) for v in raw)
     w = robot.weight_per_length
@@ -246,7 +246,7 @@ def path_robot_figure(robot: Robot, positions, reached, configurations, path: Pa
     """The path over the robot: anchors, the sampled path (reached: solid; samples not reached:
     red crosses), its start and end, and the cables at a few samples (``configurations``: (t [s],
     (H, V, L0)) pairs, catenary profiles from ``shapes.cable_profiles``)."""
-    from ..shapes import cable_profiles
+    from cdpm_nlp.statics.shapes import cable_profiles
 
     p = np.asarray(positions, dtype=float).reshape(-1, 2) if np.size(positions) else np.empty((0, 2))
     ok = np.asarray(reached, dtype=bool).ravel()

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..robot import Robot
-from ._layout import (ANCHOR_KW, BOUNDARY_KW, TICK_LEN, TICK_PAD, _Page, _axis_labels, _axis_ticks, _bounds, _box,
+from cdpm_nlp.model.robot import Robot
+from cdpm_nlp.plots._layout import (ANCHOR_KW, BOUNDARY_KW, TICK_LEN, TICK_PAD, _Page, _axis_labels, _axis_ticks, _bounds, _box,
                       _cb_room, _cells, _colorbar, _finite, _gc_paused, _image, _legend, _mpl, _norm, _note,
                       _plain, _view, _xmap, _y_room, _ymap)
 

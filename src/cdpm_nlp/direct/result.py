@@ -1,0 +1,75 @@
+"""The result of a direct solve (``direct``): per-cable states and the verified outcome."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cdpm_nlp.model.robot import Robot
+from cdpm_nlp.statics.verify import Verification
+
+
+@dataclass(frozen=True)
+class CableState:
+    """One cable at a solution: H, V [N] (signs as in ``cable``), L0 and stretched length [m],
+    tensions at the end-effector and anchor ends [N], aspect ratio L0 / chord [-]."""
+
+    H: float
+    V: float
+    L0: float
+    length: float
+    tension_end: float
+    tension_anchor: float
+    aspect_ratio: float
+
+    def to_dict(self) -> dict:
+        return {
+            "H": self.H,
+            "V": self.V,
+            "L0": self.L0,
+            "length": self.length,
+            "tension_end": self.tension_end,
+            "tension_anchor": self.tension_anchor,
+            "aspect_ratio": self.aspect_ratio,
+        }
+
+
+@dataclass(frozen=True)
+class DirectResult:
+    """Outcome of a direct solve. ``status`` is 'solved' only after independent verification."""
+
+    status: str
+    position: np.ndarray
+    cables: tuple[CableState, ...]
+    stable: bool
+    stiffness_eigenvalues: np.ndarray  # N/m
+    verification: Verification
+    iterations: int
+    method: str
+    message: str = ""
+    robot: Robot | None = field(default=None, repr=False)
+
+    @property
+    def solved(self) -> bool:
+        return self.status == "solved"
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """H, V, L0 as arrays."""
+        return (np.array([c.H for c in self.cables]), np.array([c.V for c in self.cables]),
+                np.array([c.L0 for c in self.cables]))
+
+    def to_dict(self) -> dict:
+        return {
+            "status": self.status,
+            "dimension": 2,
+            "platform": "point",
+            "position": [float(v) for v in self.position],
+            "stable": self.stable,
+            "stiffness_eigenvalues": [float(v) for v in self.stiffness_eigenvalues],
+            "robot": self.robot.to_dict() if self.robot is not None else None,
+            "cables": [c.to_dict() for c in self.cables],
+            "verification": self.verification.to_dict(),
+            "iterations": self.iterations,
+            "method": self.method,
+            "message": self.message,
+        }

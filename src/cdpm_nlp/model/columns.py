@@ -1,0 +1,54 @@
+"""The header of a CSV file the tool reads (a path, a list of targets): the column names it
+accepts, each with or without its unit (``t`` or ``t_s``, ``x`` or ``x_m``; angles always carry
+theirs, ``theta_deg``), and the tool's own result columns, which are skipped, so that the
+path.csv and targets.csv it writes can be read back as input."""
+from __future__ import annotations
+
+import re
+
+from cdpm_nlp.errors import UsageError
+from cdpm_nlp.model.paths import _cell
+
+UNITS = {"t": "s", "x": "m", "y": "m", "z": "m"}
+# what the tool writes beside the pose in path.csv, targets.csv and workspace.csv
+RESULT_COLUMNS = re.compile(
+    r"^(?:(?:L0|dL0dt|tension_end|tension_anchor|lambda|length)_\d+(?:_m|_m_per_s|_N)?"
+    r"|status|branch_jump|sag_error_m|rotation_error_deg|target|required_lambda|cable|reason"
+    r"|L0_m|length_m|tension_end_N|tension_anchor_N|lambda|H_N|V_N)$")
+
+
+def _names(columns) -> str:
+    """``x, y (or x_m, y_m)``: the columns with the unit-suffixed names they may also have."""
+    alt = [f"{c}_{UNITS[c]}" for c in columns if c in UNITS]
+    return ", ".join(columns) + (f" (or {', '.join(alt)})" if alt else "")
+
+
+def accepted(columns, optional=()) -> str:
+    """The columns a header may name, for a message."""
+    text = _names(columns)
+    if optional:
+        text += f"; optionally {', '.join(optional)} (all {len(optional)} or none)" if len(optional) > 1 \
+            else f"; optionally {optional[0]}"
+    return text + "; the tool's own result columns (status, L0_1_m, ...) are skipped"
+
+
+def header_order(name: str, head: list[str], columns, optional=(), ignore=()) -> list[int]:
+    """The position in ``head`` of each of ``columns`` (a name or its unit-suffixed alias);
+    result columns and ``ignore`` are skipped; UsageError naming the file ``name`` for a column it
+    does not know, one given twice or one missing (``optional``: for the message only)."""
+    alias = {f"{c}_{UNITS[c]}": c for c in columns if c in UNITS}
+    seen: dict[str, str] = {}
+    for c in head:
+        key = alias.get(c, c)
+        if key not in columns:
+            if c in ignore or RESULT_COLUMNS.match(c):
+                continue
+            raise UsageError(f"{name}: column {_cell(c)}: unknown column (accepted: {accepted(columns, optional)})")
+        if key in seen:
+            both = f" (as {seen[key]!r} and {c!r})" if seen[key] != c else ""
+            raise UsageError(f"{name}: column {key!r}: given twice in the header{both}")
+        seen[key] = c
+    for c in columns:
+        if c not in seen:
+            raise UsageError(f"{name}: column {c!r}: missing from the header (it must name {_names(columns)})")
+    return [head.index(seen[c]) for c in columns]

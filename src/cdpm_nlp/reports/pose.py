@@ -1,0 +1,271 @@
+"""Reports of body robots (spatial, rigid platforms): `run` (targets and workspace) and
+`workspace`, as CSV, JSON, Markdown and figures (written atomically, reproducible bit for bit;
+wall times go to timings.json)."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from cdpm_nlp.model.platform import wrapped_degrees
+from cdpm_nlp.inverse.pose import BodyInverse
+from cdpm_nlp.direct.pose_result import BodyInverseResult
+from cdpm_nlp.straight.pose import BodySagCost, BodySagCostSolver
+from cdpm_nlp.model.platform_scenario import BodyScenario
+from cdpm_nlp.workspace.pose_sweep import BodyWorkspaceResult, sweep
+from cdpm_nlp.io import write_json, write_text
+from cdpm_nlp.reports.paper import TIMINGS, _num, environment
+
+AXES = ("x", "y", "z")
+SAG_FIGURE = "workspace_sag_error.png"
+WORKSPACE_FILES = ("workspace.csv", "workspace.json", "workspace_slices.png", "workspace_reachable.png", SAG_FIGURE)
+RUN_FILES = ("report.md", "run.json", "targets.csv", "sag_cost.csv", "configurations.png", TIMINGS)
+
+
+def workspace_csv(res: BodyWorkspaceResult, n: int) -> str:
+    """One row per grid point: coordinates, status, required_lambda, then per cable Lambda, tensions, L0."""
+    dim = len(res.grid.axes)
+    cols = [f"{a}_m" for a in AXES[:dim]] + ["status", "required_lambda"]
+    for i in range(1, n + 1):
+        cols += [f"lambda_{i}", f"tension_end_{i}_N", f"tension_anchor_{i}_N", f"L0_{i}_m"]
+    if res.sag_error is not None:
+        cols.append("sag_error_m")
+    lines = [",".join(cols)]
+    axes = res.grid.values()
+    for idx in np.ndindex(*res.grid.shape):
+        row = [repr(float(axes[k][j])) for k, j in enumerate(idx)] + [res.status[idx], _num(res.required_lambda[idx])]
+        for i in range(n):
+            row += [_num(res.lam[idx][i]), _num(res.tension_end[idx][i]), _num(res.tension_anchor[idx][i]),
+                    _num(res.L0[idx][i])]
+        if res.sag_error is not None:
+            row.append(_num(res.sag_error[idx]))
+        lines.append(",".join(row))
+    return "\n".join(lines) + "\n"
+
+
+def _versions() -> dict:
+    from importlib.metadata import version
+
+    return {p: version(p) for p in ("cdpm_nlp", "casadi", "numpy")}
+
+
+def _reachable(res: BodyWorkspaceResult) -> dict | None:
+    """The reachable volume (area, length) with its bracket and what each number means; None for a single point."""
+    m = res.measure
+    return None if m is None else m.to_dict()
+
+
+def workspace_metadata(sc: BodyScenario, res: BodyWorkspaceResult) -> dict:
+    return {"scenario": sc.name, "robot": sc.robot.to_dict(), "dimension": sc.robot.dim,
+            "platform": sc.robot.platform, "lambda_max": res.lambda_max, "objective": res.objective,
+            "grid": {a: list(ax) for a, ax in zip(AXES, res.grid.axes)},
+            "orientation_deg": None if res.grid.orientation is None else list(res.grid.orientation),
+            "counts": res.counts, "reachable": _reachable(res),
+            "verdicts": "unreachable: the min-max Lambda optimum (multistart with continuation; local, not "
+                        "certified global) exceeds Lambda_max, or the cone of chords proves it for a point mass",
+            "versions": _versions()}
+
+
+def write_workspace_files(sc: BodyScenario, res: BodyWorkspaceResult, out: Path) -> list[Path]:
+    from cdpm_nlp.plots import pose as bplots
+
+    out = Path(out)
+    files = [write_text(out / "workspace.csv", workspace_csv(res, sc.robot.n)),
+             write_json(out / "workspace.json", workspace_metadata(sc, res)),
+             bplots.workspace_slices(sc.robot, res, out / "workspace_slices.png"),
+             bplots.workspace_reachable(sc.robot, res, out / "workspace_reachable.png")]
+    if res.sag_error is not None:
+        files.append(bplots.sag_error_slices(sc.robot, res, out / SAG_FIGURE))
+    return files
+
+
+def workspace_markdown(sc: BodyScenario, res: BodyWorkspaceResult, level: int = 2) -> str:
+    h = "#" * level
+    c = res.counts
+    m = res.measure
+    size = m.text(markdown=True) if m is not None else "no reachable volume (the grid is a single point)"
+    ori = "" if res.grid.orientation is None else f", orientation {list(res.grid.orientation)} deg"
+    fin = res.required_lambda[np.isfinite(res.required_lambda)]
+    star = f"; Λ* from {fin.min():.6g} to {fin.max():.6g}" if fin.size else ""
+    return "\n".join([
+        f"{h} Workspace", "",
+        f"Grid {' × '.join(str(n) for n in res.grid.shape)} ({', '.join(f'{a} {lo:g}…{hi:g} m' for a, (lo, hi, _) in zip(AXES, res.grid.axes))}{ori}), "
+        f"objective `{res.objective}`, Λ_max = {res.lambda_max:g}: **{c['reached']} reached**, {c['unreachable']} "
+        f"unreachable, {c['failed']} failed{star}.", "", f"{size[0].upper()}{size[1:]}.", "",
+        "Λ* is the smallest sag bound that reaches a point (the min-max Λ optimum without bound, found by "
+        "multistart with continuation: a local optimum, not certified global in space).", "",
+        "![workspace slices](workspace_slices.png)", "", "![reachable set](workspace_reachable.png)", "",
+        *_sag_workspace_lines(res)])
+
+
+def _sag_workspace_lines(res: BodyWorkspaceResult) -> list[str]:
+    if res.sag_error is None:
+        return []
+    ok = (res.status == "reached") & np.isfinite(res.sag_error)
+    e = res.sag_error[ok]
+    text = (f"Straight-cable lengths put the platform {1e3 * float(np.median(e)):.4g} mm (median) and up to "
+            f"{1e3 * float(e.max()):.4g} mm from the reached grid points (`sag_error_m` in workspace.csv)."
+            if e.size else "No reached grid point has a straight-cable answer.")
+    return ["What ignoring sag costs: " + text, "", f"![what ignoring sag costs]({SAG_FIGURE})", ""]
+
+
+def targets_csv(sc: BodyScenario, results: list[BodyInverseResult], costs: list[BodySagCost] | None = None) -> str:
+    """One row per target and cable; with ``costs``, each target's straight-cable position error
+    (and rotation error, rigid platforms) in the last columns."""
+    r = sc.robot
+    cols = ["target"] + [f"{a}_m" for a in AXES[:r.dim]]
+    if r.rigid:
+        cols += ["theta_deg"] if r.dim == 2 else ["roll_deg", "pitch_deg", "yaw_deg"]
+    cols += ["status", "required_lambda", "cable", "L0_m", "length_m", "tension_end_N", "tension_anchor_N", "lambda",
+             "H_N", "V_N"]
+    if costs is not None:
+        cols += ["sag_error_m"] + (["rotation_error_deg"] if r.rigid else [])
+    lines = [",".join(cols)]
+    for k, res in enumerate(results, 1):
+        head = [str(k)] + [repr(float(v)) for v in res.target]
+        if r.rigid:
+            ang = res.angles if res.reached else res.target_angles
+            head += [repr(a) for a in wrapped_degrees(ang)] if ang is not None and len(ang) else [""] * r.n_angles
+        head += [res.status.value, _num(res.required_lambda)]
+        tail = []
+        if costs is not None:
+            c = costs[k - 1]
+            tail = [_num(c.error)] + ([_num(c.rotation_error_deg)] if r.rigid else [])
+        if not res.reached:
+            lines.append(",".join(head + [""] * 8 + tail))
+            continue
+        for i, c in enumerate(res.cables, 1):
+            lines.append(",".join(head + [str(i)] + [repr(float(v)) for v in (
+                c.L0, c.length, c.tension_end, c.tension_anchor, c.aspect_ratio, c.H, c.V)] + tail))
+    return "\n".join(lines) + "\n"
+
+
+def sag_cost_csv(sc: BodyScenario, costs: list[BodySagCost]) -> str:
+    """One row per target: the straight-cable lengths, the pose they really give, the errors."""
+    r = sc.robot
+    names = ["theta_deg"] if r.dim == 2 else ["roll_deg", "pitch_deg", "yaw_deg"]
+    cols = (["target"] + [f"{a}_m" for a in AXES[:r.dim]] + [f"straight_L0_{i}_m" for i in range(1, r.n + 1)]
+            + [f"real_{a}_m" for a in AXES[:r.dim]] + ([f"real_{n}" for n in names] if r.rigid else [])
+            + ["sag_error_m"] + (["rotation_error_deg"] if r.rigid else []) + ["reason"])
+    lines = [",".join(cols)]
+    for k, (t, c) in enumerate(zip(sc.targets, costs), 1):
+        row = [str(k)] + [repr(float(v)) for v in t.position]
+        row += [""] * r.n if c.lengths is None else [repr(float(v)) for v in c.lengths]
+        row += [""] * r.dim if c.position is None else [repr(float(v)) for v in c.position]
+        if r.rigid:
+            row += [""] * r.n_angles if c.angles is None else [repr(v) for v in wrapped_degrees(c.angles)]
+        row += [_num(c.error)] + ([_num(c.rotation_error_deg)] if r.rigid else [])
+        lines.append(",".join(row + ['"' + c.reason.replace('"', "'") + '"' if c.reason else ""]))
+    return "\n".join(lines) + "\n"
+
+
+def _sag_markdown(sc: BodyScenario, costs: list[BodySagCost]) -> list[str]:
+    r = sc.robot
+    lines = ["## What ignoring sag costs", "",
+             "Where the lengths of a straight-cable model (the same robot with weightless elastic cables, tensions of "
+             "its minimum-2-norm distribution) really put the platform: the real robot's direct problem, from those "
+             "lengths, started at the target pose (`sag_cost.csv`).", "",
+             "| target | position error [mm] |" + (" rotation error [deg] |" if r.rigid else ""),
+             "|---:|---:|" + ("---:|" if r.rigid else "")]
+    for k, c in enumerate(costs, 1):
+        e = "—" if not math.isfinite(c.error) else f"{1e3 * c.error:.4g}"
+        rot = None
+        if r.rigid:  # below 1e-9 deg the angle is rounding (a target on a symmetry plane)
+            rot = ("—" if not math.isfinite(c.rotation_error_deg) else
+                   "< 1e-9" if c.rotation_error_deg < 1e-9 else f"{c.rotation_error_deg:.3g}")
+        lines.append(f"| {k} | {e} |" + (f" {rot} |" if rot is not None else ""))
+    return lines + [""]
+
+
+def _target_markdown(sc: BodyScenario, k: int, res: BodyInverseResult) -> list[str]:
+    r = sc.robot
+    pos = ", ".join(f"{v:g}" for v in res.target)
+    ang = ""
+    if r.rigid:
+        a = res.angles if res.reached else res.target_angles
+        names = ("θ",) if r.dim == 2 else ("roll", "pitch", "yaw")
+        if a is not None and len(a):
+            ang = " " + ", ".join(f"{n} {v:.6g}°" for n, v in zip(names, wrapped_degrees(a)))
+    lines = [f"### Target {k}: ({pos}) m{ang}", ""]
+    if not res.reached:
+        why = res.reason + (f" ({res.proof})" if res.proof else "")
+        return lines + [f"**{res.status.value}**: {why}", ""]
+    v = res.verification
+    lines += [f"Reached (objective `{res.objective}`, Λ ≤ {res.lambda_max:g}; "
+              f"{'stable' if res.stable else 'NOT stable'}); verification: position error "
+              f"{v.max_position_error:.1e} m, force error {v.equilibrium_error:.1e}, moment error "
+              f"{v.moment_error:.1e}.", "",
+              "| cable | L0 [m] | L [m] | T_end [N] | T_anchor [N] | Λ |", "|---:|---:|---:|---:|---:|---:|"]
+    for i, c in enumerate(res.cables, 1):
+        lines.append(f"| {i} | {c.L0:.6f} | {c.length:.6f} | {c.tension_end:.4g} | {c.tension_anchor:.4g} | "
+                     f"{c.aspect_ratio:.6f} |")
+    if res.active:
+        lines += ["", "Active bounds: " + "; ".join(res.active) + "."]
+    note = res.cap_note()
+    if note:
+        lines += ["", f"Note: {note}."]
+    return lines + [""]
+
+
+def run_body_scenario(sc: BodyScenario, out: Path, *, jobs: int | None = None, workspace: bool = True,
+                      say=lambda _m: None) -> tuple[list[str], bool]:
+    """Targets (IK, configuration figure, table) and the workspace; returns (summary lines, no
+    target or grid point failed)."""
+    from cdpm_nlp.plots import pose as bplots
+
+    out = Path(out)
+    r = sc.robot
+    solver = BodyInverse(r, sc.inverse)
+    say(f"{len(sc.targets)} targets...")
+    results = [solver.solve(t.position, t.angles) for t in sc.targets]
+    sag, costs, warm = BodySagCostSolver(r, sc.inverse), [], None
+    for t in sc.targets:
+        c, warm = sag.at(t.position, t.angles, warm)
+        costs.append(c)
+    ws = None
+    if workspace and sc.workspace is not None:
+        say(f"workspace sweep: {'x'.join(str(n) for n in sc.workspace.shape)} points...")
+        ws = sweep(sc, jobs=jobs, sag_cost=True)
+    kind = f"{'spatial' if r.dim == 3 else 'planar'} {'rigid platform' if r.rigid else 'point mass'}"
+    md = [f"# {sc.name}", "", sc.description.strip() or "", "",
+          f"A {kind} robot: {r.n} cables, {r.dof} degrees of freedom "
+          f"({'orientation from equilibrium' if r.orientation_from_equilibrium else f'redundancy {r.redundancy}'}), "
+          f"platform {r.mass:g} kg; sag bound Λ_max = {sc.inverse.lambda_max:g}, objective `{sc.inverse.objective}`.",
+          "", "Every reported solution is re-evaluated independently (cable ends on the attachment points, forces "
+          "and moments balanced) before it is called reached.", "", "## Targets", ""]
+    files = []
+    if sc.targets:
+        md += ["![configurations](configurations.png)", ""]
+        for k, res in enumerate(results, 1):
+            md += _target_markdown(sc, k, res)
+        files.append(bplots.configurations(r, results, out / "configurations.png", sc.name))
+    else:
+        md += ["No targets in the scenario.", ""]
+    files.append(write_text(out / "targets.csv", targets_csv(sc, results, costs)))
+    if sc.targets:
+        md += _sag_markdown(sc, costs)
+    files.append(write_text(out / "sag_cost.csv", sag_cost_csv(sc, costs)))
+    if ws is not None:
+        md.append(workspace_markdown(sc, ws))
+        files += write_workspace_files(sc, ws, out)
+    files.append(write_text(out / "report.md", "\n".join(md).rstrip() + "\n"))
+    summary = {"scenario": sc.name, "dimension": r.dim, "platform": r.platform, "settings": {
+        "lambda_max": sc.inverse.lambda_max, "objective": sc.inverse.objective},
+        "targets": [res.to_dict() for res in results],
+        "sag_cost": [c.to_dict() for c in costs],
+        "workspace": None if ws is None else {"counts": ws.counts, "reachable": _reachable(ws)},
+        "versions": _versions()}
+    for t in summary["targets"]:
+        t.pop("solve_time", None)
+        t.pop("iterations", None)
+    files.append(write_json(out / "run.json", summary))
+    files.append(write_json(out / TIMINGS, {"environment": environment(), "workspace_s": None if ws is None
+                                            else ws.wall_time, "jobs": None if ws is None else ws.jobs}))
+    reached = sum(res.reached for res in results)
+    lines = [f"{sc.name}: {reached} of {len(results)} targets reached"]
+    if ws is not None:
+        lines.append(ws.summary_line())
+    lines.append(f"wrote {len(files)} files to {out}/")
+    ok = not any(res.status.value == "failed" for res in results) and (ws is None or ws.counts["failed"] == 0)
+    return lines, ok

@@ -1,0 +1,142 @@
+"""Independent re-evaluation of a reported solution in plain NumPy (no CasADi, no solver state).
+
+Each cable's end point is recomputed from the reported H, V, L0 with the closed form of Eq. (3) in the
+general form derived in ``cable.py``; the forces on the end-effector are summed (Eq. 4). A solution
+is only called solved or reached when these numbers are within tolerance.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cdpm_nlp.model.robot import Robot
+
+
+def _asinhc(z: np.ndarray) -> np.ndarray:
+    """asinh(z)/z, with its series near 0."""
+    small = np.abs(z) < 1e-2
+    if not small.any():
+        return np.arcsinh(z) / z
+    out = np.ones_like(z)
+    big = ~small
+    out[big] = np.arcsinh(z[big]) / z[big]
+    z2 = z[small] ** 2
+    out[small] = 1.0 - z2 / 6.0 + 3.0 * z2**2 / 40.0 - 5.0 * z2**3 / 112.0
+    return out
+
+
+def cable_ends(robot: Robot, H, V, L0) -> np.ndarray:
+    """(n, 2) positions [m] of the cables' free ends, anchor + catenary offset."""
+    with np.errstate(all="ignore"):  # non-finite results fail the verification; no warnings
+        return _cable_ends(robot, H, V, L0)
+
+
+def _cable_ends(robot: Robot, H, V, L0) -> np.ndarray:
+    H, V, L0 = (np.asarray(v, dtype=float) for v in (H, V, L0))
+    return robot.anchors + _offsets(H, V, L0, robot.weight_per_length, robot.EA)
+
+
+def end_offsets(H, V, L0, w, EA) -> np.ndarray:
+    """(m, 2) offsets [m] of cable ends from their anchors (Eq. 3, general form), elementwise over
+    arrays of H, V [N], L0 [m], w [N/m], EA [N] (no warnings: callers check finiteness)."""
+    H, V, L0, w, EA = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (H, V, L0, w, EA)))
+    with np.errstate(all="ignore"):
+        return _offsets(*(v.ravel() for v in (H, V, L0, w, EA)))
+
+
+def _offsets(H, V, L0, w, EA) -> np.ndarray:
+    k, y = _factor_and_drop(H, V, L0, w, EA)
+    out = np.empty((H.size, 2))
+    out[:, 0] = H * L0 / EA + H * k
+    out[:, 1] = y
+    return out
+
+
+def spatial_end_offsets(hx, hy, V, L0, w, EA) -> np.ndarray:
+    """(m, 3) offsets [m] of cable ends from their anchors in space (gravity -z), elementwise over
+    arrays: the horizontal offset is the horizontal tension vector (hx, hy) [N] times the planar
+    closed form's factor of its norm (see ``cable.end_point_spatial``)."""
+    hx, hy, V, L0, w, EA = (np.ravel(v) for v in np.broadcast_arrays(
+        *(np.asarray(v, dtype=float) for v in (hx, hy, V, L0, w, EA))))
+    with np.errstate(all="ignore"):
+        k, z = _factor_and_drop(np.hypot(hx, hy), V, L0, w, EA)
+        out = np.empty((hx.size, 3))
+        out[:, 0] = hx * L0 / EA + hx * k
+        out[:, 1] = hy * L0 / EA + hy * k
+        out[:, 2] = z
+    return out
+
+
+def _factor_and_drop(H, V, L0, w, EA):
+    """The catenary factor k (horizontal offset = H L0/EA + H k; k depends on H only through
+    H^2) and the vertical offset, elementwise."""
+    a, b = -V, w * L0 - V
+    Na, Nb = np.hypot(H, a), np.hypot(H, b)
+    ab = a * b
+    H2 = H * H
+    Q = H2 + np.where(ab < 0, H2 * (H2 + a * a + b * b) / np.maximum(Na * Nb - ab, 1e-300), ab + Na * Nb)
+    Q = np.where(Q > 0, np.maximum(Q, 1e-300), 1.0)  # Q = 0 only with H = 0, where the terms over Q vanish
+    s = Na + Nb
+    z = w * L0 * s / Q
+    big = z > 1e6
+    if big.any():  # asinh(z)/z * L0 s/Q = (log 2 + log z)/w without forming an overflowing z
+        k = np.where(big, (np.log(2.0) + np.log(np.where(big, w * L0 * s, 1.0)) - np.log(np.where(big, Q, 1.0))
+                           + 0.25 / np.where(big, z, 1.0) ** 2) / np.where(big, w, 1.0),
+                     L0 * s / Q * _asinhc(np.where(big, 0.0, z)))
+    else:
+        k = L0 * s / Q * _asinhc(z)
+    return k, L0 * (w * L0 / 2 - V) / EA + L0 * (a + b) / s
+
+
+def force_scale(robot: Robot, L0) -> float:
+    """Total weight carried, M g + sum w_i L0_i [N]: the scale of the equilibrium error."""
+    return float(robot.weight + np.sum(robot.weight_per_length * np.asarray(L0, dtype=float)))
+
+
+def net_force(robot: Robot, H, V, L0) -> np.ndarray:
+    """Resultant [N] of cable forces and weight on the end-effector (zero at equilibrium, Eq. 4)."""
+    H, V, L0 = (np.asarray(v, dtype=float) for v in (H, V, L0))
+    fx = -np.sum(H)
+    fy = np.sum(V - robot.weight_per_length * L0) - robot.weight
+    return np.array([fx, fy])
+
+
+@dataclass(frozen=True)
+class Verification:
+    """Independent check of a solution.
+
+    max_position_error [m]: largest distance of a cable end from the reported position (or target).
+    equilibrium_error [-]: norm of the net force over the total weight carried.
+    """
+
+    max_position_error: float
+    equilibrium_error: float
+
+    def ok(self, position_tol: float, force_tol: float) -> bool:
+        return bool(
+            np.isfinite(self.max_position_error)
+            and np.isfinite(self.equilibrium_error)
+            and self.max_position_error <= position_tol
+            and self.equilibrium_error <= force_tol
+        )
+
+    def to_dict(self) -> dict:
+        return {"max_position_error": self.max_position_error, "equilibrium_error": self.equilibrium_error}
+
+
+def verify(robot: Robot, H, V, L0, position=None) -> tuple[Verification, np.ndarray]:
+    """Check a solution; ``position`` (a target) defaults to the mean of the cable ends.
+
+    Returns the verification and the position it refers to.
+    """
+    ends = cable_ends(robot, H, V, L0)
+    with np.errstate(all="ignore"):
+        p = ends.mean(axis=0) if position is None else np.asarray(position, dtype=float)
+        err = float(np.max(np.hypot(*(ends - p).T)))
+        eq = float(np.hypot(*net_force(robot, H, V, L0)) / force_scale(robot, L0))
+    if not np.isfinite(err):
+        err = float("inf")
+    if not np.isfinite(eq):
+        eq = float("inf")
+    return Verification(err, eq), p
