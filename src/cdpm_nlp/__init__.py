@@ -6,9 +6,10 @@ from importlib import import_module
 # Lazy attributes (PEP 562): ``import cdpm_nlp`` stays light, so the CLI takes over Ctrl-C before
 # CasADi loads; ``cdpm_nlp.InverseSolver`` etc. import their module on first use.
 _LAZY = {
-    "CableState": "direct.paper", "DirectResult": "direct.paper", "DirectSolver": "direct.paper", "lengths_from_trial": "direct.paper",
+    "CableState": "direct.result", "DirectResult": "direct.result", "DirectSolver": "direct.solver", "lengths_from_trial": "direct.paper",
     "solve_direct": "direct.paper", "CdpmError": "errors", "OutputError": "errors", "ScenarioError": "errors",
-    "UsageError": "errors", "InverseResult": "inverse.scan", "InverseSolver": "inverse.scan",
+    "UsageError": "errors", "InverseResult": "inverse.scan", "InverseSolver": "inverse.solver", "sweep": "workspace.any_kind", "solve_path": "paths.any_kind",
+    "BodyCable": "model.platform", "BodyRobot": "model.platform", "BodyScenario": "model.platform_scenario",
     "reachability_precheck": "inverse.scan", "solve_inverse": "inverse.scan", "Cable": "model.robot", "InverseSettings": "model.robot",
     "Robot": "model.robot", "Scenario": "model.robot", "WorkspaceGrid": "model.robot", "load_scenario": "model.scenario",
     "parse_scenario": "model.scenario", "IKStatus": "compiled.status", "SolverStatus": "compiled.status",

@@ -16,6 +16,9 @@ class SolverStatus(str, Enum):
     DIVERGED = "diverged"
     ERROR = "error"  # evaluation errors, restoration failure, anything else
 
+    def __str__(self) -> str:
+        return self.value
+
 
 _IPOPT = {
     "Solve_Succeeded": SolverStatus.CONVERGED,
@@ -39,6 +42,9 @@ class IKStatus(str, Enum):
     REACHED = "reached"
     UNREACHABLE = "unreachable"
     FAILED = "failed"
+
+    def __str__(self) -> str:
+        return self.value
 
 
 # Ctrl-C inside IPOPT is caught by CasADi and comes back as "NonIpopt_Exception_Thrown"; a handler

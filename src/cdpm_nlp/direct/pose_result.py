@@ -14,6 +14,7 @@ from functools import lru_cache
 import numpy as np
 
 from cdpm_nlp.compiled.fastcall import Packed
+from cdpm_nlp.direct.result import Outcome
 from cdpm_nlp.model.platform import BodyRobot, rotation, wrapped_degrees
 from cdpm_nlp.statics.verify_pose import BodyVerification, forces_on_platform
 from cdpm_nlp.compiled.status import IKStatus, SolverStatus
@@ -80,7 +81,7 @@ def pose_dict(robot: BodyRobot, position, angles) -> dict:
 
 
 @dataclass(frozen=True)
-class BodyDirectResult:
+class BodyDirectResult(Outcome):
     """Outcome of a direct solve: 'solved' only after independent verification. Stiffness
     eigenvalues are those of the Hessian of the potential energy over the pose (N/m for position,
     N m/rad for angles); all > 0: stable."""
@@ -112,7 +113,7 @@ class BodyDirectResult:
 
 
 @dataclass(frozen=True)
-class BodyInverseResult:
+class BodyInverseResult(Outcome):
     """Outcome of an inverse solve at a target pose. cables and position only when reached.
     required_lambda: the smallest Lambda_max found to reach the target (min-max Lambda solve);
     required_lambda_bound: where that is unknown but the sag-bounded certificate holds, a certified

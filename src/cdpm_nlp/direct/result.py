@@ -5,8 +5,30 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from cdpm_nlp.model.platform import wrapped_degrees
 from cdpm_nlp.model.robot import Robot
 from cdpm_nlp.statics.verify import Verification
+
+
+class Outcome:
+    """The fields every DK and IK result has, whatever the robot kind (empty arrays where no
+    solution is given): the unstretched lengths [m], the tensions at the end-effector end [N], and
+    the orientation [deg] within (-180, 180] (None for a point mass or without a solution)."""
+
+    @property
+    def lengths(self) -> np.ndarray:
+        return np.array([c.L0 for c in self.cables], dtype=float)
+
+    @property
+    def tensions(self) -> np.ndarray:
+        return np.array([c.tension_end for c in self.cables], dtype=float)
+
+    @property
+    def orientation(self) -> tuple[float, ...] | None:
+        angles, robot = getattr(self, "angles", None), self.robot
+        if angles is None or robot is None or not getattr(robot, "rigid", False):
+            return None
+        return tuple(wrapped_degrees(angles))
 
 
 @dataclass(frozen=True)
@@ -35,7 +57,7 @@ class CableState:
 
 
 @dataclass(frozen=True)
-class DirectResult:
+class DirectResult(Outcome):
     """Outcome of a direct solve. ``status`` is 'solved' only after independent verification."""
 
     status: str

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cdpm_nlp.compiled import newton
-from cdpm_nlp.direct.result import CableState
+from cdpm_nlp.direct.result import CableState, Outcome
 from cdpm_nlp.model.robot import Robot
 from cdpm_nlp.compiled.status import IKStatus, SolverStatus
 from cdpm_nlp.statics.verify import Verification
@@ -68,7 +68,7 @@ class LocalSolution:
 
 
 @dataclass(frozen=True)
-class InverseResult:
+class InverseResult(Outcome):
     """Outcome of one inverse solve.
 
     status: reached / unreachable / failed (after verification). cables and position are given only

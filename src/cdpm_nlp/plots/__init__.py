@@ -1,5 +1,5 @@
 """Figures (the only package that imports matplotlib): workspace maps (``plots.maps``),
-configuration and path figures (``plots.figures``), body robots' figures (``plots.body``), on the
+configuration and path figures (``plots.figures``), spatial and rigid-platform figures (``plots.pose``), on the
 layout of ``plots._layout``.
 
 Made to be quick, since every workspace report writes five of them:

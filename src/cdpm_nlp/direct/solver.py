@@ -1,0 +1,104 @@
+"""``DirectSolver``: direct kinematics of any robot kind through one interface. The planar point mass
+is solved in the paper's unknowns (``direct.paper``: the 2n equations in alpha_i, beta_i); every other
+kind on the pose (``direct.pose``). Both return results with the same fields (``direct.result.Outcome``)."""
+from __future__ import annotations
+
+import numpy as np
+
+from cdpm_nlp.errors import UsageError
+from cdpm_nlp.model.platform import BodyRobot, angles_from_degrees
+from cdpm_nlp.model.robot import Robot
+
+
+def check_robot(robot, who: str):
+    """``robot`` if it is a robot description, else UsageError naming ``who``'s argument."""
+    if not isinstance(robot, (Robot, BodyRobot)):
+        raise UsageError(f"{who}: robot must be a cdpm_nlp robot description (load_scenario(PATH).robot), "
+                         f"got {type(robot).__name__}")
+    return robot
+
+
+def point(value, dim: int, field: str) -> np.ndarray:
+    """``dim`` finite coordinates [m], or UsageError naming ``field``."""
+    try:
+        p = np.asarray(value, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise UsageError(f"{field}: expected {dim} numbers [m], got {value!r}") from None
+    if p.size != dim or not np.all(np.isfinite(p)):
+        raise UsageError(f"{field}: expected {dim} finite coordinates [m], got {value!r}")
+    return p
+
+
+def lengths_of(value, n: int) -> np.ndarray:
+    """``n`` finite unstretched lengths > 0 [m], or UsageError."""
+    try:
+        L0 = np.asarray(value, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise UsageError(f"lengths: expected {n} numbers [m], got {value!r}") from None
+    if L0.size != n:
+        raise UsageError(f"lengths: expected {n} values (one per cable), got {L0.size}")
+    if not np.all(np.isfinite(L0)) or np.any(L0 <= 0):
+        raise UsageError("lengths: every unstretched length must be a finite number > 0 [m]")
+    return L0
+
+
+def _is_result(start) -> bool:
+    return hasattr(start, "position") and hasattr(start, "cables")
+
+
+class DirectSolver:
+    """Direct kinematics of one robot (any kind): the equilibrium the platform takes for given
+    unstretched cable lengths. Functions are built once and reused across solves.
+
+    ``compiled`` (spatial and rigid robots): Newton's functions compiled to C, for long loops."""
+
+    def __init__(self, robot, *, compiled: bool = False, max_iter: int = 60) -> None:
+        self.robot = check_robot(robot, "DirectSolver")
+        if isinstance(robot, Robot):
+            from cdpm_nlp.direct.paper import DirectSolver as Paper
+
+            self._impl = Paper(robot, max_iter=max_iter)
+        else:
+            from cdpm_nlp.direct.pose import BodyDirect
+
+            self._impl = BodyDirect(robot, compiled=compiled)
+
+    def __getattr__(self, name: str):
+        # the strategy's own methods (e.g. the planar initial_guess) stay reachable
+        return getattr(self.__dict__["_impl"], name)
+
+    def solve(self, lengths, start=None, *, orientation=None, **options):
+        """Equilibrium for unstretched ``lengths`` [m] (one per cable).
+
+        ``start``: where to look for it, a position [m] or a previous DK/IK result (its pose, and its
+        forces where they are known); None: a start from straight-cable statics. ``orientation``
+        [deg] (rigid platforms): the start's angles with a position ``start``. Further ``options``
+        go to the strategy (planar: ``trial``, ``guess``; others: ``guess``, ``newton``, ``describe``)."""
+        r = self.robot
+        L0 = lengths_of(lengths, r.n)
+        if isinstance(r, Robot):
+            if orientation is not None:
+                raise UsageError("orientation: a point-mass end-effector has no orientation")
+            if _is_result(start):
+                ok = getattr(start, "solved", False) or getattr(start, "reached", False)
+                if ok and start.cables and "guess" not in options:
+                    options["guess"] = (np.array([c.H for c in start.cables]), np.array([c.V for c in start.cables]))
+                elif start.position is not None and "trial" not in options:
+                    options["trial"] = point(start.position, 2, "start")
+            elif start is not None:
+                options["trial"] = point(start, 2, "start")
+            return self._impl.solve(L0, **options)
+        pose = None
+        if _is_result(start):
+            if start.position is not None:
+                ang = getattr(start, "angles", None)
+                pose = (point(start.position, r.dim, "start"),
+                        np.zeros(r.n_angles) if ang is None or not r.rigid else np.asarray(ang, dtype=float))
+        elif start is not None:
+            ang = (angles_from_degrees(orientation, r, "orientation") if orientation is not None
+                   else np.zeros(r.n_angles))
+            pose = (point(start, r.dim, "start"), ang)
+        elif orientation is not None:
+            raise UsageError("orientation: give it with a start position (start=...)")
+        return self._impl.solve(L0, pose, **options)
+

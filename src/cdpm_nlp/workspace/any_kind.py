@@ -1,0 +1,29 @@
+"""``sweep``: the workspace of any robot kind over its scenario's grid (or a given one). The planar
+point mass is swept with its exact strategy and refined boundary (``workspace.grid_sweep``); every
+other kind on the pose (``workspace.pose_sweep``)."""
+from __future__ import annotations
+
+import inspect
+
+from cdpm_nlp.errors import UsageError
+from cdpm_nlp.model.platform_scenario import BodyScenario
+from cdpm_nlp.model.robot import Scenario
+
+
+def sweep(scenario, grid=None, **options):
+    """Reachability of every grid point of ``scenario`` (from ``load_scenario``): ``grid`` overrides
+    the scenario's ``workspace`` grid; ``options``: ``lambda_max``, ``objective``, ``jobs``,
+    ``sag_cost``, ``executor`` ('local' or 'dask') with ``scheduler``, and (planar point mass)
+    ``progress``, ``boundary``."""
+    if isinstance(scenario, Scenario):
+        from cdpm_nlp.workspace.grid_sweep import sweep as strategy
+    elif isinstance(scenario, BodyScenario):
+        from cdpm_nlp.workspace.pose_sweep import sweep as strategy
+    else:
+        raise UsageError(f"sweep: scenario must come from load_scenario, got {type(scenario).__name__}")
+    known = inspect.signature(strategy).parameters
+    for key in options:
+        if key not in known:
+            kind = "a planar point mass" if isinstance(scenario, Scenario) else "a spatial or rigid-platform robot"
+            raise UsageError(f"sweep: option {key!r} is not available for {kind}")
+    return strategy(scenario, grid, **options)
