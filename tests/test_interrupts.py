@@ -223,3 +223,15 @@ def test_ctrl_c_during_the_final_renames_waits_and_is_dropped(tmp_path, monkeypa
         helper.join()
     assert [(tmp_path / f"r{k}.txt").read_text() for k in range(4)] == ["new\n"] * 4
     assert sorted(p.name for p in tmp_path.iterdir()) == [f"r{k}.txt" for k in range(4)]
+
+
+def test_the_modules_the_interrupt_handler_reaches_by_name_exist():
+    # shutdown finds the solvers' flag and the clean-ups by module name (importing them would load
+    # CasADi before Ctrl-C is owned): a name that no longer exists would silently skip them
+    import importlib
+
+    from cdpm_nlp import shutdown
+
+    assert hasattr(importlib.import_module(f"cdpm_nlp.{shutdown.STATUS}"), "INTERRUPTED")
+    for module, cleanup in shutdown.CLEANUPS:
+        assert callable(getattr(importlib.import_module(f"cdpm_nlp.{module}"), cleanup))

@@ -60,10 +60,16 @@ def _on_sigint(signum, frame) -> None:  # pragma: no cover - exercised through t
     _interrupt()
 
 
+# modules this one reaches by name, once they are loaded (importing them here would load CasADi):
+# the solvers' interrupt flag, and the clean-ups of the workers and of the output batch
+STATUS = "compiled.status"
+CLEANUPS = (("workspace.pool", "kill_workers"), ("io", "discard_all"))
+
+
 def _interrupt() -> None:
     if _state["mode"] == "exit":
         _exit_now()
-    status = sys.modules.get(f"{__package__}.status")  # loaded: it installed this mode
+    status = sys.modules.get(f"{__package__}.{STATUS}")  # loaded: it installed this mode
     if status is not None:
         status.INTERRUPTED.set()  # the solvers turn a Ctrl-C that CasADi caught back into KeyboardInterrupt
     raise KeyboardInterrupt
@@ -72,7 +78,7 @@ def _interrupt() -> None:
 def _exit_now() -> None:  # pragma: no cover - ends the process
     """Kill the workers, discard the batch's files and folders, print the line, exit 130."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not cut the clean-up short
-    for module, cleanup in (("pool", "kill_workers"), ("io", "discard_all")):
+    for module, cleanup in CLEANUPS:
         mod = sys.modules.get(f"{__package__}.{module}")  # not imported: nothing of it to clean up
         try:
             if mod is not None:

@@ -335,7 +335,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             for stream in (sys.stdout, sys.stderr):  # a reader gone: nothing to print, no noise at exit
                 if stream is not None:
                     stream.flush()
-        jit = sys.modules.get(f"{__package__}.jit")
+        jit = sys.modules.get("cdpm_nlp.compiled.jit")
         if jit is not None:  # the notice belongs to this command only (main can be called in-process)
             jit.on_first_compile(None)
 
