@@ -79,7 +79,7 @@ def test_orientation_follows_from_equilibrium_with_two_planar_cables(tmp_path, c
     (["ik", "scenarios/cogiro8.yaml", "--target", "0", "0", "2", "--orientation", "5"], "expected 3 angles"),
     (["ik", "scenarios/cogiro8.yaml", "--target", "0", "0", "2", "--fix", "1=1.01", "2=1.01", "3=1.01"],
      "at most n - DOF = 2"),
-    (["ik", "scenarios/csa.yaml", "--target", "0.3", "-1", "--orientation", "5"], "point-mass robot"),
+    (["ik", "scenarios/csa.yaml", "--target", "0.3", "-1", "--orientation", "5"], "point-mass end-effector has no orientation"),
     (["dk", "scenarios/cogiro8.yaml", "--trial", "0", "0"], "--trial: expected 3 coordinates"),
     (["workspace", "CRANE"], "no workspace block"),
     (["path", "CRANE", "p"], "no path named 'p' in the scenario (its paths: none)"),

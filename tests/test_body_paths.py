@@ -115,7 +115,7 @@ def test_body_path_cli_writes_its_files_with_orientation_columns(tmp_path, capsy
     (["path", "CRANE", "p", "--free-orientation"], "point-mass end-effector has no orientation"),
     (["path", COGIRO, "ring", "--orientation-bound", "5"], "goes with --free-orientation"),
     (["path", COGIRO, "nope"], "no path named 'nope'"),
-    (["path", "scenarios/csb.yaml", "ring", "--free-orientation"], "point-mass robot"),
+    (["path", "scenarios/csb.yaml", "ring", "--free-orientation"], "point-mass end-effector has no orientation"),
 ])
 def test_body_path_flags_are_one_line_errors(args, needle, tmp_path, capsys):
     s = tmp_path / "c.yaml"

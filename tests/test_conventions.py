@@ -314,7 +314,7 @@ def test_a_near_miss_of_a_verified_equilibrium_names_the_bound_and_the_shortfall
 
 
 def test_the_solvers_angles_in_its_own_output_are_skipped_where_orientation_follows_from_equilibrium(tmp_path):
-    from cdpm_nlp.cli.pose_path import _path_csv
+    from cdpm_nlp.cli.poses import path_csv as _path_csv
     from cdpm_nlp.errors import UsageError
 
     robot = parse_scenario(RIGID2).robot

@@ -133,7 +133,7 @@ def test_reference_without_targets_is_refused():
 def test_more_fixes_than_n_minus_2_is_a_usage_error(capsys):
     code, out, err = cli(["ik", CSA, "--target", "0.5", "-1.0", "--fix", "1=1.01", "--fix", "2=1.02"], capsys)
     assert code == 2 and one_line_error(err) and out == ""
-    assert "--fix: at most 3-2 = 1 cables can be prescribed for this 3-cable robot" in err
+    assert "--fix: at most n - DOF = 1 of the 3 cables can be prescribed" in err
 
 
 def test_more_fixes_than_n_minus_2_in_the_scenario():

@@ -4,8 +4,10 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+from cdpm_nlp import load_scenario
 from cdpm_nlp.cli.main import main
 
 CSB = str(Path(__file__).resolve().parents[1] / "scenarios" / "csb.yaml")
@@ -24,9 +26,20 @@ def test_ik_writes_the_cable_table_and_the_figure(tmp_path, capsys):
     assert rows[0][:3] == ["cable", "anchor_x_m", "anchor_y_m"] and all("_" in h or h in ("cable", "lambda")
                                                                         for h in rows[0])
     assert len(rows) == 1 + 4
+    col = {h: k for k, h in enumerate(rows[0])}
+    # the same columns as every kind's: the attachment (the point mass) and the cable's pull on it
+    assert {"attachment_x_m", "attachment_y_m", "force_x_N", "force_y_N"} <= set(col)
+    pull = np.zeros(2)
     for row, c in zip(rows[1:], doc["cables"]):
-        assert float(row[5]) == pytest.approx(c["L0"], rel=1e-15)
-        assert float(row[9]) == pytest.approx(c["aspect_ratio"], rel=1e-15)
+        assert float(row[col["L0_m"]]) == pytest.approx(c["L0"], rel=1e-15)
+        assert float(row[col["lambda"]]) == pytest.approx(c["aspect_ratio"], rel=1e-15)
+        np.testing.assert_allclose([float(row[col["attachment_x_m"]]), float(row[col["attachment_y_m"]])],
+                                   doc["position"], rtol=0, atol=0)
+        force = np.array([float(row[col["force_x_N"]]), float(row[col["force_y_N"]])])
+        assert np.linalg.norm(force) == pytest.approx(c["tension_end"], rel=1e-12)  # the pull is the end tension
+        pull += force
+    robot = load_scenario(CSB).robot
+    np.testing.assert_allclose(pull, [0.0, robot.weight], atol=1e-9 * robot.weight)  # they hold the weight
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 

@@ -1,5 +1,5 @@
-"""Helpers shared by the command-line modules (``cli``, ``cli_path``, ``cli_body``, ``cli_body_path``):
-progress lines, output checks, the cable table and the --plot / --csv files of one solution, exit codes."""
+"""Helpers shared by the command modules: progress lines, output-folder checks, stale files, exit
+codes."""
 from __future__ import annotations
 
 import re
@@ -49,6 +49,7 @@ def _retire_stale(out: Path, command: str) -> None:
     from cdpm_nlp.reports import path as path_report
     from cdpm_nlp.reports import paper as report
     from cdpm_nlp.io import retire
+    from cdpm_nlp.reports.reproduce import RUN_FILES
 
     names = {"workspace": (*report.WORKSPACE_FILES, *body_report.WORKSPACE_FILES, "report.md", report.TIMINGS),
              "run": (*RUN_FILES, *report.WORKSPACE_FILES, *body_report.RUN_FILES, *body_report.WORKSPACE_FILES),
@@ -56,34 +57,8 @@ def _retire_stale(out: Path, command: str) -> None:
     retire(out, dict.fromkeys(names))
 
 
-RUN_FILES = ("report.md", "run.json", "positions.csv", "cables.csv", "configurations.png", "timings.json",
-             "sag_cost.csv")  # a planar point-mass robot's `run` (body robots: body_report.RUN_FILES)
-
-
 def _fmt(x: float, width: int = 10) -> str:
     return f"{x:{width}.6g}"
-
-
-def _print_cables(cables, hname: str = "H [N]") -> None:
-    print(f"  {'cable':>5} {hname:>11} {'V [N]':>11} {'L0 [m]':>11} {'L [m]':>11} "
-          f"{'T_end [N]':>11} {'T_anc [N]':>11} {'Lambda':>9}")
-    for i, c in enumerate(cables, 1):
-        print(f"  {i:>5} {c.H:11.5g} {c.V:11.5g} {c.L0:11.6g} {c.length:11.6g} "
-              f"{c.tension_end:11.5g} {c.tension_anchor:11.5g} {c.aspect_ratio:9.5f}")
-
-
-def _body(sc) -> bool:
-    """A spatial robot or a rigid platform (``body_scenario``)."""
-    from cdpm_nlp.model.platform_scenario import BodyScenario
-
-    return isinstance(sc, BodyScenario)
-
-
-def _planar_only(args, sc, flags) -> None:
-    """Flags of rigid platforms given for a planar point-mass robot: a usage error."""
-    for f in flags:
-        if getattr(args, f, None) not in (None, False):
-            raise UsageError(f"--{f.replace('_', '-')}: {sc.name} is a point-mass robot (no orientation)")
 
 
 def _check_files(args) -> None:
@@ -101,25 +76,6 @@ def _check_files(args) -> None:
             raise UsageError(f"{flag}: {why}")
         if flag == "--plot" and p.suffix.lower() != ".png":
             raise UsageError(f"--plot: the figure is a PNG file, got {name!r}")
-
-
-CABLE_CSV = ("cable,anchor_x_m,anchor_y_m,H_N,V_N,L0_m,length_m,tension_anchor_N,tension_end_N,lambda")
-
-
-def _write_files(args, robot, cables, raw, position, title: str) -> None:
-    """The --csv and --plot outputs of one solution (written atomically)."""
-    from cdpm_nlp.io import write_text
-
-    if args.csv is not None:
-        rows = [CABLE_CSV] + [",".join([str(i)] + [repr(float(v)) for v in (*robot.anchors[i - 1], c.H, c.V, c.L0,
-                                                                              c.length, c.tension_anchor,
-                                                                              c.tension_end, c.aspect_ratio)])
-                              for i, c in enumerate(cables, 1)]
-        write_text(args.csv, "\n".join(rows) + "\n")
-    if args.plot is not None:
-        from cdpm_nlp.plots import solution_figure
-
-        solution_figure(robot, raw, position, Path(args.plot), title)
 
 
 def _exit_of(counts: dict) -> int:

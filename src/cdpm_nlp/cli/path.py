@@ -1,75 +1,36 @@
-"""The ``path`` command and ``ik --targets`` (planar point mass; ``cli_body_path`` for body robots)."""
+"""The command ``path`` for every robot kind: a scenario's path or a CSV file of samples, solved
+sample by sample from the previous one, with exact rates and the branch check (exit codes as in
+``cli.main``)."""
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
-from cdpm_nlp.cli.common import _announce_compiling, _body, _check_out, _exit_of, _planar_only, _retire_stale, _say, _slug
+from cdpm_nlp.cli.common import _announce_compiling, _check_out, _exit_of, _retire_stale, _say, _slug
 from cdpm_nlp.errors import UsageError
 from cdpm_nlp.io import to_json
 
 
-def _ik_targets(args, sc, fixed) -> int:
-    """ik --targets FILE.csv: one row per target (targets.csv in --out, else stdout)."""
-    from cdpm_nlp.io import write_text
-    from cdpm_nlp.reports.path import targets_csv
-    from cdpm_nlp.paths.follow import solve_targets
-    from cdpm_nlp.model.paths import PLANAR_AXES, read_targets_csv
-
-    for flag, given in (("--json", args.json), ("--plot", args.plot is not None), ("--csv", args.csv is not None)):
-        if given:
-            raise UsageError(f"{flag}: not with --targets (its output is one CSV row per target)")
-    points = read_targets_csv(args.targets, PLANAR_AXES)  # every row checked before anything is solved
-    out = None
-    if args.out is not None:
-        out = Path(args.out)
-        _check_out(out, ("targets.csv",))
-    say = _say(args)
-    _announce_compiling(args)
-    say(f"solving {len(points)} targets...")
-    run = solve_targets(sc.robot, sc.inverse, points, objective=args.objective, lambda_max=args.lambda_max,
-                        fixed=fixed, sag_cost=not args.no_sag_cost, say=say)
-    text = targets_csv(run, PLANAR_AXES)
-    for g in run.sag_gaps() or []:
-        say(f"sag_error_m empty at {g['samples']} reached targets (the first in row {g['first_sample'] + 1}): "
-            f"{g['reason']}")
-    c = run.counts
-    if out is not None:
-        write_text(out / "targets.csv", text)
-        if not args.quiet:
-            print(f"{sc.name}: {len(points)} targets: {c['reached']} reached, {c['unreachable']} unreachable, "
-                  f"{c['failed']} failed; wrote {out / 'targets.csv'}")
-    else:
-        sys.stdout.write(text)
-        say(f"{len(points)} targets: {c['reached']} reached, {c['unreachable']} unreachable, {c['failed']} failed")
-    return _exit_of(c)
-
-
-def path_samples(args, sc, read_csv=None):
-    """(name, source, spec, samples, rate [Hz] or None, extra) of the PATH argument: a scenario path
-    or a CSV file; ``read_csv(file) -> (samples, extra)`` reads a CSV path (default: the planar
-    columns t, x, y; extra None)."""
-    from cdpm_nlp.model.paths import DEFAULT_RATE, PLANAR_AXES, check_rate, read_path_csv, sample_path
+def path_samples(args, sc):
+    """(name, samples or a scenario path's name, angles [rad] or None) of the PATH argument."""
+    from cdpm_nlp.cli.poses import path_csv
 
     text = args.path
     if text.lower().endswith(".csv") or "/" in text or "\\" in text:
         if args.rate is not None:
             raise UsageError("--rate: a CSV path is solved at its own times t (give --rate only for a scenario path)")
-        samples, extra = read_csv(text) if read_csv is not None else (read_path_csv(text, PLANAR_AXES), None)
-        return _slug(Path(text).stem), text, None, samples, None, extra
+        samples, angles = path_csv(text, sc.robot)
+        return _slug(Path(text).stem), text, samples, angles
     if text not in sc.paths:
         known = ", ".join(sc.paths) if sc.paths else "none"
         raise UsageError(f"PATH: no path named {text!r} in the scenario (its paths: {known}); a CSV file "
                          "needs a name ending in .csv")
-    spec = sc.paths[text]
-    rate = check_rate(DEFAULT_RATE if args.rate is None else args.rate)
-    return text, "scenario", spec, sample_path(spec, rate), rate, None
+    return text, "scenario", None, None
 
 
 def path_out(args, sc, name: str) -> Path:
     """The path report's folder, checked: never one holding a reproduction or a workspace report."""
-    from cdpm_nlp.reports.path import PATH_FILES
     from cdpm_nlp.reports.paper import TIMINGS
+    from cdpm_nlp.reports.path import PATH_FILES
 
     out = Path(args.out) if args.out else Path("results") / f"{_slug(sc.name)}-path-{_slug(name)}"
     _check_out(out, (*PATH_FILES, TIMINGS))
@@ -82,24 +43,39 @@ def path_out(args, sc, name: str) -> Path:
 
 
 def cmd_path(args) -> int:
-    from cdpm_nlp.reports.path import path_metadata, write_path_report
-    from cdpm_nlp.paths.follow import solve_path
+    import math
+
+    from cdpm_nlp.model.paths import DEFAULT_RATE, check_rate
     from cdpm_nlp.model.scenario import load_scenario
+    from cdpm_nlp.paths import solve_path
+    from cdpm_nlp.reports.any_kind import path_metadata, write_path_report
 
     sc = load_scenario(args.scenario)
-    if _body(sc):
-        from cdpm_nlp.cli import pose_path as cli_body_path
-
-        return cli_body_path.path(args, sc, _say(args))
-    _planar_only(args, sc, ("free_orientation", "orientation_bound"))
-    name, source, spec, samples, rate, _ = path_samples(args, sc)
+    r = sc.robot
+    if (args.free_orientation or args.orientation_bound is not None) and not r.rigid:
+        raise UsageError(f"--{'free-orientation' if args.free_orientation else 'orientation-bound'}: a point-mass "
+                         "end-effector has no orientation")
+    if args.orientation_bound is not None and not args.free_orientation:
+        raise UsageError("--orientation-bound: goes with --free-orientation")
+    name, source, samples, angles = path_samples(args, sc)
+    if angles is not None and args.free_orientation:
+        raise UsageError("--free-orientation: the CSV path gives the orientation; give one or the other")
+    rate = None if samples is not None else check_rate(DEFAULT_RATE if args.rate is None else args.rate)
     out = path_out(args, sc, name)
     say = _say(args)
     _announce_compiling(args)
-    T = float(samples.t[-1] - samples.t[0])
-    say(f"path {name}: {len(samples)} samples over {T:.6g} s; solving...")
-    run = solve_path(sc.robot, sc.inverse, samples, name=name, source=source, spec=spec, objective=args.objective,
-                     sag_cost=not args.no_sag_cost, rate_hz=rate, say=say)
+    options = dict(objective=args.objective, sag_cost=not args.no_sag_cost, say=say)
+    if r.rigid or r.dim == 3:
+        bound = None if args.orientation_bound is None else math.radians(args.orientation_bound)
+        options.update(angles=angles, free_orientation=args.free_orientation, orientation_bound=bound)
+    spec = None
+    if samples is None:
+        from cdpm_nlp.model.paths import sample_path
+
+        spec = sc.paths[name]
+        samples = sample_path(spec, rate)
+    say(f"path {name}: {len(samples)} samples over {float(samples.t[-1] - samples.t[0]):.6g} s; solving...")
+    run = solve_path(sc, samples, name=name, source=source, spec=spec, rate_hz=rate, **options)
     say(f"writing report to {out}/...")
     files = write_path_report(sc, run, out)  # written only once every sample is solved
     _retire_stale(out, "path")
@@ -111,7 +87,7 @@ def cmd_path(args) -> int:
 
 
 def print_path_summary(scenario: str, name: str, run, out: Path, files) -> None:
-    """The text summary of a solved path (planar or body robot): counts, stretches, flagged steps."""
+    """The text summary of a solved path: counts, stretches, flagged steps."""
     sm = run.summary()
     print(f"{scenario} path {name}: {sm['samples']} samples, {sm['reached']} reached, {sm['unreachable']} "
           f"unreachable, {sm['failed']} failed; {len(sm['flagged_steps'])} flagged steps; "

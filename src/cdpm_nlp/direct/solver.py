@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from cdpm_nlp.errors import UsageError
-from cdpm_nlp.model.platform import BodyRobot, angles_from_degrees
+from cdpm_nlp.model.platform import BodyRobot
 from cdpm_nlp.model.robot import Robot
 
 
@@ -18,14 +18,15 @@ def check_robot(robot, who: str):
     return robot
 
 
-def point(value, dim: int, field: str) -> np.ndarray:
-    """``dim`` finite coordinates [m], or UsageError naming ``field``."""
+def point(value, dim: int, field: str, unit: str = "m") -> np.ndarray:
+    """``dim`` finite numbers (coordinates [m], or angles with ``unit`` 'deg'), or UsageError naming ``field``."""
     try:
         p = np.asarray(value, dtype=float).ravel()
     except (TypeError, ValueError):
-        raise UsageError(f"{field}: expected {dim} numbers [m], got {value!r}") from None
+        raise UsageError(f"{field}: expected {dim} numbers [{unit}], got {value!r}") from None
     if p.size != dim or not np.all(np.isfinite(p)):
-        raise UsageError(f"{field}: expected {dim} finite coordinates [m], got {value!r}")
+        what = "coordinates" if unit == "m" else "angles"
+        raise UsageError(f"{field}: expected {dim} finite {what} [{unit}], got {value!r}")
     return p
 
 
@@ -40,6 +41,17 @@ def lengths_of(value, n: int) -> np.ndarray:
     if not np.all(np.isfinite(L0)) or np.any(L0 <= 0):
         raise UsageError("lengths: every unstretched length must be a finite number > 0 [m]")
     return L0
+
+
+def start_angles(orientation, robot) -> np.ndarray:
+    """A start pose's angles [rad] from degrees (None: level); any rigid platform takes them, also
+    one whose orientation follows from equilibrium (the start only seeds the solve)."""
+    if orientation is None:
+        return np.zeros(robot.n_angles)
+    if not robot.rigid:
+        raise UsageError("orientation: a point-mass end-effector has no orientation")
+    a = point(orientation, robot.n_angles, "orientation", "deg")
+    return np.radians(a)
 
 
 def _is_result(start) -> bool:
@@ -95,8 +107,7 @@ class DirectSolver:
                 pose = (point(start.position, r.dim, "start"),
                         np.zeros(r.n_angles) if ang is None or not r.rigid else np.asarray(ang, dtype=float))
         elif start is not None:
-            ang = (angles_from_degrees(orientation, r, "orientation") if orientation is not None
-                   else np.zeros(r.n_angles))
+            ang = start_angles(orientation, r)
             pose = (point(start, r.dim, "start"), ang)
         elif orientation is not None:
             raise UsageError("orientation: give it with a start position (start=...)")

@@ -163,6 +163,33 @@ class Robot(CableArrays):
         """End-effector weight M g [N]."""
         return self.end_effector_mass * self.gravity
 
+    # The interface every robot description has (``platform.BodyRobot``): a planar point mass.
+    dim = 2
+    rigid = False
+    platform = "point"
+    n_angles = 0
+    dof = 2
+    orientation_from_equilibrium = False
+    size = 0.0
+
+    @property
+    def mass(self) -> float:
+        """End-effector mass [kg]."""
+        return self.end_effector_mass
+
+    @property
+    def redundancy(self) -> int:
+        return self.n - 2
+
+    @cached_property
+    def attachments(self) -> np.ndarray:
+        """(n, 2) attachment points [m]: all at the point mass."""
+        return _frozen(np.zeros((self.n, 2)))
+
+    def attachment_world(self, position, angles=None) -> np.ndarray:
+        """(n, 2) attachment points [m] at ``position``: the point mass itself, for every cable."""
+        return np.repeat(np.asarray(position, dtype=float).reshape(1, 2), self.n, axis=0)
+
     @cached_property
     def span(self) -> float:
         """Largest distance between two anchors [m]: the robot's length scale."""
@@ -308,6 +335,10 @@ class WorkspaceGrid:
             if a < b and n == 1:
                 raise ScenarioError(f"workspace.{axis}", f"count 1 is a single point: give start = stop, "
                                                          f"or count >= 2 for [{a:g}, {b:g}]")
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return (self.nx, self.ny)
 
     @property
     def xs(self) -> np.ndarray:

@@ -16,27 +16,45 @@ def solve_path(scenario, path, *, rate_hz: float | None = None, **options):
     ``sag_cost``, and (spatial or rigid robots) ``angles``, ``free_orientation``, ``compiled``."""
     if not isinstance(scenario, (Scenario, BodyScenario)):
         raise UsageError(f"solve_path: scenario must come from load_scenario, got {type(scenario).__name__}")
-    name, source, spec = "path", "samples", None
+    kw = dict(name="path", source="samples", spec=None)
     if isinstance(path, str):
         if path not in scenario.paths:
             known = ", ".join(scenario.paths) or "none"
             raise UsageError(f"path: no path named {path!r} in the scenario (its paths: {known})")
-        name, source, spec = path, "scenario", scenario.paths[path]
+        kw.update(name=path, source="scenario", spec=scenario.paths[path])
     elif isinstance(path, PathSpec):
-        spec = path
+        kw["spec"] = path
     elif not isinstance(path, PathSamples):
         raise UsageError(f"path: expected a path name, a PathSpec or PathSamples, got {type(path).__name__}")
-    if spec is not None:
-        rate = check_rate(DEFAULT_RATE if rate_hz is None else rate_hz)
-        samples = sample_path(spec, rate)
+    kw.update(options)
+    if isinstance(path, PathSamples):
+        samples, rate = path, rate_hz
     else:
-        rate, samples = rate_hz, path
-    options.setdefault("name", name)
+        rate = check_rate(DEFAULT_RATE if rate_hz is None else rate_hz)
+        samples = sample_path(kw["spec"], rate)
     if isinstance(scenario, Scenario):
         from cdpm_nlp.paths.follow import solve_path as planar
 
-        return planar(scenario.robot, scenario.inverse, samples, source=source, spec=spec, rate_hz=rate, **options)
+        return planar(scenario.robot, scenario.inverse, samples, rate_hz=rate, **kw)
     from cdpm_nlp.paths.pose import solve_body_path
 
-    return solve_body_path(scenario.robot, scenario.inverse, samples, source=source, spec=spec, rate_hz=rate,
-                           **options)
+    return solve_body_path(scenario.robot, scenario.inverse, samples, rate_hz=rate, **kw)
+
+def solve_targets(scenario, targets, *, say=None, **options):
+    """Independent targets of ``scenario``, each solved on its own: ``targets`` is a list of
+    (position [m], angles [rad] or None). ``options``: ``objective``, ``lambda_max``, ``fixed``,
+    ``sag_cost`` and (rigid platforms) ``free_orientation``, ``orientation_bound`` [rad]. The run
+    has ``counts`` and ``sag_gaps()``; ``reports.any_kind.targets_csv`` writes it."""
+    import numpy as np
+
+    if isinstance(scenario, Scenario):
+        from cdpm_nlp.paths.follow import solve_targets as planar
+
+        for key in ("free_orientation", "orientation_bound"):
+            if options.pop(key, None):
+                raise UsageError(f"{key}: a point-mass end-effector has no orientation")
+        points = np.array([p for p, _ in targets], dtype=float).reshape(-1, 2)
+        return planar(scenario.robot, scenario.inverse, points, say=say, **options)
+    from cdpm_nlp.paths.pose_targets import solve_body_targets
+
+    return solve_body_targets(scenario.robot, scenario.inverse, targets, **options)

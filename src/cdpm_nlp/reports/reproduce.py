@@ -29,6 +29,9 @@ class RunSummary:
     ok: bool = True
 
 
+RUN_FILES = ("report.md", "run.json", "positions.csv", "cables.csv", "configurations.png", "timings.json",
+             "sag_cost.csv")  # the files of a planar point mass's `run` (the others': reports.pose.RUN_FILES)
+
 def _with_mass(robot: Robot, m: float) -> Robot:
     return replace(robot, cables=tuple(replace(c, mass_per_length=m) for c in robot.cables))
 

@@ -10,11 +10,14 @@ from cdpm_nlp.model.platform_scenario import BodyScenario
 from cdpm_nlp.model.robot import Scenario
 
 
+HINTS = ("progress", "while_waiting")
+
+
 def sweep(scenario, grid=None, **options):
     """Reachability of every grid point of ``scenario`` (from ``load_scenario``): ``grid`` overrides
     the scenario's ``workspace`` grid; ``options``: ``lambda_max``, ``objective``, ``jobs``,
-    ``sag_cost``, ``executor`` ('local' or 'dask') with ``scheduler``, and (planar point mass)
-    ``progress``, ``boundary``."""
+    ``sag_cost``, ``executor`` ('local' or 'dask') with ``scheduler``, ``progress`` (a progress bar on
+    stderr, where the sweep draws one) and (planar point mass) ``boundary``."""
     if isinstance(scenario, Scenario):
         from cdpm_nlp.workspace.grid_sweep import sweep as strategy
     elif isinstance(scenario, BodyScenario):
@@ -22,6 +25,9 @@ def sweep(scenario, grid=None, **options):
     else:
         raise UsageError(f"sweep: scenario must come from load_scenario, got {type(scenario).__name__}")
     known = inspect.signature(strategy).parameters
+    for key in HINTS:  # what helps where the strategy can use it (a progress bar, work while waiting)
+        if key in options and key not in known:
+            options.pop(key)
     for key in options:
         if key not in known:
             kind = "a planar point mass" if isinstance(scenario, Scenario) else "a spatial or rigid-platform robot"

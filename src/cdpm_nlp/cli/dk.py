@@ -1,0 +1,96 @@
+"""The commands ``validate`` and ``dk`` for every robot kind (exit codes as in ``cli.main``)."""
+from __future__ import annotations
+
+import numpy as np
+
+from cdpm_nlp.cli.args import EXIT_FAILED, EXIT_OK
+from cdpm_nlp.cli.common import _announce_compiling, _check_files
+from cdpm_nlp.cli.text import (kind, pose_line, pose_title, print_cables, start_hint, verification_line,
+                               write_solution_files, AXES)
+from cdpm_nlp.errors import UsageError
+from cdpm_nlp.io import to_json
+
+
+def cmd_validate(args) -> int:
+    from cdpm_nlp.model.scenario import load_scenario
+
+    sc = load_scenario(args.scenario)
+    r = sc.robot
+    extra = f", {len(sc.targets)} targets" if sc.targets else ""
+    ws = f", workspace {'x'.join(str(n) for n in sc.workspace.shape)}" if sc.workspace else ""
+    how = "orientation from equilibrium" if r.orientation_from_equilibrium else f"redundancy {r.redundancy}"
+    paths = f", {len(sc.paths)} path{'s' if len(sc.paths) != 1 else ''}" if sc.paths else ""
+    print(f"{args.scenario}: ok ({sc.name}: {kind(r)}, dimension {r.dim}, {r.n} cables, {r.dof} DOF, "
+          f"{how}{extra}{ws}{paths})")
+    return EXIT_OK
+
+
+def coordinates(values, robot, flag: str) -> np.ndarray:
+    """A point of the robot's dimension from a flag's values, or UsageError naming the flag."""
+    if len(values) != robot.dim:
+        raise UsageError(f"{flag}: expected {robot.dim} coordinates ({' '.join(AXES[:robot.dim])}) for this "
+                         f"{'spatial' if robot.dim == 3 else 'planar'} robot, got {len(values)}")
+    return np.array(values, dtype=float)
+
+
+def _start(args, r):
+    """--start: a position [m], then a rigid platform's angles [deg]; (position, angles [rad]) or None."""
+    if args.start is None:
+        return None
+    if not r.rigid:
+        if len(args.start) != r.dim:
+            raise UsageError(f"--start: expected {r.dim} coordinates for this point-mass robot, got {len(args.start)}")
+    elif len(args.start) != r.dof:
+        raise UsageError(f"--start: expected {r.dof} values (the position [m], then {r.n_angles} "
+                         f"angle{'s' if r.n_angles > 1 else ''} [deg]), got {len(args.start)}")
+    return np.array(args.start[:r.dim]), np.array(args.start[r.dim:], dtype=float)
+
+
+def cmd_dk(args) -> int:
+    from cdpm_nlp.direct import DirectSolver
+    from cdpm_nlp.model.platform import angles_from_degrees
+    from cdpm_nlp.model.scenario import load_scenario
+    from cdpm_nlp.statics.plausible import cable_warnings, warn
+
+    sc = load_scenario(args.scenario)
+    r = sc.robot
+    start = _start(args, r)
+    if args.lengths is not None:
+        if args.orientation is not None:
+            raise UsageError("--orientation: goes with --trial (use --start for the solver's start pose)")
+        if len(args.lengths) != r.n:
+            raise UsageError(f"--lengths: expected {r.n} values (one per cable), got {len(args.lengths)}")
+        L0 = np.array(args.lengths)
+    else:
+        pos = coordinates(args.trial, r, "--trial")
+        ang = angles_from_degrees(args.orientation, r)
+        lam0 = sc.inverse.lambda0 if args.lambda0 is None else args.lambda0
+        chord = np.linalg.norm(r.attachment_world(pos, ang) - r.anchors, axis=1)
+        if np.any(chord <= 1e-12 * r.span):
+            raise UsageError(f"--trial: cable {int(np.argmin(chord)) + 1}'s attachment point lies on its anchor")
+        L0 = lam0 * chord
+        start = start or (pos, np.degrees(ang))
+    _check_files(args)
+    _announce_compiling(args)
+    solver = DirectSolver(r)
+    res = (solver.solve(L0) if start is None else
+           solver.solve(L0, start=start[0], orientation=start[1] if r.rigid else None))
+    warnings = cable_warnings(r, res.cables, sc.inverse.max_strain) if res.solved else []
+    warn(warnings)
+    hint = start_hint(r) if res.solved and not res.stable else None
+    angles = getattr(res, "angles", None)
+    if res.solved:
+        write_solution_files(args, r, res, f"{sc.name}: DK, {pose_title(r, res.position, angles)}")
+    if args.json:
+        print(to_json({**res.to_dict(), "warnings": warnings, "hint": hint}))
+        return EXIT_OK if res.solved else EXIT_FAILED
+    if res.solved:
+        eig = ", ".join(f"{e:.4g}" for e in res.stiffness_eigenvalues)
+        how = "stable," if res.stable else f"NOT stable: {hint};"
+        what = "platform" if r.rigid else "end-effector"
+        print(f"{sc.name}: solved, {what} at {pose_line(r, res.position, angles)} ({how} stiffness eigenvalues {eig} N/m)")
+        print_cables(r, res.cables)
+    else:
+        print(f"{sc.name}: FAILED ({res.message})")
+    print(verification_line(r, res.verification))
+    return EXIT_OK if res.solved else EXIT_FAILED

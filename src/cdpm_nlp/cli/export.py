@@ -1,0 +1,45 @@
+"""The command ``export`` for every robot kind: C code of the certified Newton step for a
+controller (exit codes as in ``cli.main``)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from cdpm_nlp.cli.args import EXIT_OK
+from cdpm_nlp.cli.common import _announce_compiling, _check_out, _say
+from cdpm_nlp.errors import UsageError
+
+
+def cmd_export(args) -> int:
+    from cdpm_nlp.export.paper import DEFAULT_ITERATIONS, export_c, files_of
+    from cdpm_nlp.model.scenario import load_scenario
+
+    sc = load_scenario(args.scenario)
+    r = sc.robot
+    planar_point = not (r.rigid or r.dim == 3)
+    if planar_point:
+        if args.orientation is not None:
+            raise UsageError("--orientation: a point-mass end-effector has no orientation")
+        if args.start is not None and len(args.start) != 2:
+            raise UsageError(f"--start: expected 2 coordinates X Y, got {len(args.start)}")
+    else:
+        from cdpm_nlp.export.pose import start_pose
+
+        start_pose(sc, args.start, args.orientation)  # bad input fails before any work
+    out = Path(args.out)
+    _check_out(out, files_of(sc.name))
+    say = _say(args)
+    _announce_compiling(args)
+    say("solving the start target, generating C...")
+    kw = dict(objective=args.objective, start=args.start, lambda_max=args.lambda_max,
+              iterations=DEFAULT_ITERATIONS if args.iterations is None else args.iterations)
+    if not planar_point:
+        kw["orientation"] = args.orientation
+    ex, paths = export_c(sc, out, **kw)
+    if not args.quiet:
+        b = ex.baked
+        where = ", ".join(f"{v:g}" for v in ex.start)
+        print(f"{sc.name}: C export, objective {b.objective}, Lambda_max {b.lambda_max:g}, at most {ex.iterations} "
+              f"Newton iterations per step, state from the solution at ({where})"
+              + (" (position [m], angles [rad])" if r.rigid else " m"))
+        print(f"wrote {len(paths)} files to {out}/: {', '.join(p.name for p in paths)}")
+    return EXIT_OK

@@ -1,0 +1,89 @@
+"""The reports of every robot kind behind one interface: the commands call these, and each picks the
+kind's writer (the planar point mass's paper reproduction and refined workspace report, ``paper``,
+``reproduce``, ``path``; the others', ``pose``, ``pose_path``)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from cdpm_nlp.model.platform_scenario import BodyScenario
+
+
+def _planar(sc) -> bool:
+    return not isinstance(sc, BodyScenario)
+
+
+def workspace_files(sc) -> tuple[str, ...]:
+    """The files a workspace report writes (its folder is checked for them before any solve)."""
+    from cdpm_nlp.reports import paper, pose
+
+    return (*(paper.WORKSPACE_FILES if _planar(sc) else pose.WORKSPACE_FILES), "report.md", paper.TIMINGS)
+
+
+def write_workspace_report(sc, res, out: Path) -> list[Path]:
+    """Every file of the workspace report of a finished sweep ``res``."""
+    from cdpm_nlp.reports import paper
+
+    if _planar(sc):
+        return paper.write_workspace_report(sc, res, out, res.jobs)
+    from cdpm_nlp.io import write_text
+    from cdpm_nlp.reports import pose
+
+    files = pose.write_workspace_files(sc, res, out)
+    files.append(write_text(out / "report.md", f"# {sc.name}: workspace\n\n" + pose.workspace_markdown(sc, res)))
+    files.append(paper.write_timings(out, {"wall_s": res.wall_time, "jobs": res.jobs}))
+    return files
+
+
+def run_files(sc) -> tuple[str, ...]:
+    """The files ``run`` writes."""
+    from cdpm_nlp.reports import paper, pose
+
+    if _planar(sc):
+        from cdpm_nlp.reports.reproduce import RUN_FILES
+
+        return (*RUN_FILES, *paper.WORKSPACE_FILES)
+    return (*pose.RUN_FILES, *pose.WORKSPACE_FILES)
+
+
+def run_scenario(sc, out: Path, *, jobs: int | None, workspace: bool, progress: bool, say) -> tuple[list[str], bool]:
+    """The scenario's whole report (targets, tables, figures, workspace): (summary lines, no failure)."""
+    if _planar(sc):
+        from cdpm_nlp.reports.reproduce import run_scenario as planar
+
+        s = planar(sc, out, jobs=jobs, workspace=workspace, progress=progress, say=say)
+        return [*s.lines, f"wrote {len(s.files)} files to {out}/"], s.ok
+    from cdpm_nlp.reports.pose import run_body_scenario
+
+    return run_body_scenario(sc, out, jobs=jobs, workspace=workspace, say=say)
+
+
+def write_path_report(sc, run, out: Path) -> list[Path]:
+    if _planar(sc):
+        from cdpm_nlp.reports.path import write_path_report as planar
+
+        return planar(sc, run, out)
+    from cdpm_nlp.reports.pose_path import write_body_path_report
+
+    return write_body_path_report(sc, run, out)
+
+
+def path_metadata(sc, run) -> dict:
+    if _planar(sc):
+        from cdpm_nlp.reports.path import path_metadata as planar
+
+        return planar(sc, run)
+    from cdpm_nlp.reports.pose_path import body_path_metadata
+
+    return body_path_metadata(sc, run)
+
+
+def targets_csv(sc, run) -> str:
+    """targets.csv of ``paths.any_kind.solve_targets``."""
+    if _planar(sc):
+        from cdpm_nlp.model.paths import PLANAR_AXES
+        from cdpm_nlp.reports.path import targets_csv as planar
+
+        return planar(run, PLANAR_AXES)
+    from cdpm_nlp.reports.pose import targets_csv as pose
+
+    return pose(sc, run.results, run.costs)
