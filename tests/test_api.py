@@ -136,3 +136,19 @@ def test_solve_path_and_sweep_work_on_a_spatial_and_a_planar_scenario():
     small = BodyGrid(tuple((a, b, 2) for a, b, _ in crane.workspace.axes))
     ws = sweep(crane, small, jobs=1)
     assert "reached" in ws.summary_line()
+
+
+def test_the_readmes_api_example_runs_as_written(capsys, monkeypatch):
+    # the README's Python block, executed unchanged from the repository root: every kind, IK then DK
+    import re
+
+    root = SCENARIOS.parent
+    text = (root / "README.md").read_text()
+    block = re.search(r"## Python API\n\n```python\n(.*?)```", text, re.S).group(1)
+    monkeypatch.chdir(root)
+    exec(compile(block, "README.md", "exec"), {})
+    out = capsys.readouterr().out
+    firsts = [ln.split()[0] for ln in out.splitlines() if ln.startswith(("reached ", "solved ", "unreachable ",
+                                                                         "failed "))]
+    assert firsts == ["reached", "solved"] * 4
+    assert "189 reached, 0 unreachable, 0 failed" in out and "'failed': 0" in out
