@@ -1,6 +1,7 @@
-"""``DirectSolver``: direct kinematics of any robot kind through one interface. The planar point mass
-is solved in the paper's unknowns (``direct.paper``: the 2n equations in alpha_i, beta_i); every other
-kind on the pose (``direct.pose``). Both return results with the same fields (``direct.result.Outcome``)."""
+"""``DirectSolver``: direct kinematics of any robot kind through one interface. The planar point
+mass is solved in the cables' end forces (``direct.paper``: Newton's method on the complementary
+energy in (H_i, V_i), whose optimum solves the paper's 2n equations); every other kind on the pose
+(``direct.pose``). Both return results with the same fields (``direct.result.Outcome``)."""
 from __future__ import annotations
 
 import numpy as np
