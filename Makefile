@@ -8,7 +8,7 @@ PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed-$(EXTRAS)
 EXTRAS ?= test,dask
 
-.PHONY: run run-all test test-long bench clean
+.PHONY: run run-all test test-long bench bench-compare clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -34,6 +34,13 @@ test-long: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench.py
+
+# interleaved against an earlier release: make bench-compare BASE=v0.1.0 (a git ref; ROUNDS, FULL=--full)
+BASE ?= HEAD~1
+bench-compare: $(STAMP)
+	d=$$(mktemp -d) && git worktree add --detach -q $$d/base $(BASE) && \
+	$(PY) benchmarks/compare.py $$d/base --rounds $${ROUNDS:-2} $(FULL); rc=$$?; \
+	git worktree remove --force $$d/base; rm -rf $$d; exit $$rc
 
 clean:
 	rm -rf $(VENV) build src/*.egg-info .pytest_cache
