@@ -152,3 +152,29 @@ def test_the_readmes_api_example_runs_as_written(capsys, monkeypatch):
                                                                          "failed "))]
     assert firsts == ["reached", "solved"] * 4
     assert "189 reached, 0 unreachable, 0 failed" in out and "'failed': 0" in out
+
+
+@pytest.mark.parametrize("target", [(1.0, -1.2), (0.5, -1.0), (1.8, -0.4)])
+def test_the_paper_strategy_and_the_pose_strategy_agree_on_a_planar_point_mass(target):
+    # one model: the planar point mass solved by its own strategy (the paper's unknowns, exact scan)
+    # and written as a general robot (attachments at one point) solved on the pose give the same
+    # verdict, lengths and cable pulls, and the same JSON fields
+    from cdpm_nlp.model.platform import from_planar
+
+    sc = load_scenario(SCENARIOS / "csb.yaml")
+    paper = InverseSolver(sc.robot, sc.inverse).solve(target)
+    pose = InverseSolver(from_planar(sc.robot), sc.inverse).solve(target)
+    assert str(paper.status) == str(pose.status)
+    if not paper.reached:
+        return
+    np.testing.assert_allclose(paper.lengths, pose.lengths, rtol=1e-6)
+    a, b = paper.to_dict(), pose.to_dict()
+    assert list(a) == list(b) and list(a["cables"][0]) == list(b["cables"][0]) and list(a["robot"]) == list(b["robot"])
+    for ca_, cb in zip(a["cables"], b["cables"]):
+        np.testing.assert_allclose(ca_["force_on_platform"], cb["force_on_platform"], rtol=1e-5,
+                                   atol=1e-9 * sc.robot.weight)
+        np.testing.assert_allclose(ca_["attachment_world"], cb["attachment_world"], atol=1e-9)
+    dk_a = DirectSolver(sc.robot).solve(paper.lengths).to_dict()
+    dk_b = DirectSolver(from_planar(sc.robot)).solve(paper.lengths).to_dict()
+    assert list(dk_a) == list(dk_b)
+    np.testing.assert_allclose(dk_a["position"], dk_b["position"], atol=1e-8)

@@ -31,6 +31,21 @@ class Outcome:
         return tuple(wrapped_degrees(angles))
 
 
+def point_mass_fields(robot, position, cables) -> tuple[dict, list[dict]]:
+    """The JSON fields a planar point mass's result shares with every kind's (``pose_result.pose_dict``
+    and ``BodyCableState.to_dict``): no orientation, the identity rotation, and per cable its
+    horizontal tension vector h = (H,), the attachment point (the point mass) and the pull on it,
+    (-H, V - w L0) [N] (the tension at the end-effector end, Eqs. 1-3)."""
+    pose = {"orientation": None, "rotation_matrix": [[1.0, 0.0], [0.0, 1.0]]}
+    if robot is None:
+        return pose, [c.to_dict() for c in cables]
+    w = robot.weight_per_length
+    at = None if position is None else [float(v) for v in position]
+    out = [{"H": c.H, "h": [c.H], **{k: v for k, v in c.to_dict().items() if k != "H"}, "attachment_world": at,
+            "force_on_platform": [-c.H, c.V - float(w[i]) * c.L0]} for i, c in enumerate(cables)]
+    return pose, out
+
+
 @dataclass(frozen=True)
 class CableState:
     """One cable at a solution: H, V [N] (signs as in ``cable``), L0 and stretched length [m],
@@ -81,15 +96,17 @@ class DirectResult(Outcome):
                 np.array([c.L0 for c in self.cables]))
 
     def to_dict(self) -> dict:
+        pose, cables = point_mass_fields(self.robot, self.position, self.cables)
         return {
             "status": self.status,
             "dimension": 2,
             "platform": "point",
             "position": [float(v) for v in self.position],
+            **pose,
             "stable": self.stable,
             "stiffness_eigenvalues": [float(v) for v in self.stiffness_eigenvalues],
             "robot": self.robot.to_dict() if self.robot is not None else None,
-            "cables": [c.to_dict() for c in self.cables],
+            "cables": cables,
             "verification": self.verification.to_dict(),
             "iterations": self.iterations,
             "method": self.method,

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cdpm_nlp.compiled import newton
-from cdpm_nlp.direct.result import CableState, Outcome
+from cdpm_nlp.direct.result import CableState, Outcome, point_mass_fields
 from cdpm_nlp.model.robot import Robot
 from cdpm_nlp.compiled.status import IKStatus, SolverStatus
 from cdpm_nlp.statics.verify import Verification
@@ -119,9 +119,12 @@ class InverseResult(Outcome):
         def num(x):
             return None if x is None or not math.isfinite(x) else float(x)
 
+        pose, cables = point_mass_fields(self.robot, self.position, self.cables)
         return {
             "status": self.status.value,
             "target": list(self.target),
+            "target_orientation": None,
+            "free_orientation": False,
             "lambda_max": num(self.lambda_max),
             "objective": self.objective,
             "fixed": {str(i): lam for i, lam in self.fixed},  # cable numbers from 1
@@ -130,14 +133,16 @@ class InverseResult(Outcome):
             "dimension": 2,
             "platform": "point",
             "position": None if self.position is None else [float(v) for v in self.position],
+            **pose,
             "stable": self.stable,
             "stiffness_eigenvalues": None if self.stiffness_eigenvalues is None
             else [float(v) for v in self.stiffness_eigenvalues],
             "robot": self.robot.to_dict() if self.robot is not None else None,
-            "cables": [c.to_dict() for c in self.cables],
+            "cables": cables,
             "verification": None if self.verification is None else self.verification.to_dict(),
             "active_bounds": list(self.active),
             "reason": self.reason,
+            "proof": "",
             "solver_status": None if self.solver_status is None else self.solver_status.value,
             "method": self.method,
             "optimal": self.optimal if self.status is IKStatus.REACHED else None,

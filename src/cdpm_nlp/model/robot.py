@@ -202,11 +202,14 @@ class Robot(CableArrays):
         return replace(self, cables=cables, name=f"{self.name}-mirrored")
 
     def to_dict(self) -> dict:
-        return {
+        return {  # the fields of every kind's description (``platform.BodyRobot.to_dict``)
+            "dimension": 2,
+            "platform": "point",
             "gravity": self.gravity,
             "end_effector_mass": self.end_effector_mass,
+            "center_of_mass": [0.0, 0.0],
             "cables": [
-                {"anchor": list(c.anchor), "EA": c.EA, "mass_per_length": c.mass_per_length}
+                {"anchor": list(c.anchor), "attachment": [0.0, 0.0], "EA": c.EA, "mass_per_length": c.mass_per_length}
                 for c in self.cables
             ],
         }
