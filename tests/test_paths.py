@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 from cdpm_nlp import InverseSolver, ScenarioError, parse_scenario
-from cdpm_nlp.paths.follow import JUMP_FLOOR_M, PathRun, _check_branches, solve_path
+from cdpm_nlp.paths.follow import solve_path
+from cdpm_nlp.paths.run import JUMP_FLOOR_M, PathRun, _check_branches
 from cdpm_nlp.model.paths import PathSamples, PathSpec, TrapezoidProfile, read_path_csv, sample_path, sample_times
 
 from .conftest import HANG_GUARD_S, SCENARIOS, cli, one_line_error

@@ -80,6 +80,6 @@ def _check_files(args) -> None:
 
 def _exit_of(counts: dict) -> int:
     """0 every target or sample reached, 3 some unreachable (none failed), 1 some failed."""
-    from cdpm_nlp.paths.follow import exit_status
+    from cdpm_nlp.paths.run import exit_status
 
     return {"reached": EXIT_OK, "unreachable": EXIT_UNREACHABLE}.get(exit_status(counts), EXIT_FAILED)

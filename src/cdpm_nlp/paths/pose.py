@@ -15,8 +15,7 @@ from cdpm_nlp.model.platform import BodyRobot
 from cdpm_nlp.inverse.pose import BodyInverse
 from cdpm_nlp.inverse.pose_rates import pose_rates
 from cdpm_nlp.straight.pose import BodySagCostSolver
-from cdpm_nlp.reports.path import CONFIGURATIONS
-from cdpm_nlp.paths.follow import PathRun, _check_branches, _empty, _Progress, _record, sag_column
+from cdpm_nlp.paths.run import CONFIGURATIONS, PathRun, _check_branches, _empty, _Progress, _record, sag_column
 from cdpm_nlp.model.paths import PathSamples, PathSpec, velocities
 from cdpm_nlp.model.robot import InverseSettings
 from cdpm_nlp.compiled.status import check_interrupted

@@ -21,7 +21,7 @@ class BodyTargetsRun:
         return {s.value: sum(r.status is s for r in self.results) for s in IKStatus}
 
     def sag_gaps(self) -> list[dict] | None:
-        from cdpm_nlp.paths.follow import sag_gaps
+        from cdpm_nlp.paths.run import sag_gaps
 
         if self.costs is None:
             return None

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from cdpm_nlp.io import write_json, write_text
-from cdpm_nlp.paths.follow import BRANCH_RULE, JUMP_FACTOR, JUMP_FLOOR_M, PathRun, PointsRun
+from cdpm_nlp.paths.run import BRANCH_RULE, CONFIGURATIONS, JUMP_FACTOR, JUMP_FLOOR_M, PathRun, PointsRun
 from cdpm_nlp.reports.paper import TIMINGS, write_timings
 from cdpm_nlp.model.robot import Scenario
 
@@ -28,7 +28,6 @@ FIGURES = {
     "robot": "path_robot.png",
 }
 PATH_FILES = ("path.csv", "path.json", "report.md", *FIGURES.values())
-CONFIGURATIONS = 5  # cable configurations drawn along the path
 
 
 def columns(n: int, axes, *, time: bool = True, rates: bool = True, sag: bool = True, jump: bool = True) -> list[str]:

@@ -1,0 +1,281 @@
+"""The record of a solved path or list of targets, shared by the planar point mass (``paths.follow``)
+and the body robots (``paths.pose``): the per-sample arrays (``PointsRun``, ``PathRun``), the
+unreachable (or failed) stretches, the branch check, the straight-cable column and the progress
+line of a solve.
+
+**Branch check.** The inverse problem has an (n - 2)-dimensional family of solutions, and the
+optimum may jump between branches of it (a winch would have to jump with it). With the exact rates
+r = dL0/dt at both ends of a step (``inverse.rates.length_rates``), a smooth step obeys the
+trapezoidal rule
+
+    dL0 = L0(t_k) - L0(t_k-1) = (r_k-1 + r_k) dt / 2 + O(dt^3 L0'''),
+
+and where L0(t) has a kink inside the step (a bound becoming active, a polyline corner, a jump of
+the profile's acceleration) the residual is at most |r_k - r_k-1| dt / 2 (the rate jumps once).
+A step is flagged when, for some cable,
+
+    |dL0 - (r_k-1 + r_k) dt / 2| > max(JUMP_FLOOR_M, JUMP_FACTOR * |r_k - r_k-1| dt / 2),
+
+with JUMP_FLOOR_M = 1e-6 m (well above the solver's precision, 1e-9 m and better, and the smooth
+O(dt^3) term at winch-control rates) and JUMP_FACTOR = 10 (a margin of 10 over the largest
+residual a single kink can cause). A jump between branches changes L0 by an amount that no pose
+change explains, and is flagged. A step at whose ends a rate is not defined (``length_rates``
+returns None: no certified regular active set) cannot be checked; those steps are counted
+("unchecked") and never flagged.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cdpm_nlp.model.paths import PathSamples, PathSpec
+from cdpm_nlp.compiled.status import check_interrupted
+
+JUMP_FLOOR_M = 1e-6  # m
+JUMP_FACTOR = 10.0
+STATUSES = ("reached", "unreachable", "failed")
+BRANCH_RULE = (f"step k-1 -> k flagged when |dL0_i - (r_i(k-1) + r_i(k)) dt / 2| > max({JUMP_FLOOR_M:g} m, "
+               f"{JUMP_FACTOR:g} |r_i(k) - r_i(k-1)| dt / 2) for some cable i, r = exact dL0/dt; steps where a "
+               "rate is undefined are unchecked")
+CONFIGURATIONS = 5  # cable configurations drawn along the path
+
+
+def branch_check(dt: float, dL0: np.ndarray, r_prev: np.ndarray, r_now: np.ndarray):
+    """The branch check of one step (module docstring): (flag, residual [m], tolerance [m]) per cable."""
+    resid = dL0 - 0.5 * (r_prev + r_now) * dt
+    tol = np.maximum(JUMP_FLOOR_M, JUMP_FACTOR * 0.5 * np.abs(r_now - r_prev) * dt)
+    return bool(np.any(np.abs(resid) > tol)), resid, tol
+
+
+@dataclass
+class PointsRun:
+    """Per sample (k of them) and cable (n): arrays in SI units, NaN where there is no number
+    (a sample not reached; a rate not defined; a sag cost that could not be computed)."""
+
+    n: int
+    position: np.ndarray  # (k, dim) m
+    status: np.ndarray  # (k,) str
+    reason: list[str]
+    required_lambda: np.ndarray  # (k,) from the unreached solves (NaN: none, or not computed)
+    L0: np.ndarray  # (k, n) m
+    H: np.ndarray  # (k, n) N
+    V: np.ndarray  # (k, n) N
+    tension_end: np.ndarray
+    tension_anchor: np.ndarray
+    lam: np.ndarray
+    sag_error: np.ndarray | None  # (k,) m, None without the sag cost
+    method: list[str]
+    sample_time: np.ndarray  # (k,) s: solve, rates and sag cost of each sample (the sag column's batch shared)
+    optimal: np.ndarray | None = None  # (k,) False: reached (verified) but its optimality not certified
+    wall_time: float = 0.0
+    sag_reason: list[str] | None = None  # (k,) why a reached sample's sag_error is NaN ("" where it is not)
+
+    def sag_gaps(self) -> list[dict] | None:
+        """``sag_gaps`` of the run (None without the sag cost)."""
+        return None if self.sag_error is None else sag_gaps(self.reached, self.sag_error, self.sag_reason)
+
+    @property
+    def counts(self) -> dict[str, int]:
+        return {s: int(np.sum(self.status == s)) for s in STATUSES}
+
+    @property
+    def reached(self) -> np.ndarray:
+        return self.status == "reached"
+
+
+@dataclass
+class PathRun(PointsRun):
+    """A solved path: the PointsRun arrays plus times, rates and the branch check."""
+
+    name: str = ""
+    source: str = "scenario"  # or the CSV file it was read from
+    spec: PathSpec | None = None
+    samples: PathSamples | None = None
+    objective: str = "sum"
+    lambda_max: float = 1.1
+    rate_hz: float | None = None
+    rate: np.ndarray | None = None  # (k, n) m/s, NaN where undefined
+    branch_jump: np.ndarray | None = None  # (k,) 1 where the step into sample k is flagged
+    checked: np.ndarray | None = None  # (k,) the step into sample k was checked
+    flagged: list[dict] = field(default_factory=list)
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.samples.t
+
+    def stretches(self) -> list[dict]:
+        """Runs of consecutive samples that were not reached, with the same status: start and end
+        time [s] (the first and last such sample), samples, the first sample's reason, and the
+        largest required Lambda* over the stretch (None when no Lambda_max reaches some sample or
+        none was computed)."""
+        return stretches(self.t, self.status, self.reason, self.required_lambda)
+
+    @property
+    def unchecked(self) -> np.ndarray:
+        """Indices k of steps k-1 -> k between reached samples that could not be checked."""
+        both = self.reached[1:] & self.reached[:-1]
+        return np.flatnonzero(both & ~self.checked[1:]) + 1
+
+    def summary(self) -> dict:
+        c = self.counts
+        ok = self.reached
+        rate = np.abs(self.rate[ok]) if self.rate is not None else np.empty(0)
+        rate = rate[np.isfinite(rate)]
+        tmax = np.fmax(self.tension_end, self.tension_anchor)[ok]
+        un = self.unchecked
+        uncertified = np.flatnonzero(ok & ~self.optimal) if self.optimal is not None else np.empty(0, dtype=int)
+        return {
+            "samples": int(self.status.size), **c,
+            "reached_not_certified_optimal": int(uncertified.size),
+            "not_certified_optimal_at_t_s": [float(self.t[k]) for k in uncertified[:50]],
+            "stretches": self.stretches(),
+            "flagged_steps": self.flagged,
+            "checked_steps": int(np.sum(self.checked)),
+            "unchecked_steps": int(un.size),
+            "unchecked_steps_at_t_s": [float(self.t[k]) for k in un[:50]],
+            "max_abs_dL0dt_m_per_s": float(rate.max()) if rate.size else None,
+            "max_abs_dL0dt_per_cable_m_per_s": [_nanmax(np.abs(self.rate[ok, i])) for i in range(self.n)]
+            if self.rate is not None else None,
+            "max_tension_N": float(tmax.max()) if tmax.size else None,
+            "max_tension_per_cable_N": [_nanmax(tmax[:, i]) for i in range(self.n)] if tmax.size else None,
+            "max_lambda": float(np.nanmax(self.lam[ok])) if ok.any() else None,
+            "max_sag_error_m": _nanmax(self.sag_error[ok]) if self.sag_error is not None else None,
+            # reached samples whose straight-cable comparison has no number, and why
+            "sag_error_missing": None if self.sag_error is None else
+            [{**g, "first_t_s": float(self.t[g["first_sample"]])} for g in self.sag_gaps()],
+        }
+
+
+def sag_gaps(reached, error, reason=None) -> list[dict]:
+    """The reached samples (or targets) whose sag error is NaN, grouped by ``reason`` (one string
+    per sample): [{"reason", "samples", "first_sample"}], the most frequent first."""
+    groups: dict[str, list[int]] = {}
+    for k in np.flatnonzero(np.asarray(reached) & ~np.isfinite(np.asarray(error, dtype=float))):
+        groups.setdefault((reason[k] if reason is not None else "") or "not computed", []).append(int(k))
+    return [{"reason": why, "samples": len(ks), "first_sample": ks[0]}
+            for why, ks in sorted(groups.items(), key=lambda g: (-len(g[1]), g[1][0]))]
+
+
+def _nanmax(a) -> float | None:
+    a = np.asarray(a, dtype=float)
+    a = a[np.isfinite(a)]
+    return float(a.max()) if a.size else None
+
+
+def stretches(t: np.ndarray, status: np.ndarray, reason: list[str], required: np.ndarray) -> list[dict]:
+    out = []
+    k, K = 0, status.size
+    while k < K:
+        if status[k] == "reached":
+            k += 1
+            continue
+        j = k
+        while j + 1 < K and status[j + 1] == status[k]:
+            j += 1
+        req = required[k:j + 1]
+        out.append({"status": str(status[k]), "start_t_s": float(t[k]), "end_t_s": float(t[j]),
+                    "first_sample": k, "last_sample": j, "samples": j - k + 1, "reason": reason[k],
+                    "largest_required_lambda": None if status[k] != "unreachable" or not np.all(np.isfinite(req))
+                    else float(req.max())})
+        k = j + 1
+    return out
+
+
+def _empty(k: int, n: int, dim: int, sag: bool) -> dict:
+    nan = lambda *s: np.full(s, np.nan)  # noqa: E731
+    return dict(n=n, position=nan(k, dim), status=np.array(["failed"] * k, dtype=object), reason=[""] * k,
+                required_lambda=nan(k), L0=nan(k, n), H=nan(k, n), V=nan(k, n), tension_end=nan(k, n),
+                tension_anchor=nan(k, n), lam=nan(k, n), sag_error=nan(k) if sag else None, method=[""] * k,
+                sample_time=np.zeros(k), optimal=np.ones(k, dtype=bool), sag_reason=[""] * k if sag else None)
+
+
+def _record(arr: dict, k: int, res) -> None:
+    arr["status"][k] = res.status.value
+    arr["reason"][k] = res.reason
+    arr["method"][k] = res.method
+    if res.required_lambda is not None and not res.reached:
+        arr["required_lambda"][k] = res.required_lambda
+    if res.reached:
+        arr["optimal"][k] = bool(getattr(res, "optimal", True))
+        c = res.cables
+        arr["L0"][k] = [x.L0 for x in c]
+        arr["H"][k] = [x.H for x in c]
+        arr["V"][k] = [x.V for x in c]
+        arr["tension_end"][k] = [x.tension_end for x in c]
+        arr["tension_anchor"][k] = [x.tension_anchor for x in c]
+        arr["lam"][k] = [x.aspect_ratio for x in c]
+
+
+class _Progress:
+    """A progress line on stderr about every 10 % of the samples (and not more than every 2 s)."""
+
+    def __init__(self, say, total: int, noun: str = "samples") -> None:
+        self.say, self.total, self.t0, self.last, self.noun = say, total, time.perf_counter(), -math.inf, noun
+        self.next = max(total // 10, 1)
+
+    def __call__(self, k: int) -> None:
+        if self.say is None or (k < self.next and k < self.total):
+            return
+        now = time.perf_counter()
+        self.next = k + max(self.total // 10, 1)
+        if now - self.last < 2.0 and k < self.total:
+            return
+        self.last = now
+        self.say(f"  {k}/{self.total} {self.noun} ({(now - self.t0):.1f} s)")
+
+def sag_column(arr: dict, costs_of, say=None) -> None:
+    """The straight-cable comparison (``sag_error``) of the reached samples, all at once:
+    ``costs_of(indices)`` gives their costs (an ``along`` of a sag cost solver: no sample depends
+    on another); its time is shared among them in ``sample_time``, the reason of each NaN goes to
+    ``sag_reason``; ``say``: a progress line first."""
+    ok = np.flatnonzero(arr["status"] == "reached")
+    if not ok.size:
+        return
+    if say is not None:
+        say(f"  straight-cable comparison of the {ok.size} reached samples...")
+    t0 = time.perf_counter()
+    costs = costs_of(ok)
+    arr["sag_error"][ok] = [c.error for c in costs]
+    for k, c in zip(ok, costs):
+        arr["sag_reason"][k] = "" if math.isfinite(c.error) else (c.reason or "not computed")
+    arr["sample_time"][ok] += (time.perf_counter() - t0) / ok.size
+    check_interrupted()
+
+
+def _check_branches(run: PathRun) -> None:
+    K = run.status.size
+    run.branch_jump = np.zeros(K, dtype=int)
+    run.checked = np.zeros(K, dtype=bool)
+    run.flagged = []
+    ok = run.reached
+    t = run.t
+    for k in range(1, K):
+        if not (ok[k] and ok[k - 1]):
+            continue
+        r0, r1 = run.rate[k - 1], run.rate[k]
+        if not (np.all(np.isfinite(r0)) and np.all(np.isfinite(r1))):
+            continue
+        dt = float(t[k] - t[k - 1])
+        dL0 = run.L0[k] - run.L0[k - 1]
+        flag, resid, tol = branch_check(dt, dL0, r0, r1)
+        run.checked[k] = True
+        if flag:
+            run.branch_jump[k] = 1
+            bad = np.flatnonzero(np.abs(resid) > tol)
+            run.flagged.append({"from_t_s": float(t[k - 1]), "to_t_s": float(t[k]), "sample": k,
+                                "cables": [int(i) + 1 for i in bad],
+                                "dL0_m": [float(dL0[i]) for i in bad],
+                                "predicted_dL0_m": [float(0.5 * (r0[i] + r1[i]) * dt) for i in bad],
+                                "residual_m": [float(resid[i]) for i in bad],
+                                "tolerance_m": [float(tol[i]) for i in bad]})
+
+def exit_status(counts: dict) -> str:
+    """'failed' if any sample failed, else 'unreachable' if any was unreachable, else 'reached'."""
+    return "failed" if counts.get("failed") else "unreachable" if counts.get("unreachable") else "reached"
+
+
+__all__ = ["BRANCH_RULE", "CONFIGURATIONS", "JUMP_FACTOR", "JUMP_FLOOR_M", "PathRun", "PointsRun", "STATUSES",
+           "branch_check", "exit_status", "sag_column", "sag_gaps", "stretches"]
