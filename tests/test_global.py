@@ -557,11 +557,11 @@ def test_audit_seed7_sum_required_lambda_is_never_above_the_max_answer():
 
 
 def test_the_scan_skips_only_table_points_whose_h_cannot_span_the_gap():
-    """``family._solve_given_h`` leaves unrefined a point whose H cannot span X with any L0 up to
+    """``family_curves._solve_given_h`` leaves unrefined a point whose H cannot span X with any L0 up to
     the scanned cap, by the bound X <= H L0/EA + (2H/w) asinh(w L0/(2H)) (Eq. 3; tight for a
     symmetric catenary). The bound holds on random cables, with equality when V = w L0/2, and
     slack cables built forward from (H, V, L0), aspect ratios up to the cap, are all recovered."""
-    from cdpm_nlp.inverse import family
+    from cdpm_nlp.inverse import family_curves
     from cdpm_nlp.statics.verify import end_offsets
 
     rng = np.random.default_rng(11)
@@ -583,9 +583,9 @@ def test_the_scan_skips_only_table_points_whose_h_cannot_span_the_gap():
     e = end_offsets(H, V, L0, w, EA)
     X, Y = e[:, 0], e[:, 1]
     lam = L0 / np.hypot(X, Y)
-    keep = lam <= family.LAMBDA_CAP
+    keep = lam <= family_curves.LAMBDA_CAP
     assert keep.sum() > 0.9 * m and np.sum(lam[keep] > 100) > 100
-    Vs, Ls, ok = family._solve_given_h(*(a[keep] for a in (H, X, Y, w, EA)))
+    Vs, Ls, ok = family_curves._solve_given_h(*(a[keep] for a in (H, X, Y, w, EA)))
     found = ok & (np.abs(Ls - L0[keep]) <= 1e-6 * L0[keep])
     assert found[lam[keep] > 1.5].all()  # the slack ones: where the skip could have struck
     assert found.mean() > 0.97

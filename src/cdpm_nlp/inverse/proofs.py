@@ -161,7 +161,7 @@ def two_cable_solution(robot: Robot, target, grid: int = 400):
     For elastic cables this is verified numerically (9,000 random cables, strains up to 10) and is
     checked again here on a grid of H at the target: the vertical balance r(H) = f_1 + f_2 - M g
     then has exactly one root, found by bisection (r < 0 for a slack pair, > 0 for a taut one)."""
-    from cdpm_nlp.inverse.family import _solve_given_h  # the per-cable closed form with its elastic correction
+    from cdpm_nlp.inverse.family_curves import _solve_given_h  # the per-cable closed form with its elastic correction
 
     if robot.n != 2:
         return None
