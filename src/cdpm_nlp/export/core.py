@@ -9,20 +9,62 @@ Placeholders: @P@ (the prefix), @M@ (its upper case), @EVAL_ARG@, @EVAL_RES@, @E
 convergence and certification tolerances); macros XN (cables), XNX, XNG, XNR, XNP, XNK and the
 constant arrays of ``TABLES`` (@P@_row, @P@_lbg, @P@_ubg, @P@_fixvar, @P@_order, @P@_block, the start
 state and @P@_init) come first.
+
+Also the Python pieces both exports share: the tolerances, the default iteration count, the
+scenario name as a C identifier, C literals and the ``Export`` record.
 """
+import math
 import re
+from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from cdpm_nlp.export.linalg import LINALG
 
+DEFAULT_ITERATIONS = 4
+TOL_PRIMAL = 1e-12  # max |g - b| on the active rows (scaled: lengths over the largest chord)
+TOL_DUAL = 1e-10  # max |grad f + J' lam| on the free variables (scaled)
+STOP_PRIMAL, STOP_DUAL = 1e-14, 1e-12  # newton.solve's convergence test: no further step needed
+
+
+def slug(name: str) -> str:
+    """A scenario name as a C identifier part: lower case, [a-z0-9_]."""
+    s = re.sub(r"[^a-z0-9]+", "_", name.lower()).strip("_")
+    return s or "robot"
+
+
+def _num(v: float) -> str:
+    """A double as a C literal (repr round-trips; INFINITY and NAN from math.h)."""
+    if math.isnan(v):
+        return "NAN"
+    if math.isinf(v):
+        return "INFINITY" if v > 0 else "-INFINITY"
+    return repr(float(v))
+
+
+def _arr(vals, fmt=_num) -> str:
+    vals = list(vals)
+    return "{" + ", ".join(fmt(v) for v in vals) + "}" if vals else "{0}"
+
+
+@dataclass(frozen=True)
+class Export:
+    """What ``export_c`` produced: the files' text by name, the prefix, the start solution (``start``:
+    the target [m], or for a body robot the pose: position [m], then angles [rad])."""
+
+    files: dict[str, str]
+    prefix: str
+    baked: Any  # export.paper_bake.Baked, or export.pose.BodyBaked for a body robot
+    start: tuple[float, ...]
+    state: dict
+    iterations: int
+
 
 def work_subs(prep, ev) -> dict[str, str]:
     """The placeholders of ``CORE`` and of the prep call: tolerances and the generated functions'
     work sizes."""
-    from cdpm_nlp.export.paper import STOP_DUAL, STOP_PRIMAL, TOL_DUAL, TOL_PRIMAL
-
     return {"@STOP_P@": repr(STOP_PRIMAL), "@STOP_D@": repr(STOP_DUAL), "@TOL_P@": repr(TOL_PRIMAL),
             "@TOL_D@": repr(TOL_DUAL),
             "@EVAL_ARG@": str(ev.sz_arg()), "@EVAL_RES@": str(ev.sz_res()), "@EVAL_IW@": str(ev.sz_iw()),

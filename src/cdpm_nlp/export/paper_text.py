@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 from cdpm_nlp.export.core import CORE, TABLES
 
 if TYPE_CHECKING:
-    from cdpm_nlp.export.paper import Baked
+    from cdpm_nlp.export.paper_bake import Baked
 
 
 def header_text(b: Baked, pre: str, scenario_name: str, iterations: int, start, stack: int = 0) -> str:

@@ -30,9 +30,9 @@ from cdpm_nlp.inverse.pose import BodyInverse
 from cdpm_nlp.inverse.pose_nlp import BodyProblemData, build, check_fixed, horizontal_basis
 from cdpm_nlp.statics.pose_equations import rotation_sx
 from cdpm_nlp.errors import UsageError
-from cdpm_nlp.export.paper import DEFAULT_ITERATIONS, Export, _arr, _num, slug
 from cdpm_nlp.export.pose_text import header_text, readme_text
-from cdpm_nlp.export.core import CORE, TABLES, generated_code, kkt_eval_function, source_head, work_subs
+from cdpm_nlp.export.core import (CORE, DEFAULT_ITERATIONS, TABLES, Export, _arr, _num, generated_code, kkt_eval_function,
+                                  slug, source_head, work_subs)
 from cdpm_nlp.export.linalg import check_arrowhead
 from cdpm_nlp.model.robot import OBJECTIVES
 
