@@ -7,7 +7,6 @@ from __future__ import annotations
 import re
 
 from cdpm_nlp.errors import UsageError
-from cdpm_nlp.model.paths import _cell
 
 UNITS = {"t": "s", "x": "m", "y": "m", "z": "m"}
 # what the tool writes beside the pose in path.csv, targets.csv and workspace.csv
@@ -15,6 +14,12 @@ RESULT_COLUMNS = re.compile(
     r"^(?:(?:L0|dL0dt|tension_end|tension_anchor|lambda|length)_\d+(?:_m|_m_per_s|_N)?"
     r"|status|branch_jump|sag_error_m|rotation_error_deg|target|required_lambda|cable|reason"
     r"|L0_m|length_m|tension_end_N|tension_anchor_N|lambda|H_N|V_N)$")
+
+
+def _cell(text: str) -> str:
+    """A cell's text as a message quotes it (its first 40 characters)."""
+    text = text if len(text) <= 40 else text[:40] + "…"
+    return repr(text)
 
 
 def _names(columns) -> str:

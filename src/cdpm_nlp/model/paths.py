@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from cdpm_nlp.errors import UsageError
+from cdpm_nlp.model.columns import _cell, header_order
 
 PLANAR_AXES: tuple[tuple[str, str], ...] = (("x", "m"), ("y", "m"))  # (name, unit) of each position axis
 SPATIAL_AXES: tuple[tuple[str, str], ...] = (*PLANAR_AXES, ("z", "m"))
@@ -297,11 +298,6 @@ def _read_text(path: Path) -> str:
         raise UsageError(f"{name}: not a UTF-8 text file") from None
 
 
-def _cell(text: str) -> str:
-    text = text if len(text) <= 40 else text[:40] + "…"
-    return repr(text)
-
-
 def read_table(path, columns: tuple[str, ...], what: str, optional: tuple[str, ...] = (),
                ignore: tuple[str, ...] = ()) -> tuple[np.ndarray, np.ndarray]:
     """The numbers of a CSV file with a header naming ``columns`` (any order, each with or without
@@ -312,8 +308,6 @@ def read_table(path, columns: tuple[str, ...], what: str, optional: tuple[str, .
     k + 1 of a file whose header is its first line). In the tool's own targets.csv of a body robot
     (a row per target and cable) a target's rows after its first are skipped. Every problem is a
     UsageError naming the file, the row and the column."""
-    from cdpm_nlp.model.columns import header_order
-
     p = Path(path)
     name = str(p)
     text = _read_text(p)

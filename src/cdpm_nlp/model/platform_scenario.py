@@ -17,6 +17,7 @@ import numpy as np
 from cdpm_nlp.model.platform import BodyCable, BodyRobot, _coords, anchor_dimension
 from cdpm_nlp.errors import ScenarioError
 from cdpm_nlp.model.robot import InverseSettings, _typename, check_number
+from cdpm_nlp.model.scenario_blocks import _paths, workspace_axis
 
 
 @dataclass(frozen=True)
@@ -110,8 +111,6 @@ def _grid(value: Any, robot: BodyRobot) -> BodyGrid:
                 "a point mass has no orientation" if key == "orientation" else \
                 f"unknown key (allowed: {', '.join(sorted(allowed))})"
             raise ScenarioError(f"workspace.{key}", why)
-    from cdpm_nlp.model.scenario import workspace_axis
-
     axes = []
     for axis in names:
         a, b, c = workspace_axis(value, axis, 1000)
@@ -143,7 +142,5 @@ def body_scenario(doc: dict, name: str, gravity: float, fields: list[dict],
     ws = _grid(doc["workspace"], robot) if "workspace" in doc else None
     paths = {}
     if "paths" in doc:
-        from cdpm_nlp.model.scenario import _paths
-
         paths = _paths(doc["paths"], lambda v, f: _coords(v, f, robot.dim), robot.dim)
     return BodyScenario(name, robot, settings, targets, ws, doc.get("description", ""), paths)

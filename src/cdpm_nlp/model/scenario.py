@@ -4,13 +4,14 @@ from __future__ import annotations
 import os
 import re
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import yaml
 
 from cdpm_nlp.errors import ScenarioError
-from cdpm_nlp.model.robot import (OBJECTIVES, Cable, InverseSettings, Robot, Scenario, WorkspaceGrid, _typename, cable_field, check_number,
-                    point_reason)
+from cdpm_nlp.model.robot import (OBJECTIVES, Cable, InverseSettings, Robot, Scenario, WorkspaceGrid, _typename,
+                                  cable_field, check_number)
+from cdpm_nlp.model.scenario_blocks import _key, _mapping, _paths, _point, workspace_axis
 
 MAX_BYTES = 1 << 20
 TOP_KEYS = {"name", "description", "gravity", "end_effector", "cable_defaults", "cables", "inverse",
@@ -53,29 +54,6 @@ _StrictLoader.add_implicit_resolver(
     re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
     list("-+0123456789"),
 )
-
-
-def _key(k: Any) -> str:
-    """A key as it may appear in a one-line message."""
-    text = str(k)
-    return text if text.isprintable() and len(text) <= 80 else repr(text[:80])
-
-
-def _mapping(value: Any, field: str, allowed: set[str]) -> dict:
-    if not isinstance(value, dict):
-        raise ScenarioError(field, f"must be a mapping, got {_typename(value)}")
-    for k in value:
-        if not isinstance(k, str):
-            raise ScenarioError(field, f"keys must be strings, got {_key(k)}")
-        if k not in allowed:
-            raise ScenarioError(f"{field}.{_key(k)}" if field else _key(k), f"unknown key (allowed: {', '.join(sorted(allowed))})")
-    return value
-
-
-def _point(value: Any, field: str) -> tuple[float, float]:
-    if not isinstance(value, list) or len(value) != 2:
-        raise ScenarioError(field, point_reason(value))
-    return (check_number(value[0], f"{field}.x"), check_number(value[1], f"{field}.y"))
 
 
 def target_field(index: int) -> str:
@@ -247,101 +225,6 @@ def _inverse(value: Any, n: int, room: int | None = None) -> InverseSettings:
             pairs.append((k, check_number(lam, f"inverse.fixed.{k}", positive=True)))
         kw["fixed"] = tuple(sorted(pairs))
     return InverseSettings(**kw)
-
-
-PATH_COMMON = {"type", "speed", "acceleration"}
-PATH_KEYS = {"line": PATH_COMMON | {"from", "to"}, "polyline": PATH_COMMON | {"points"},
-             "circle": PATH_COMMON | {"centre", "radius", "start_angle_deg", "direction", "turns", "plane"}}
-PATH_NAME = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
-
-
-def _paths(value: Any, point: Callable[[Any, str], tuple] = _point, dim: int = 2) -> dict:
-    """The ``paths`` mapping: name -> PathSpec (see paths.py), each primitive checked in full;
-    ``point`` parses a point of the robot's dimension ``dim`` (planar: [x, y])."""
-    from cdpm_nlp.model.paths import DIRECTIONS, NAME_CHARS, PATH_TYPES, PLANES, PathSpec
-
-    pt = "[x, y]" if dim == 2 else "[x, y, z]"
-
-    if not isinstance(value, dict):
-        raise ScenarioError("paths", f"must be a mapping name -> path, got {_typename(value)}")
-    out = {}
-    for name, spec in value.items():
-        if not isinstance(name, str) or not PATH_NAME.match(name):
-            raise ScenarioError("paths", f"path names are 1-64 {NAME_CHARS}, got {_key(name)}")
-        f = f"paths.{name}"
-        if not isinstance(spec, dict):
-            raise ScenarioError(f, f"must be a mapping {{type: {' | '.join(PATH_TYPES)}, ...}}, got {_typename(spec)}")
-        kind = spec.get("type")
-        if kind not in PATH_TYPES:
-            raise ScenarioError(f"{f}.type", f"{'missing' if kind is None else f'got {_key(kind)}'} "
-                                              f"(one of {', '.join(PATH_TYPES)})")
-        _mapping(spec, f, PATH_KEYS[kind])
-        kw: dict[str, Any] = {}
-        for key in ("speed", "acceleration"):
-            if key not in spec:
-                raise ScenarioError(f"{f}.{key}", f"missing (the {key} limit of the path, "
-                                                  f"{'m/s' if key == 'speed' else 'm/s^2'}, > 0)")
-            kw[key] = check_number(spec[key], f"{f}.{key}", positive=True)
-        if kind == "line":
-            for key in ("from", "to"):
-                if key not in spec:
-                    raise ScenarioError(f"{f}.{key}", f"missing (a point {pt} in m)")
-            a, b = point(spec["from"], f"{f}.from"), point(spec["to"], f"{f}.to")
-            if a == b:
-                raise ScenarioError(f"{f}.to", "coincides with from (a line needs a length > 0)")
-            kw["points"] = (a, b)
-        elif kind == "polyline":
-            pts = spec.get("points")
-            if not isinstance(pts, list) or len(pts) < 2:
-                raise ScenarioError(f"{f}.points", "missing" if pts is None else
-                                    f"must be a list of at least 2 points {pt}, got "
-                                    f"{len(pts) if isinstance(pts, list) else _typename(pts)}")
-            kw["points"] = tuple(point(p, f"{f}.points[{j}]") for j, p in enumerate(pts))
-            for j in range(1, len(pts)):
-                if kw["points"][j] == kw["points"][j - 1]:
-                    raise ScenarioError(f"{f}.points[{j}]", f"coincides with points[{j - 1}] (a segment of length 0)")
-        else:
-            if "centre" not in spec:
-                raise ScenarioError(f"{f}.centre", f"missing (a point {pt} in m)")
-            kw["centre"] = point(spec["centre"], f"{f}.centre")
-            if "plane" in spec:
-                if dim != 3:
-                    raise ScenarioError(f"{f}.plane", "only for spatial robots (a planar circle lies in the robot's plane)")
-                if spec["plane"] not in PLANES:
-                    raise ScenarioError(f"{f}.plane", f"must be one of {', '.join(PLANES)}, got {_key(spec['plane'])}")
-                kw["plane"] = spec["plane"]
-            if "radius" not in spec:
-                raise ScenarioError(f"{f}.radius", "missing (m, > 0)")
-            kw["radius"] = check_number(spec["radius"], f"{f}.radius", positive=True)
-            if "start_angle_deg" in spec:
-                kw["start_angle_deg"] = check_number(spec["start_angle_deg"], f"{f}.start_angle_deg")
-            if "direction" in spec:
-                if spec["direction"] not in DIRECTIONS:
-                    raise ScenarioError(f"{f}.direction", f"must be ccw or cw, got {_key(spec['direction'])}")
-                kw["direction"] = spec["direction"]
-            if "turns" in spec:
-                kw["turns"] = check_number(spec["turns"], f"{f}.turns", positive=True)
-                if kw["turns"] > 1000:
-                    raise ScenarioError(f"{f}.turns", f"at most 1000, got {kw['turns']:g}")
-        out[name] = PathSpec(name, kind, **kw)
-    return out
-
-
-def workspace_axis(block: dict, axis: str, max_count: int) -> tuple[float, float, int]:
-    """One axis ``[start, stop, count]`` of a workspace block (also of spatial grids)."""
-    if axis not in block:
-        raise ScenarioError(f"workspace.{axis}", "missing (give [start, stop, count])")
-    s = block[axis]
-    if not isinstance(s, list) or len(s) != 3:
-        raise ScenarioError(f"workspace.{axis}", "must be [start, stop, count]")
-    a = check_number(s[0], f"workspace.{axis}[0]")
-    b = check_number(s[1], f"workspace.{axis}[1]")
-    c = s[2]
-    if isinstance(c, bool) or not isinstance(c, int) or not 1 <= c <= max_count:
-        raise ScenarioError(f"workspace.{axis}[2]", f"count must be an integer in 1..{max_count}, got {c!r}")
-    if b < a:
-        raise ScenarioError(f"workspace.{axis}", f"stop ({b:g}) is below start ({a:g})")
-    return a, b, c
 
 
 def _workspace(value: Any) -> WorkspaceGrid:
