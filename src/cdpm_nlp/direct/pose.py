@@ -24,7 +24,7 @@ from cdpm_nlp.direct.pose_result import BodyDirectResult, cable_states
 from cdpm_nlp.statics.start import cable_guess, straight_tensions
 from cdpm_nlp.errors import UsageError
 from cdpm_nlp.compiled.fastcall import Packed
-from cdpm_nlp.inverse.scan_nlp import _ipopt_options
+from cdpm_nlp.compiled.ipopt import ipopt_options
 from cdpm_nlp.compiled.newton import secant_factor
 from cdpm_nlp.compiled.status import SolverStatus, check_interrupted, from_ipopt
 
@@ -35,7 +35,7 @@ def _dk_problem(dim: int, n: int, rigid: bool, _thread: int):
     x = ca.vertcat(s.q, s.u)
     p = ca.vertcat(s.params, s.L0)
     g = ca.vertcat(s.compatibility(), s.generalized_force())
-    opts = _ipopt_options(max_iter=200)
+    opts = ipopt_options(max_iter=200)
     solver = ca.nlpsol(f"body_dk_{dim}_{n}_{int(rigid)}", "ipopt", {"x": x, "p": p, "f": 0, "g": g}, opts)
     # the cables alone, their ends held at a given pose: the start of the forces u
     cables = ca.nlpsol(f"body_dk_cables_{dim}_{n}_{int(rigid)}", "ipopt",

@@ -30,7 +30,7 @@ from cdpm_nlp.direct.pose import parameters
 from cdpm_nlp.statics.pose_equations import Statics
 from cdpm_nlp.errors import UsageError
 from cdpm_nlp.compiled.fastcall import pack
-from cdpm_nlp.inverse.scan_nlp import _ipopt_options, _ipopt_warm_options
+from cdpm_nlp.compiled.ipopt import ipopt_options, ipopt_warm_options
 from cdpm_nlp.model.robot import OBJECTIVES, InverseSettings, tension_bounds
 
 
@@ -107,8 +107,8 @@ def _build(dim: int, n: int, rigid: bool, objective: str, free: bool, hrank: int
     lam_g, dp = ca.SX.sym("lam_g", G.shape[0]), ca.SX.sym("dp", p.shape[0])
     grad_l = ca.gradient(f, X) + ca.mtimes(ca.jacobian(G, X).T, lam_g)
     sens = pack(f"{name}_sens", [X, lam_g, p, dp], [ca.jtimes(grad_l, p, dp), ca.jtimes(G, p, dp)])
-    return BodyNlp(ca.nlpsol(name, "ipopt", problem, _ipopt_options(max_iter=MAX_ITER)),
-                   ca.nlpsol(f"{name}_warm", "ipopt", problem, _ipopt_warm_options()),
+    return BodyNlp(ca.nlpsol(name, "ipopt", problem, ipopt_options(max_iter=MAX_ITER)),
+                   ca.nlpsol(f"{name}_warm", "ipopt", problem, ipopt_warm_options()),
                    newton.kkt_function(f"{name}_kkt", X, p, f, G), sens, n, objective, free)
 
 

@@ -31,35 +31,11 @@ from cdpm_nlp.compiled import jit
 from cdpm_nlp.compiled import newton
 from cdpm_nlp.errors import UsageError
 from cdpm_nlp.compiled.fastcall import pack
+from cdpm_nlp.compiled.ipopt import ipopt_options, ipopt_warm_options
 from cdpm_nlp.inverse.proofs import in_hull_interior
 from cdpm_nlp.model.robot import OBJECTIVES, InverseSettings, Robot, tension_bounds
 
 POSITION_TOL = 1e-9  # m
-
-
-def _ipopt_options(max_iter: int = 300) -> dict:
-    return {
-        "ipopt.print_level": 0,
-        "ipopt.sb": "yes",
-        "print_time": False,
-        "ipopt.tol": 1e-12,
-        "ipopt.constr_viol_tol": 1e-12,
-        "ipopt.max_iter": max_iter,
-        "ipopt.mu_strategy": "monotone",
-        "error_on_fail": False,
-    }
-
-
-def _ipopt_warm_options() -> dict:
-    """IPOPT from a neighbour's primal-dual solution: small barrier, little push off the bounds.
-    Capped at 60 iterations: where it succeeds it takes 20-35, no fewer than a cold solve, and from
-    a poor neighbour it could wander for hundreds (the cold solve follows then)."""
-    o = _ipopt_options(max_iter=60)
-    o.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
-              "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_bound_frac": 1e-9,
-              "ipopt.warm_start_slack_bound_push": 1e-9, "ipopt.warm_start_slack_bound_frac": 1e-9,
-              "ipopt.warm_start_mult_bound_push": 1e-9})
-    return o
 
 
 @dataclass(frozen=True)
@@ -130,8 +106,8 @@ def _build_nlp(n: int, objective: str, _thread: int) -> _Nlp:
         f = t
     X = ca.vertcat(*xs)
     problem = {"x": X, "p": p, "f": f, "g": ca.vertcat(*g)}
-    solver = ca.nlpsol(f"ik_{objective}_{n}", "ipopt", problem, _ipopt_options())
-    solver_warm = ca.nlpsol(f"ik_{objective}_{n}_warm", "ipopt", problem, _ipopt_warm_options())
+    solver = ca.nlpsol(f"ik_{objective}_{n}", "ipopt", problem, ipopt_options())
+    solver_warm = ca.nlpsol(f"ik_{objective}_{n}_warm", "ipopt", problem, ipopt_warm_options())
     G = ca.vertcat(*g)
     g_jac = pack(f"ik_g_{n}_{objective}", [X, p], [G, ca.jacobian(G, X)])
     kkt = newton.kkt_function(f"ik_kkt_{objective}_{n}", X, p, f, G)
