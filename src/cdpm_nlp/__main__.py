@@ -1,5 +1,5 @@
 """``cdpm-nlp`` (the console script) and ``python -m cdpm_nlp``: the CLI process takes Ctrl-C and
-stdout over (``shutdown``) before the heavy imports of ``cli``, so an interrupt during them is clean too."""
+stdout over (``shutdown``) before the heavy imports of ``cli.main``, so an interrupt during them is clean too."""
 from __future__ import annotations
 
 import sys

@@ -1,4 +1,4 @@
-"""The ``cdpm-nlp`` argument parser: flags, their types and help texts (commands are in cli.py)."""
+"""The ``cdpm-nlp`` argument parser: flags, their types and help texts (commands are in ``cli.main``)."""
 from __future__ import annotations
 
 import argparse

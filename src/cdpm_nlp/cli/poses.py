@@ -31,7 +31,7 @@ def orientation_columns(path, robot) -> tuple[str, ...]:
 
 
 def pose_columns(robot) -> tuple[tuple[str, ...], tuple[str, ...]]:
-    """(optional, skipped) orientation columns of a CSV file of poses (``paths.read_table``): the
+    """(optional, skipped) orientation columns of a CSV file of poses (``model.paths.read_table``): the
     angles a rigid platform may be given, or those of the solver's output where its orientation
     follows from equilibrium."""
     if not robot.rigid:

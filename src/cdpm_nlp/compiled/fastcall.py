@@ -4,7 +4,7 @@ A CasADi call converts every NumPy input to a DM and every output back (tens of 
 the few-microsecond functions of this package). ``Packed`` concatenates the inputs into one dense
 vector and the outputs into another, and evaluates through preallocated buffers
 (``Function.buffer``): one copy in, one copy out. Instances are not thread-safe; each solver owns its
-own. Functions are compiled to C on first use (``jit.compiled``) unless that is switched off.
+own. Functions are compiled to C on first use (``compiled.jit.compiled``) unless that is switched off.
 """
 from __future__ import annotations
 
@@ -94,7 +94,7 @@ class Packed:
 
 
 class Mapped:
-    """``fn.map(K)`` called through buffers (``fastcall``'s way: no DM conversions): the columns
+    """``fn.map(K)`` called through buffers (``compiled.fastcall``'s way: no DM conversions): the columns
     of its input and output are the samples."""
 
     def __init__(self, fn: ca.Function, K: int) -> None:

@@ -161,7 +161,7 @@ def _exclusive(path: Path):
 
 
 def shared_library(name: str, key: str, sources: Callable[[], dict[str, str]], quick: bool = True) -> Path | None:
-    """A shared library of hand-made C (``ctrack``'s exported Newton step), built on first use and
+    """A shared library of hand-made C (``export.ctrack``'s exported Newton step), built on first use and
     cached like the functions: ``key`` names its content (the caller hashes whatever determines
     the source, so that a hit needs no source at all), ``sources()`` gives the files by name, the
     first one compiled (the others are headers it includes). None when compilation is off or fails."""

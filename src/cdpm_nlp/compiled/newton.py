@@ -62,12 +62,12 @@ class NewtonResult:
     active: ActiveSet | None = None  # the active set of a certified solution
     alternatives: tuple[ActiveSet, ...] = ()  # further candidates after next_active, best first
     # of a certified solution: the KKT matrix of its active set at x, [[Hess L, J_A'], [J_A, 0]] over
-    # (free variables, active rows), with those index arrays (for the rates, ``body_rates``)
+    # (free variables, active rows), with those index arrays (for the rates, ``inverse.pose_rates``)
     kkt: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
 
 def kkt_function(name: str, X: ca.SX, p: ca.SX, f: ca.SX, G: ca.SX):
-    """The packed function (``fastcall.pack``) of the Newton method, built once per NLP:
+    """The packed function (``compiled.fastcall.pack``) of the Newton method, built once per NLP:
     (x, lam_g, p, free, eq, b) -> (M, r, |F|, max |r_p|, max |r_d|), one iteration's data.
 
     M = [[Hessian of f + lam_g' g, J'], [J, 0]] and r = [-grad f; b - g] hold the KKT system of every

@@ -55,7 +55,7 @@ INTERRUPTED = threading.Event()
 
 def install_interrupt_handler() -> None:
     """Route SIGINT through INTERRUPTED, raising KeyboardInterrupt (call from the main thread, e.g.
-    ``cli.main`` called from Python; a no-op in the CLI process, which ``shutdown`` owns)."""
+    ``cli.main.main`` called from Python; a no-op in the CLI process, which ``shutdown`` owns)."""
     from cdpm_nlp.shutdown import raise_on_interrupt
 
     raise_on_interrupt()

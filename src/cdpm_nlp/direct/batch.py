@@ -1,13 +1,13 @@
 """Many direct problems of one body robot at once: the sag column of a path, of a grid column or of
 a list of targets, where each sample's lengths are known before any equilibrium is needed.
 
-Newton's method on the square system of ``body_dk`` (compatibility and balance), for every sample
+Newton's method on the square system of ``direct.pose`` (compatibility and balance), for every sample
 together: one mapped call of the compiled residual-and-Jacobian function per iteration and stacked
 NumPy solves, each sample with its own step halving. The start of each sample is its own (the
 target pose, straight-cable forces), refined first with the pose held (the cables alone, whose
 shape for given ends is unique), so no sample depends on another. Every answer is verified
-independently with the tests of ``body_check.check`` (``check_many``: the same closed forms and
-tolerances, stacked) and classified by the stiffness of ``body_dk.stiffness`` (stacked). A sample
+independently with the tests of ``statics.verify_pose.check`` (``check_many``: the same closed forms and
+tolerances, stacked) and classified by the stiffness of ``direct.pose.stiffness`` (stacked). A sample
 that does not converge or verify is marked unsolved: the caller solves it one by one.
 """
 from __future__ import annotations
@@ -102,7 +102,7 @@ def _newton(fn, shapes, X, P, rows, cols, max_iter: int):
 def solve_many(robot: BodyRobot, L0, position, angles, forces, *, compiled: bool = True,
                max_iter: int = 30) -> ManyDK:
     """The equilibria for lengths L0 (K, n) [m] from starts: position (K, dim) [m], angles
-    (K, n_angles) [rad], forces (K, n, dim) [N] (per cable (h, V), ``body_start.cable_guess``)."""
+    (K, n_angles) [rad], forces (K, n, dim) [N] (per cable (h, V), ``statics.start.cable_guess``)."""
     r = robot
     L0 = np.atleast_2d(np.asarray(L0, dtype=float))
     K, n, dim, dof = L0.shape[0], r.n, r.dim, r.dof
@@ -116,7 +116,7 @@ def solve_many(robot: BodyRobot, L0, position, angles, forces, *, compiled: bool
     newton = _functions(r, compiled)[3]
     fn, shapes = newton.function, newton.shapes
     nx = X.shape[0]
-    comp = slice(0, n * dim)  # compatibility rows come first (body_dk._dk_problem)
+    comp = slice(0, n * dim)  # compatibility rows come first (direct.pose._dk_problem)
     X, _, _ = _newton(fn, shapes, X, P, comp, slice(dof, nx), 12)  # the cables alone
     X, done, its = _newton(fn, shapes, X, P, slice(0, nx), slice(0, nx), max_iter)
     position = (X[:dim] * Lr).T
@@ -133,7 +133,7 @@ def solve_many(robot: BodyRobot, L0, position, angles, forces, *, compiled: bool
 
 
 def _stiffness_min(r: BodyRobot, X, P, Lr: float, Fr: np.ndarray, compiled: bool) -> np.ndarray:
-    """Smallest eigenvalue per sample of ``body_dk.stiffness`` (NaN where it is not finite)."""
+    """Smallest eigenvalue per sample of ``direct.pose.stiffness`` (NaN where it is not finite)."""
     blocks = _functions(r, compiled)[1]
     Cq, Cu, Qq, Qu = _evaluate(blocks.function, X, P, blocks.shapes)
     Cq, Qq = (a.reshape(a.shape[0], -1, r.dof) for a in (Cq, Qq))

@@ -6,7 +6,7 @@ principle of minimum complementary energy:
     minimise  sum_i [Pi*_i(H_i, V_i) + ax_i H_i - ay_i V_i]   s.t.  sum H_i = 0,  sum V_i = M g + sum w_i L0_i
 
 whose Lagrange multipliers are the end-effector position (stationarity in H_i, V_i is exactly
-"anchor_i + cable end offset = p", Eq. 5). Pi*_i is strictly convex (see ``cable.complementary_energy``),
+"anchor_i + cable end offset = p", Eq. 5). Pi*_i is strictly convex (see ``statics.cable.complementary_energy``),
 so the direct problem has exactly one solution, and that solution is stable: each cable's stiffness
 K_i = D Hess(Pi*_i)^-1 D with D = diag(1, -1) is positive definite. It is solved by Newton's method
 with a feasible start and a backtracking line search (globally convergent on a strictly convex

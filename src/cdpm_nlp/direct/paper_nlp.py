@@ -1,4 +1,4 @@
-"""The direct problem's CasADi functions (``direct``), built once per cable count: the dual Newton
+"""The direct problem's CasADi functions (``direct.paper``), built once per cable count: the dual Newton
 step of the complementary energy with its feasible-start correction, the primal (position) form's
 per-cable pieces, the IPOPT fallback, and the per-cable states (tensions, lengths, flexibilities)."""
 from __future__ import annotations
@@ -15,7 +15,7 @@ from cdpm_nlp.compiled.fastcall import pack
 def _oracle(n: int):
     """Scaled complementary-energy objective for n cables (f), and one fused Newton step (step):
     f, the Newton direction on {sum H = 0, sum V = 1}, its decrement and f after the full step,
-    as packed functions (``fastcall.pack``), built once per n.
+    as packed functions (``compiled.fastcall.pack``), built once per n.
 
     The Hessian is block diagonal (cable i's energy depends on (H_i, V_i) only), so the KKT system
     B_i du_i + lam = -g_i, sum du_i = -r (r the constraint residual) is solved in closed form with

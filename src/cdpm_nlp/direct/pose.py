@@ -2,7 +2,7 @@
 platform settles, with the cable forces, and its stability.
 
 Unknowns: the pose q (dim + angles) and each cable's (h_i, V_i); equations: compatibility
-(dim per cable) and the generalised forces -dU/dq = 0 (``body_model.Statics``), a square system
+(dim per cable) and the generalised forces -dU/dq = 0 (``statics.pose_equations.Statics``), a square system
 solved by IPOPT from a start pose (a rigid platform on sagging cables can have several equilibria,
 so the start matters; for a point mass the equilibrium is unique, as in the plane: the
 complementary energy is strictly convex). Stable when the Hessian of the potential energy over the
@@ -41,7 +41,7 @@ def _dk_problem(dim: int, n: int, rigid: bool, _thread: int):
     cables = ca.nlpsol(f"body_dk_cables_{dim}_{n}_{int(rigid)}", "ipopt",
                        {"x": s.u, "p": ca.vertcat(p, s.q), "f": 0, "g": s.compatibility()}, opts)
     C, Q = s.compatibility(), s.generalized_force()
-    # evaluated through buffers (``fastcall``): one per thread, like the solvers
+    # evaluated through buffers (``compiled.fastcall``): one per thread, like the solvers
     newton = Packed.build(f"body_dk_newton_{dim}_{n}_{int(rigid)}", [x, p], [g, ca.jacobian(g, x)], compile=False)
     blocks = Packed.build(f"body_dk_stiff_{dim}_{n}_{int(rigid)}", [x, p],
                           [ca.jacobian(C, s.q), ca.jacobian(C, s.u), ca.jacobian(Q, s.q), ca.jacobian(Q, s.u)],
@@ -51,7 +51,7 @@ def _dk_problem(dim: int, n: int, rigid: bool, _thread: int):
 
 @lru_cache(maxsize=None)
 def _dk_compiled(dim: int, n: int, rigid: bool, _thread: int):
-    """``_dk_problem`` with its Newton and stiffness functions compiled (``jit``: once per shape, cached
+    """``_dk_problem`` with its Newton and stiffness functions compiled (``compiled.jit``: once per shape, cached
     on disk), for paths and sweeps."""
     solver, blocks, cables, newton = _dk_problem(dim, n, rigid, _thread)
     return (solver, Packed(blocks.function, blocks.shapes, compile=True), cables,
@@ -103,7 +103,7 @@ def cables_alone(robot: BodyRobot, L0, position, angles, Lr: float, Fr: float):
 def continuation(chain, target) -> tuple | None:
     """Where a DK continued along a chain of targets starts at ``target``: (position [m], angles
     [rad], forces (n, dim) [N]) of the last equilibrium, extrapolated along a straight chain
-    (``newton.secant_factor``); None without one. ``chain``: (last, before or None), each
+    (``compiled.newton.secant_factor``); None without one. ``chain``: (last, before or None), each
     (target, position, angles, forces) of a solved equilibrium (``BodyDirect.continued``)."""
     if chain is None:
         return None
@@ -134,7 +134,7 @@ class BodyDirect:
     """Direct solver for one body robot (the IPOPT problem is built once per robot shape)."""
 
     def __init__(self, robot: BodyRobot, *, compiled: bool = False) -> None:
-        """``compiled``: the Newton and stiffness functions compiled to C (``jit``; a second or two
+        """``compiled``: the Newton and stiffness functions compiled to C (``compiled.jit``; a second or two
         once per robot shape), for paths and sweeps."""
         self.robot = robot
         self.compiled = compiled
@@ -144,7 +144,7 @@ class BodyDirect:
         """Equilibrium for unstretched lengths L0 [m]; start: (position [m], angles [rad]) or None;
         guess: a solved neighbour (nearby lengths), from which Newton's method on the square system
         is tried first (continuation along a path or a grid). From ``start``: the cables alone at
-        the start pose, then (``newton``) Newton's method on the whole system, else (or when that
+        the start pose, then (``compiled.newton``) Newton's method on the whole system, else (or when that
         fails) IPOPT. Where a rigid platform has several equilibria the two can find different ones:
         Newton the one nearest the start (measured: a stable one where IPOPT's was unstable).
         ``describe=False``: no per-cable states in the result (``forces`` only; verified and

@@ -1,4 +1,4 @@
-"""The result of a direct solve (``direct``): per-cable states and the verified outcome."""
+"""The result of a direct solve (``direct.paper``): per-cable states and the verified outcome."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -33,7 +33,7 @@ class Outcome:
 
 @dataclass(frozen=True)
 class CableState:
-    """One cable at a solution: H, V [N] (signs as in ``cable``), L0 and stretched length [m],
+    """One cable at a solution: H, V [N] (signs as in ``statics.cable``), L0 and stretched length [m],
     tensions at the end-effector and anchor ends [N], aspect ratio L0 / chord [-]."""
 
     H: float

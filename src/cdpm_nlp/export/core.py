@@ -1,8 +1,8 @@
 """The generic part of the exported C (``cdpm-nlp export``), shared by every robot kind: Newton's
-method on an active set with ``newton.solve``'s certification, on the linear algebra of
-``export_linalg`` (the KKT matrix factorised by cable blocks, the second-order check). The robot-specific
-part (the state, the domain, the predictor, the outputs) is in ``export`` (planar point mass) and
-``export_body`` (spatial robots and rigid platforms).
+method on an active set with ``compiled.newton.solve``'s certification, on the linear algebra of
+``export.linalg`` (the KKT matrix factorised by cable blocks, the second-order check). The robot-specific
+part (the state, the domain, the predictor, the outputs) is in ``export.paper`` (planar point mass) and
+``export.pose`` (spatial robots and rigid platforms).
 
 Placeholders: @P@ (the prefix), @M@ (its upper case), @EVAL_ARG@, @EVAL_RES@, @EVAL_IW@,
 @EVAL_W@ (the work sizes of <prefix>_nlp_eval), @STOP_P@, @STOP_D@, @TOL_P@, @TOL_D@ (the
@@ -26,7 +26,7 @@ from cdpm_nlp.export.linalg import LINALG
 DEFAULT_ITERATIONS = 4
 TOL_PRIMAL = 1e-12  # max |g - b| on the active rows (scaled: lengths over the largest chord)
 TOL_DUAL = 1e-10  # max |grad f + J' lam| on the free variables (scaled)
-STOP_PRIMAL, STOP_DUAL = 1e-14, 1e-12  # newton.solve's convergence test: no further step needed
+STOP_PRIMAL, STOP_DUAL = 1e-14, 1e-12  # compiled.newton.solve's convergence test: no further step needed
 
 
 def slug(name: str) -> str:
@@ -75,7 +75,7 @@ def work_subs(prep, ev) -> dict[str, str]:
 def kkt_eval_function(fn, nx: int, ng: int, npar: int, rows: np.ndarray, name: str) -> ca.Function:
     """(x, lam_g[rows], p) -> (grad f, g[rows], J[rows, :], Hessian of the Lagrangian), dense
     (column-major), on the rows that can be active (the others have lam = 0), from an NLP's own
-    ``newton.kkt_function`` ``fn``: the same expressions as the Python Newton method, with common
+    ``compiled.newton.kkt_function`` ``fn``: the same expressions as the Python Newton method, with common
     subexpressions merged (the same values, fewer operations)."""
     x, lam, p = ca.SX.sym("x", nx), ca.SX.sym("lam_g", rows.size), ca.SX.sym("p", npar)
     full = [ca.SX(0.0)] * ng
@@ -194,7 +194,7 @@ static void @P@_predict_lam(const double *lam_g, const double *prev_lam_g, doubl
   }
 }
 
-/* Newton's method on the KKT system of an active set, then newton.solve's certification.
+/* Newton's method on the KKT system of an active set, then compiled.newton.solve's certification.
  * x_at, g_at: the active set by NLP variable and row (-1 at the lower bound, +1 at the upper, 0 free
  * or inactive); x (XNX, scaled): the start, within the bounds (the fixed variables are set here);
  * lam (XNR, on the possible rows): the predicted multipliers (set to 0 here on inactive rows).
@@ -208,7 +208,7 @@ static int @P@_newton(const double *p, const double *lbx, const double *ubx, con
   int fi[XNX], ei[XNR + 1], sel[XNK], free_[XNX], eq[XNR + 1], nf = 0, ne = 0, m = 0, i, j, k, it, status = 0;
   int bs[XNK + 1], nb = 0, last = -1;
   double rp = 0.0, rd = 0.0, nrm2 = 0.0, v, mtol, sl = 1e-10;
-  /* the active set (newton.solve): variables at their bounds, active rows with their multipliers */
+  /* the active set (compiled.newton.solve): variables at their bounds, active rows with their multipliers */
   for (i = 0; i < XNX; ++i) {
     int fixed = @P@_fixvar[i] || x_at[i] != 0;
     if (x_at[i] < 0 || (@P@_fixvar[i] && x_at[i] == 0)) x[i] = lbx[i];
@@ -255,7 +255,7 @@ static int @P@_newton(const double *p, const double *lbx, const double *ubx, con
       if (!isfinite(v)) rd = INFINITY;
     }
     if (!isfinite(rp) || !isfinite(rd)) { status = 2; break; }
-    if (rp <= @STOP_P@ && rd <= @STOP_D@) break; /* newton.solve's convergence test */
+    if (rp <= @STOP_P@ && rd <= @STOP_D@) break; /* compiled.newton.solve's convergence test */
     if (it == @M@_ITERATIONS) break;
     @P@_assemble(m, nb, bs, sel, gf, g, J, HL, bnd, K, rhs);
     if (@P@_kkt_solve(m, nb, bs, K, rhs) != 0) { status = 2; break; }
@@ -266,7 +266,7 @@ static int @P@_newton(const double *p, const double *lbx, const double *ubx, con
   }
   if (status == 0 && !(rp <= @TOL_P@ && rd <= @TOL_D@)) status = 2;
   if (status == 0) {
-    /* the first-order conditions of the full problem (newton.solve's certification) */
+    /* the first-order conditions of the full problem (compiled.newton.solve's certification) */
     for (i = 0; i < XNX; ++i) {
       v = 0.0;
       if (!free_[i]) {

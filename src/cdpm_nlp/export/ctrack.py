@@ -1,22 +1,22 @@
 """Paths through the exported C step: the certified Newton step that ``cdpm-nlp export`` writes for
-a controller (``export``), compiled for the robot and problem of a path and called from Python.
+a controller (``export.paper``), compiled for the robot and problem of a path and called from Python.
 
 The C step is the Python warm chain's Newton fast path (the same secant predictor, KKT system,
-convergence test and certification as ``newton.solve``) without Python's per-sample overhead: a
+convergence test and certification as ``compiled.newton.solve``) without Python's per-sample overhead: a
 stretch of samples costs one call (``<prefix>_track``). It is valid on one domain of the problem,
-the sides of the anchors' verticals and the anchors' hull (``export.bake``); a library is built per
-domain a path meets (``jit.shared_library``: about a second at -Og on first use, then loaded from
+the sides of the anchors' verticals and the anchors' hull (``export.paper_bake.bake``); a library is built per
+domain a path meets (``compiled.jit.shared_library``: about a second at -Og on first use, then loaded from
 the cache). A sample the C step does not certify (status 1-3: the active set changed, no
 certificate, another domain) is solved by the Python chain from the last certified state, and the
 chain goes on in C from that answer.
 
-Every certified sample is verified independently, as ``ik_local.check`` does (the closed forms of
-``verify`` re-evaluated in NumPy, stacked over the samples, and every bound); one that fails is
-solved in Python. The exact rates dL0/dt are those of ``sensitivity.length_rates``, stacked
-(``sensitivity.rates_many``), with the NLP's parameters at each target from the library's own
+Every certified sample is verified independently, as ``inverse.scan_local.check`` does (the closed forms of
+``statics.verify`` re-evaluated in NumPy, stacked over the samples, and every bound); one that fails is
+solved in Python. The exact rates dL0/dt are those of ``inverse.rates.length_rates``, stacked
+(``inverse.rates.rates_many``), with the NLP's parameters at each target from the library's own
 copy of ``ProblemData.data`` (``<prefix>_prep_many``).
 
-Off with ``CDPM_NLP_TRACK=0``, and wherever compilation is (``jit.enabled``).
+Off with ``CDPM_NLP_TRACK=0``, and wherever compilation is (``compiled.jit.enabled``).
 """
 from __future__ import annotations
 
@@ -68,7 +68,7 @@ def enabled() -> bool:
 
 
 def _state_type(n: int, nx: int, ng: int) -> type:
-    """The generated ``<prefix>_state`` struct (``export_text.header_text``)."""
+    """The generated ``<prefix>_state`` struct (``export.paper_text.header_text``)."""
     d, c = ctypes.c_double, ctypes.c_byte
 
     class State(ctypes.Structure):
@@ -153,7 +153,7 @@ def library(b: export.Baked, iterations: int = export.DEFAULT_ITERATIONS) -> Lib
 
 
 class _Reached:
-    """What ``export.state_of`` reads of a result: a reached one with this warm start."""
+    """What ``export.paper.state_of`` reads of a result: a reached one with this warm start."""
 
     reached = True
 
@@ -226,7 +226,7 @@ class Tracker:
             self.state[0] = records[m - 1] if m else self._before[0]
 
     def check(self, records: np.ndarray, targets) -> np.ndarray:
-        """Per record: does the independent re-evaluation hold (``ik_local.check``'s tests, stacked)?"""
+        """Per record: does the independent re-evaluation hold (``inverse.scan_local.check``'s tests, stacked)?"""
         r, b = self.robot, self.lib.baked
         T = np.asarray(targets, dtype=float)[:records.size]
         H, V, L0 = records["H"], records["V"], records["L0"]
@@ -248,7 +248,7 @@ class Tracker:
         return ok & np.all(np.isfinite(H) & np.isfinite(V) & np.isfinite(L0), axis=1)
 
     def rates(self, records: np.ndarray, targets, velocities) -> np.ndarray:
-        """dL0/dt [m/s] (m, n) at each record for the target velocities [m/s] (``sensitivity.rates_many``;
+        """dL0/dt [m/s] (m, n) at each record for the target velocities [m/s] (``inverse.rates.rates_many``;
         NaN where the active set is not regular)."""
         from cdpm_nlp.inverse.rates import dp_many, rates_many
 
@@ -271,7 +271,7 @@ class Tracker:
                           dp, dlbar, dLr)
 
     def warm(self) -> WarmStart:
-        """The current state as the Python chain's warm start (``export.state_of`` inverted)."""
+        """The current state as the Python chain's warm start (``export.paper.state_of`` inverted)."""
         s, b = self.state[0], self.lib.baked
         raw = (s["H"].copy(), s["V"].copy(), s["L0"].copy())
         x_at, g_at = s["x_at"].astype(int), s["g_at"].astype(int)

@@ -1,10 +1,10 @@
-"""The exported C's linear algebra, shared by every robot kind (``export_core.CORE`` includes it):
+"""The exported C's linear algebra, shared by every robot kind (``export.core.CORE`` includes it):
 an LU factorisation of the block-arrowhead KKT matrix by blocks (cable blocks and a border), the
 KKT solve with one step of iterative refinement, and the second-order check (is the Hessian of
 the Lagrangian positive definite on the null space of the active rows' Jacobian?); and the check,
 at export time, that the KKT matrix has the block-arrowhead structure these functions assume.
 
-Placeholders as in ``export_core``: @P@ (the prefix), @M@ (its upper case), macros XNX, XNK.
+Placeholders as in ``export.core``: @P@ (the prefix), @M@ (its upper case), macros XNX, XNK.
 """
 import casadi as ca
 
@@ -13,7 +13,7 @@ def check_arrowhead(ev, order, block, nx: int, border: int) -> None:
     """The C step's assumption about the KKT matrix (``@P@_assemble``, ``@P@_kkt_solve``): in the
     order ``order`` (KKT unknowns: variables u < nx, then the possible rows nx + k), an unknown of
     block c < ``border`` couples only with its own block and the border. Checked on the structural
-    nonzeros of ``ev``'s Jacobian and Hessian (``export_core.kkt_eval_function``'s outputs, re-expanded
+    nonzeros of ``ev``'s Jacobian and Hessian (``export.core.kkt_eval_function``'s outputs, re-expanded
     symbolically); RuntimeError where it does not hold."""
     args = [ca.SX.sym(ev.name_in(i), ev.sparsity_in(i)) for i in range(ev.n_in())]
     out = ev(*args)
@@ -107,7 +107,7 @@ static void @P@_lu_apply(int m, int nb, const int *bs, const double *A, const in
 
 /* K x = rhs (K m x m, stride XNK, overwritten; rhs holds x): factorised by blocks, else (a pivot
  * outside its block) as one block, then one step of iterative refinement. K is block-arrowhead by
- * the blocks bs[0..nb] (the last the border; export_core.check_arrowhead): a block's row has
+ * the blocks bs[0..nb] (the last the border; export.linalg.check_arrowhead): a block's row has
  * nonzeros only in its block's and the border's columns, which the residual sums over. Returns 0,
  * or -1 when K is singular or the solution not finite. */
 static int @P@_kkt_solve(int m, int nb, const int *bs, double *K, double *rhs) {
@@ -151,7 +151,7 @@ static int @P@_kkt_solve(int m, int nb, const int *bs, double *K, double *rhs) {
  * largest remaining entry: JE P = L [U1 U2], Z = P [-U1^-1 U2; I]; partial pivoting of JE', which
  * costs ne nf comparisons where complete pivoting costs ne^2 nf / 3), orthonormalised (modified
  * Gram-Schmidt, twice); then Cholesky of Z' HF Z - tau I with tau = 1e-12 max(1, |Z' HF Z|_F)
- * (newton.solve: the smallest eigenvalue of the reduced Hessian above 1e-12 max(1, |largest|)).
+ * (compiled.newton.solve: the smallest eigenvalue of the reduced Hessian above 1e-12 max(1, |largest|)).
  * 1: yes, 0: no, -1: JE rank-deficient (a pivot below 1e-12 of JE's largest entry). */
 static int @P@_reduced_pd(int nf, int ne, const double *HF, const double *JE) {
   double A[XNX * XNX], Z[XNX * XNX], HZ[XNX * XNX], R[XNX * XNX], s, v, big, u00 = 0.0, tau;
@@ -187,7 +187,7 @@ static int @P@_reduced_pd(int nf, int ne, const double *HF, const double *JE) {
     }
     for (j = 0; j < nf; ++j) Zq[col[j]] = j < ne ? z1[j] : (j == ne + q ? 1.0 : 0.0);
   }
-  for (q = 0; q < nz; ++q) { /* orthonormal columns (the eigenvalues of newton.solve's Z' H Z) */
+  for (q = 0; q < nz; ++q) { /* orthonormal columns (the eigenvalues of compiled.newton.solve's Z' H Z) */
     double *Zq = Z + q * nf;
     for (pass = 0; pass < 2; ++pass)
       for (j = 0; j < q; ++j) {

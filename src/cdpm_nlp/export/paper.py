@@ -5,12 +5,12 @@ The generated files need nothing beyond the C standard library and libm:
 
 - ``cdpm_<slug>.h``: the API, sizes as macros, the state struct, the status codes;
 - ``cdpm_<slug>.c``: CasADi's code generation of two functions, the NLP's parameters and bounds as
-  functions of the target (mirroring ``ik_nlp.ProblemData.data``) and the gradient, constraints,
-  Jacobian and Hessian of the Lagrangian of ``ik_nlp``'s NLP (from ``newton.kkt_function``), then a
+  functions of the target (mirroring ``inverse.scan_nlp.ProblemData.data``) and the gradient, constraints,
+  Jacobian and Hessian of the Lagrangian of ``inverse.scan_nlp``'s NLP (from ``compiled.newton.kkt_function``), then a
   hand-written step: the secant predictor of ``WarmStart.predicted``, at most K Newton iterations on
   the KKT system of the state's active set (an LU factorisation by cable blocks, the KKT matrix
   being block-arrowhead, with one step of iterative refinement), then the certification of
-  ``newton.solve``: KKT residual, every inactive bound and row held within 1e-10, every active
+  ``compiled.newton.solve``: KKT residual, every inactive bound and row held within 1e-10, every active
   multiplier with its bound's sign, the reduced Hessian positive definite;
 - ``README.txt``: how to build and call it.
 
@@ -26,8 +26,9 @@ bound or row became violated, or an active multiplier changed sign: re-solve wit
 2 not certified (no convergence within K iterations, singular or non-finite, not a strict local
 minimum), 3 outside the exported domain. On any status but 0 the state is left unchanged.
 
-The header, the step's C text and the README are in ``export_text``; the C shared with the body
-robots' export in ``export_core``.
+What the code fixes (``Baked``) and its two CasADi functions are in ``export.paper_bake``; the header,
+the step's C text and the README in ``export.paper_text``; the C shared with the body robots' export
+in ``export.core``.
 """
 from __future__ import annotations
 
@@ -197,7 +198,7 @@ def build_export(scenario, objective: str | None = None, iterations: int = DEFAU
 
 
 def export_c(scenario, out, **kw) -> tuple[Export, list[Path]]:
-    """Write the export of ``build_export(scenario, **kw)`` (``export_body.build_export`` for a
+    """Write the export of ``build_export(scenario, **kw)`` (``export.pose.build_export`` for a
     spatial or rigid-platform scenario) into folder ``out`` (each file atomically, once all are
     generated); returns it and the paths written."""
     from cdpm_nlp.io import folder_problem, write_text

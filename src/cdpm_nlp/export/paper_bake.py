@@ -139,6 +139,6 @@ def prep_function(b: Baked, name: str) -> ca.Function:
 
 
 def eval_function(b: Baked, name: str) -> ca.Function:
-    """(x, lam_g[rows], p) -> (grad f, g[rows], J[rows, :], Hessian of the Lagrangian) of ``ik_nlp``'s
+    """(x, lam_g[rows], p) -> (grad f, g[rows], J[rows, :], Hessian of the Lagrangian) of ``inverse.scan_nlp``'s
     NLP (``kkt_eval_function``)."""
     return kkt_eval_function(build_nlp(b.n, b.objective).kkt[0], b.nx, b.ng, b.np_, b.rows, name)

@@ -1,6 +1,6 @@
-"""The text of the planar C export (``export``): the header with the API, the hand-written Newton
-step of the .c file (``DRIVER``, its @...@ placeholders filled by ``export.c_source``), and the
-README. The body robots' counterparts are in ``export_body_text``."""
+"""The text of the planar C export (``export.paper``): the header with the API, the hand-written Newton
+step of the .c file (``DRIVER``, its @...@ placeholders filled by ``export.paper.c_source``), and the
+README. The body robots' counterparts are in ``export.pose_text``."""
 from __future__ import annotations
 
 import math
@@ -114,7 +114,7 @@ const char *@P@_status_text(int status) {
   }
 }
 
-/* reachability.in_hull_interior: strictly inside the anchors' convex hull */
+/* inverse.proofs.in_hull_interior: strictly inside the anchors' convex hull */
 static int @P@_in_hull(const double t[2], double tol) {
   double ang[XN], v, gap, worst;
   int i, j;
@@ -192,7 +192,7 @@ static int @P@_in_domain(const double t[2]) {
     for (i = 0; i < XN; ++i) {
       double H = x[i] * Fr, V = x[XN + i] * Fr, L0 = x[2 * XN + i] * Lr;
       if (L0_out) L0_out[i] = L0;
-      if (t_end) t_end[i] = sqrt(H * H + (@P@_w[i] * L0 - V) * (@P@_w[i] * L0 - V)); /* cable.tensions */
+      if (t_end) t_end[i] = sqrt(H * H + (@P@_w[i] * L0 - V) * (@P@_w[i] * L0 - V)); /* statics.cable.tensions */
       if (t_anchor) t_anchor[i] = sqrt(H * H + V * V);
       raw[i] = H; raw[XN + i] = V; raw[2 * XN + i] = L0;
     }

@@ -1,12 +1,12 @@
 """Standalone C for the controller of a body robot (spatial robots and rigid platforms, ``cdpm-nlp
-export``): the certified Newton step of ``body_ik_nlp``'s NLP on a fixed active set.
+export``): the certified Newton step of ``inverse.pose_nlp``'s NLP on a fixed active set.
 
-The same design as the planar point mass's export (``export``; the generic C is
-``export_core.CORE``): CasADi's code generation of the NLP's parameters as functions of the pose
+The same design as the planar point mass's export (``export.paper``; the generic C is
+``export.core.CORE``): CasADi's code generation of the NLP's parameters as functions of the pose
 (mirroring ``BodyProblemData.data``) and of its KKT pieces, then a hand-written step: the secant
 predictor through the last two solutions, at most K Newton iterations on the state's active set
 (an LU factorisation by cable blocks: cable i's unknowns (h_i, V_i, L0_i) and rows couple only
-with the border, the balance rows and the epigraph variable), and ``newton.solve``'s
+with the border, the balance rows and the epigraph variable), and ``compiled.newton.solve``'s
 certification (KKT residual, every bound and row, multiplier signs, the reduced Hessian positive
 definite).
 
@@ -83,7 +83,8 @@ class BodyBaked:
         return np.flatnonzero(np.isfinite(self.lbg) | np.isfinite(self.ubg))
 
     def block(self) -> tuple[list[int], list[int]]:
-        """(order, block) of the KKT unknowns grouped by cable, then the border (as ``export.Baked.block``)."""
+        """(order, block) of the KKT unknowns grouped by cable, then the border (as
+        ``export.paper_bake.Baked.block``)."""
         n, d, rows = self.n, self.robot.dim, self.rows
         nb = self.ng - 4 * n - n * d - (n if self.objective == "max" else 0)  # balance rows
 
@@ -240,7 +241,7 @@ int @P@_step(const double pose[XNQ], @P@_state *state, double L0_out[XN], double
       double h2 = 0.0, V = x[i * XD + XD - 1] * Fr, L = x[XN * XD + i] * Lr;
       for (j = 0; j < XD - 1; ++j) h2 += (x[i * XD + j] * Fr) * (x[i * XD + j] * Fr);
       if (L0_out) L0_out[i] = L;
-      if (t_end) t_end[i] = sqrt(h2 + (@P@_w[i] * L - V) * (@P@_w[i] * L - V)); /* cable.tensions */
+      if (t_end) t_end[i] = sqrt(h2 + (@P@_w[i] * L - V) * (@P@_w[i] * L - V)); /* statics.cable.tensions */
       if (t_anchor) t_anchor[i] = sqrt(h2 + V * V);
       L0[i] = L;
     }

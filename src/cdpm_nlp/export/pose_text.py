@@ -1,4 +1,4 @@
-"""The header and README of a body robot's C export (``export_body``)."""
+"""The header and README of a body robot's C export (``export.pose``)."""
 from __future__ import annotations
 
 import math

@@ -2,7 +2,7 @@
 
 Each target is solved by IPOPT from several starts (straight-cable statics at a few aspect ratios,
 and the direct solution at lambda0, the paper's warm start); for 'max' also from the 'sum' answer.
-A start's answer counts only after the independent re-evaluation (``body_check``) and a check of
+A start's answer counts only after the independent re-evaluation (``statics.verify_pose``) and a check of
 every bound; the best verified answer is reported. When none is found within Lambda_max, the
 min-max Lambda problem without the bound decides: its verified optimum above Lambda_max gives
 ``unreachable`` with that ``required_lambda`` (a multi-start local optimum: ``proof`` says so);
@@ -70,7 +70,7 @@ class BodyInverse:
     """Inverse solver for one body robot and its settings; reuse it for many targets."""
 
     def __init__(self, robot: BodyRobot, settings: InverseSettings | None = None, *, compiled: bool = False) -> None:
-        """``compiled``: the Newton fast path's functions compiled to C (``jit``, quick flags: a few
+        """``compiled``: the Newton fast path's functions compiled to C (``compiled.jit``, quick flags: a few
         seconds once per robot shape, cached on disk), for loops of many warm solves (paths,
         sweeps); else CasADi's virtual machine evaluates them."""
         self.robot = robot
@@ -298,7 +298,7 @@ class BodyInverse:
         return self._fn(nlp, "kkt", lambda: newton.KKT(*nlp.kkt, compile=self.compiled, quick=True))
 
     def _sens(self, nlp) -> Packed:
-        """The NLP's parametric sensitivity (``body_rates``)."""
+        """The NLP's parametric sensitivity (``inverse.pose_rates``)."""
         return self._fn(nlp, "sens", lambda: Packed(*nlp.sens, compile=self.compiled, quick=True))
 
     def _fn(self, nlp, kind: str, make):
@@ -311,7 +311,7 @@ class BodyInverse:
     def _newton(self, nlp, prob, start, t, a, obj, duals):
         """The fast path from a neighbour's solution: Newton's method on the KKT system of its
         active set (corrected where the certification points elsewhere), accepted only as a
-        certified strict local minimum (``newton.solve``) that passes the independent check."""
+        certified strict local minimum (``compiled.newton.solve``) that passes the independent check."""
         if len(duals) < 4 or duals[3] is None:
             return None
         x0 = self.data.x0(prob, *start)
@@ -327,7 +327,7 @@ class BodyInverse:
         if cand is not None:
             cand["iterations"] = r.iterations
             cand["method"] = "newton"
-            # the fifth entry: what the rates need at this point (``body_rates``), kept from Newton
+            # the fifth entry: what the rates need at this point (``inverse.pose_rates``), kept from Newton
             cand["duals"] = ((obj, prob["lbg"].size, prob["lbx"].size), r.lam_g, r.lam_x, r.active,
                              (r.kkt, r.x, prob["p"], prob["Lr"], prob["hrank"]))
         return cand

@@ -1,5 +1,5 @@
-"""Candidates and answers of the body IK (``body_ik``): a solver's point verified independently
-(``body_check``) and against every bound, and a verified candidate assembled into the reached
+"""Candidates and answers of the body IK (``inverse.pose``): a solver's point verified independently
+(``statics.verify_pose``) and against every bound, and a verified candidate assembled into the reached
 result (stability from the stiffness, cable states, active bounds)."""
 from __future__ import annotations
 

@@ -2,7 +2,7 @@
 a separating direction checked exactly.
 
 Each cable pulls its attachment point along the cable's end tangent, in its vertical plane, toward
-its anchor horizontally and no higher than its chord (the profile is convex: see ``body_proof``),
+its anchor horizontally and no higher than its chord (the profile is convex: see ``inverse.pose_proofs``),
 with at most its cap T_i. So its pull is f_i = s_i e_i + v_i e_z with (s_i, v_i) in the polygon
 
     C_i = {0 <= s <= T_i,  -T_i <= v <= min(c_i s, T_i)}      (c_i: the chord's slope; e_i the unit
@@ -195,7 +195,7 @@ def capped_cone_proof(robot: BodyRobot, position, angles, tmax: np.ndarray, tmin
 def fixed_cable_proof(robot: BodyRobot, position, angles, fixed, tmin: np.ndarray, tmax: np.ndarray) -> str | None:
     """A reason no lengths hold the platform at this pose because a prescribed cable cannot keep its
     tension bounds, or None. A cable's shape for given ends and unstretched length is unique (its
-    complementary energy is strictly convex: ``cable.complementary_energy``), so a prescribed
+    complementary energy is strictly convex: ``statics.cable.complementary_energy``), so a prescribed
     Lambda fixes the cable's forces at the pose whatever the other cables do: when that cable's end
     tension is below its floor, or its largest tension above its cap (by 1e-6 relative, far above
     the verified solve's error), the pose is out of reach at every Lambda_max."""

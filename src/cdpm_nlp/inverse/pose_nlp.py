@@ -43,7 +43,7 @@ MAX_ITER = 150
 class BodyNlp:
     solver: ca.Function
     solver_warm: ca.Function  # the same NLP for primal-dual warm starts from a neighbour
-    kkt: tuple  # newton.kkt_function: the active-set Newton fast path from a neighbour's solution
+    kkt: tuple  # compiled.newton.kkt_function: the active-set Newton fast path from a neighbour's solution
     sens: tuple  # packed (x, lam_g, p, dp) -> (d(grad L)/dp dp, dg/dp dp): the parametric sensitivity
     n: int
     objective: str

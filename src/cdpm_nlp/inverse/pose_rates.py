@@ -7,8 +7,8 @@ the active multipliers) are regular, so the solution is a smooth function of the
 
     K dz/dt = -dF/dp dp/dt,   K = [[Hess L, J_A'], [J_A, 0]] (free variables),
 
-the same implicit-function argument as the planar ``sensitivity``. The NLP is scaled by a length
-Lr and a force Fr chosen at each pose (``body_ik_nlp.BodyProblemData.data``); the physical
+the same implicit-function argument as the planar ``inverse.rates``. The NLP is scaled by a length
+Lr and a force Fr chosen at each pose (``inverse.pose_nlp.BodyProblemData.data``); the physical
 solution does not depend on them, so they are held at the current pose's values: then only the
 target's and the prescribed angles' parameters move, dp/dt = (v / Lr, w), and dL0/dt = Lr dx_L0/dt.
 (The horizontal-balance basis is held too: at a solution the whole horizontal balance holds, so
@@ -63,7 +63,7 @@ def pose_rates(solver, res: BodyInverseResult, velocity, angle_rate=None) -> tup
         _, _, J, HL = solver._kkt(nlp)(x, p, lam_e)
         Jf = J[np.ix_(ei, fi)]
         K = np.block([[HL[np.ix_(fi, fi)], Jf.T], [Jf, np.zeros((ei.size, ei.size))]])
-    # the parameter vector: [robot (scaled, body_dk.parameters), target / Lr, angles, tension
+    # the parameter vector: [robot (scaled, direct.pose.parameters), target / Lr, angles, tension
     # scales, end_higher, basis]
     n, dim, na = r.n, r.dim, r.n_angles
     k0 = parameters(r, 1.0, 1.0).size

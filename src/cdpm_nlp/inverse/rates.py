@@ -7,7 +7,7 @@ solution is a smooth function of the target T and, by the implicit function theo
     K dz/dt = -(dF/dp dp/dt + dF/dx_B dx_B/dt),   K = [[Hess L, J_A'], [J_A, 0]] (free variables)
 
 with dp/dt the derivative of the NLP's parameters (anchors, target and cable data over the scales
-Lr = max chord, Fr = M g + sum w_i l_i, ``ik_nlp.ProblemData.data``) and x_B the variables at bounds
+Lr = max chord, Fr = M g + sum w_i l_i, ``inverse.scan_nlp.ProblemData.data``) and x_B the variables at bounds
 proportional to the chords (the length bounds). The physical rates follow from L0 = x_L0 Lr; they
 do not depend on the scaling chosen. None where the answer is not a certified regular point.
 """
@@ -170,7 +170,7 @@ def _mapped_columns(fn, Z: np.ndarray) -> np.ndarray:
 
 
 def _regular_solve_many(K: np.ndarray, rhs: np.ndarray, cond_max: float = 1e14) -> np.ndarray:
-    """``newton.regular_solve`` of each K[k], rhs[k]; rows of NaN where it gives None."""
+    """``compiled.newton.regular_solve`` of each K[k], rhs[k]; rows of NaN where it gives None."""
     try:
         Ki = np.linalg.inv(K)
     except np.linalg.LinAlgError:  # some singular: one by one

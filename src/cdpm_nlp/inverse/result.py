@@ -30,8 +30,8 @@ class WarmStart:
     target: tuple[float, float] = (math.nan, math.nan)
     previous: tuple | None = None  # (target, raw, lam_g) of the solution before it in a chain
     # of a Newton answer to the plain problem (no trust cap or branch rows, no vertical cable): the
-    # KKT matrix of its active set at the solution (newton.NewtonResult.kkt), its x and problem data,
-    # from which ``sensitivity.length_rates`` takes its rates without rebuilding them
+    # KKT matrix of its active set at the solution (compiled.newton.NewtonResult.kkt), its x and problem data,
+    # from which ``inverse.rates.length_rates`` takes its rates without rebuilding them
     kkt: tuple | None = field(default=None, repr=False, compare=False)
 
     def fits(self, objective: str, fixed, lambda_max: float) -> bool:

@@ -1,8 +1,8 @@
 """Sag-bounded inverse kinematics: the solve strategy.
 
-``InverseSolver.solve`` is a short ladder of steps over local solves (``ik_local``) and a global
-scan of the solution family (``family``); the NLP itself is in ``ik_nlp``, the result types in
-``ik_result``. A result is 'reached' only when a local solve was accepted and its independent
+``InverseSolver.solve`` is a short ladder of steps over local solves (``inverse.scan_local``) and a global
+scan of the solution family (``inverse.family``); the NLP itself is in ``inverse.scan_nlp``, the result types in
+``inverse.result``. A result is 'reached' only when a local solve was accepted and its independent
 re-evaluation holds; 'unreachable' only with an exact proof (``reachability_precheck``, contradictory
 bounds) or with the smallest reaching Lambda_max (found from the scan's best members) above the bound.
 """
@@ -72,7 +72,7 @@ class InverseSolver:
 
         The strategy: (1) local solves from the given start and the DK start; (2) where the answer
         may not be the global one (a cable near its anchor's vertical, or near its minimum end
-        tension) or none was found, starts from a scan of the whole solution family (``family``),
+        tension) or none was found, starts from a scan of the whole solution family (``inverse.family``),
         the best verified answer kept; (3) restarts from the other objective's optimum and inside
         artificial tension caps; (4) the smallest reaching Lambda_max, from the same scan.
         """
@@ -186,7 +186,7 @@ class InverseSolver:
 
     def unreachable_proof(self, target, lambda_max: float, fixed=()) -> tuple[str, float] | None:
         """(reason, bound) when no lengths with every Lambda_i <= lambda_max reach the target and a
-        cable alone on its side of it proves so (``reachability.lone_cable_proof``), or, for two
+        cable alone on its side of it proves so (``inverse.proofs.lone_cable_proof``), or, for two
         cables, their only exact solution breaks a tension bound (``two_cable_proof``, bound inf);
         bound: a proven lower bound on the required sag Lambda*. fixed: (index from 0, Lambda) pairs."""
         if self.robot.n == 2:  # its only exact solution decides, whatever the sag bound

@@ -1,9 +1,9 @@
 """One local solve of the inverse NLP from one start, and its independent check.
 
-An active-set Newton method on the KKT conditions (``newton``) is tried first (from a neighbour's
+An active-set Newton method on the KKT conditions (``compiled.newton``) is tried first (from a neighbour's
 certified active set, else from a guessed one), IPOPT after it. A solve is accepted only when IPOPT
 converged (not "acceptable level") or Newton certified a strict local minimum; ``verified`` then
-re-evaluates the answer independently (``verify``): every cable end within 1e-9 m of the target,
+re-evaluates the answer independently (``statics.verify``): every cable end within 1e-9 m of the target,
 forces balanced within 1e-9 of the weight carried, every bound held.
 """
 from __future__ import annotations
@@ -30,7 +30,7 @@ CONTINUATION_DEPTH = 2  # a failed warm Newton solve retries via the midpoint, u
 RISK_FLOOR = 1.5  # an end tension below this times its minimum: the floor may be active at the optimum
 # Newton iterations from a scanned member of the family (``patient`` solves): where light, slack
 # cables make the KKT system strongly nonlinear the line search takes short steps (measured: 223
-# iterations to the optimum from a member 15 % away); elsewhere newton.solve's default
+# iterations to the optimum from a member 15 % away); elsewhere compiled.newton.solve's default
 COLD_ITERATIONS = 300
 
 
@@ -48,7 +48,7 @@ class LocalSolver:
         self._last_start = None
 
     def sens(self, objective: str) -> Packed:
-        """The NLP's parametric sensitivity (``ik_nlp._Nlp.sens``), compiled on first use (rates)."""
+        """The NLP's parametric sensitivity (``inverse.scan_nlp._Nlp.sens``), compiled on first use (rates)."""
         if objective not in self._sens:
             self._sens[objective] = Packed(*self._nlp[objective].sens)
         return self._sens[objective]

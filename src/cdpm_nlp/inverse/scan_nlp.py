@@ -43,7 +43,7 @@ class _Nlp:
     solver: ca.Function
     solver_warm: ca.Function  # the same NLP, for primal-dual warm starts
     g_jac: tuple  # packed (x, p) -> (g, jac g), for the final polish
-    kkt: tuple  # newton.kkt_function: one Newton iteration's KKT matrix, right-hand side and residual
+    kkt: tuple  # compiled.newton.kkt_function: one Newton iteration's KKT matrix, right-hand side and residual
     n: int
     objective: str
     sens: tuple  # packed (x, lam_g, p, dp) -> (d(grad L)/dp dp, dg/dp dp): the parametric sensitivity

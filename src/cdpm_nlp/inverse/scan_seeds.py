@@ -1,8 +1,8 @@
-"""Seeds from the global scan of the solution family (``family``) and their polish to exact
+"""Seeds from the global scan of the solution family (``inverse.family``) and their polish to exact
 optima: where a verified local answer may not be the global one (``risky``), the best members of
 each branch of the family (``seeds``) are polished by the local solver (``polish``), held to their
 branch where the minimum end tension splits the family (``confinement``) and within a trust region
-of their own sag (``polish_within``). Used by ``inverse.InverseSolver``'s solve strategy.
+of their own sag (``polish_within``). Used by ``inverse.scan.InverseSolver``'s solve strategy.
 """
 from __future__ import annotations
 
@@ -60,7 +60,7 @@ class FamilySeeds:
 
     def scan(self, target, fx, thorough: bool = False):
         """The scan of the solution family at a target (cached for the last target); ``thorough``:
-        refined where the grid may miss the optimum (``family._zoomed``: a few more scans)."""
+        refined where the grid may miss the optimum (``inverse.family._zoomed``: a few more scans)."""
         key = (float(target[0]), float(target[1]), fx)
         if self.scanned(target, fx) and (not thorough or self._last_scan[2]):
             return self._last_scan[1]
@@ -77,7 +77,7 @@ class FamilySeeds:
         return tuple(np.sign(raw[1] - self.robot.weight_per_length * raw[2]))
 
     def seeds(self, target, fx, score: str, lambda_max: float = math.inf, thorough: bool = False):
-        """Starts from the scan, best first (``family.pick``); ``thorough`` (a verdict's or a one-off
+        """Starts from the scan, best first (``inverse.family.pick``); ``thorough`` (a verdict's or a one-off
         solve's search): from the refined scan, up to three per branch; else the best per branch."""
         cand, l, tmin, tmax = self.scan(target, fx, thorough)
         r = self.robot

@@ -4,7 +4,7 @@ trapezoidal speed profile and its samples, and paths or target lists read from C
 Everything here is dimension-generic: a position is an array of length ``dim`` and the columns are
 named from a list of axes, ``PLANAR_AXES`` = x, y [m] for the planar point mass of this package. A
 spatial or rigid-body extension adds axes (z, or orientation angles with their units) and keeps
-the rest. No solver is imported here (``path_solve`` solves the samples).
+the rest. No solver is imported here (``paths.follow`` solves the samples).
 
 Primitives (``PathSpec``): ``line`` (from -> to), ``polyline`` (points, straight segments between
 them), ``circle`` (centre, radius, start angle, direction ccw/cw, turns; in the robot's plane).
@@ -303,7 +303,7 @@ def read_table(path, columns: tuple[str, ...], what: str, optional: tuple[str, .
     """The numbers of a CSV file with a header naming ``columns`` (any order, each with or without
     its unit: ``t_s``, ``x_m``; spaces around names and values ignored; blank lines skipped; the
     tool's own result columns and ``ignore`` skipped, ``optional`` named in messages: see
-    ``table_columns``), as an array (rows, len(columns)) in the order of ``columns``, and each
+    ``model.columns``), as an array (rows, len(columns)) in the order of ``columns``, and each
     row's number. Rows are numbered from 1 after the header, blank lines counted (row k is line
     k + 1 of a file whose header is its first line). In the tool's own targets.csv of a body robot
     (a row per target and cable) a target's rows after its first are skipped. Every problem is a

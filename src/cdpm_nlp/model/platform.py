@@ -237,7 +237,7 @@ class BodyRobot(CableArrays):
 
 
 def from_planar(robot, bounds: bool = True) -> BodyRobot:
-    """A planar point-mass ``robot.Robot`` as a BodyRobot: the same cables (anchors, EA, mass per
+    """A planar point-mass ``model.robot.Robot`` as a BodyRobot: the same cables (anchors, EA, mass per
     length, and with ``bounds`` their tension bounds) joined at a point-mass platform of the
     end-effector's mass."""
     cables = tuple(BodyCable(tuple(float(v) for v in c.anchor), c.EA, c.mass_per_length, None,

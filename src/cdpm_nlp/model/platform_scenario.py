@@ -1,4 +1,4 @@
-"""Scenario files of spatial robots and rigid platforms (``scenario.py`` routes them here).
+"""Scenario files of spatial robots and rigid platforms (``model.scenario`` routes them here).
 
 A file describes a body robot when an anchor has three coordinates, a cable has an
 ``attachment`` or the end-effector a ``center_of_mass``; every other file is the planar

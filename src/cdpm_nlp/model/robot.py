@@ -352,7 +352,7 @@ class WorkspaceGrid:
 @dataclass(frozen=True)
 class Scenario:
     """A robot with its inverse settings, optional targets [m], workspace grid and paths
-    (name -> ``paths.PathSpec``, in the file's order)."""
+    (name -> ``model.paths.PathSpec``, in the file's order)."""
 
     name: str
     robot: Robot

@@ -19,7 +19,7 @@ TOP_KEYS = {"name", "description", "gravity", "end_effector", "cable_defaults", 
 CABLE_KEYS = {"anchor", "attachment", "EA", "mass_per_length", "max_tension", "min_tension", "name"}
 DEFAULT_KEYS = CABLE_KEYS - {"anchor", "attachment", "name"}
 INVERSE_KEYS = {"lambda_max", "lambda0", "objective", "max_strain", "min_tension_ratio", "fixed", "global_search"}
-# reference: published values per target, compared side by side by `run` (see reproduce.py)
+# reference: published values per target, compared side by side by `run` (see ``reports.reproduce``)
 REF_PER_TARGET = ("x_D", "y_D", "x_I", "y_I")  # one number per target (required)
 REF_PER_CABLE = {"N": "nonneg", "L": "positive", "Lambda": "positive"}  # per target, one per cable (required)
 REF_KEYS = {*REF_PER_TARGET, *REF_PER_CABLE, "lhs_norm", "cases", "table_positions", "table_cables"}

@@ -40,7 +40,7 @@ PATH_NAME = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
 
 
 def _paths(value: Any, point: Callable[[Any, str], tuple] = _point, dim: int = 2) -> dict:
-    """The ``paths`` mapping: name -> PathSpec (see paths.py), each primitive checked in full;
+    """The ``paths`` mapping: name -> PathSpec (see ``model.paths``), each primitive checked in full;
     ``point`` parses a point of the robot's dimension ``dim`` (planar: [x, y])."""
     from cdpm_nlp.model.paths import DIRECTIONS, NAME_CHARS, PATH_TYPES, PLANES, PathSpec
 

@@ -24,7 +24,7 @@ from cdpm_nlp.paths.run import PathRun, PointsRun, _check_branches, _empty, _Pro
 
 
 def _length_rates():
-    """sensitivity.length_rates, or None when this build does not have it."""
+    """inverse.rates.length_rates, or None when this build does not have it."""
     try:
         from cdpm_nlp.inverse.rates import length_rates
     except ImportError:  # pragma: no cover - shipped with the package
@@ -38,7 +38,7 @@ def solve_path(robot: Robot, settings: InverseSettings | None, samples: PathSamp
                solver: InverseSolver | None = None, sag_solver=None) -> PathRun:
     """Solve every sample of ``samples`` in order (warm-chained), with the exact rates dL0/dt at
     each reached sample, the branch check of each step between reached samples, and (``sag_cost``)
-    where straight-cable lengths put the end-effector (``sagcost``). ``say``: a progress callback."""
+    where straight-cable lengths put the end-effector (``straight.paper``). ``say``: a progress callback."""
     settings = settings or InverseSettings()
     obj = settings.objective if objective is None else objective
     solver = solver or InverseSolver(robot, settings)
@@ -97,7 +97,7 @@ def solve_path(robot: Robot, settings: InverseSettings | None, samples: PathSamp
 
 
 def _tracker(solver: InverseSolver, objective: str, samples: int):
-    """The C step for a chain of ``samples`` samples (``ctrack``), or None (too short, switched off)."""
+    """The C step for a chain of ``samples`` samples (``export.ctrack``), or None (too short, switched off)."""
     from cdpm_nlp.export import ctrack
 
     if samples < ctrack.MIN_SAMPLES or not ctrack.enabled():

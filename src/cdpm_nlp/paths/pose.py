@@ -1,7 +1,7 @@
 """Paths for winch control of a body robot (spatial, rigid platform): every sample solved from the
-previous one (the active-set Newton fast path of ``body_ik``), the exact rates dL0/dt
-(``body_rates``), the branch check and the unreachable stretches of ``path_solve``, and what
-ignoring sag costs (``body_sagcost``) along the way. The run is a ``path_solve.PathRun`` (its
+previous one (the active-set Newton fast path of ``inverse.pose``), the exact rates dL0/dt
+(``inverse.pose_rates``), the branch check and the unreachable stretches of ``paths.run``, and what
+ignoring sag costs (``straight.pose``) along the way. The run is a ``paths.run.PathRun`` (its
 columns, summary and report are shared with the planar point mass) with the platform's angles.
 """
 from __future__ import annotations

@@ -245,7 +245,7 @@ def path_lambda_figure(t, lam, lambda_max: float, spans, path: Path, title: str)
 def path_robot_figure(robot: Robot, positions, reached, configurations, path: Path, title: str) -> Path:
     """The path over the robot: anchors, the sampled path (reached: solid; samples not reached:
     red crosses), its start and end, and the cables at a few samples (``configurations``: (t [s],
-    (H, V, L0)) pairs, catenary profiles from ``shapes.cable_profiles``)."""
+    (H, V, L0)) pairs, catenary profiles from ``statics.shapes.cable_profiles``)."""
     from cdpm_nlp.statics.shapes import cable_profiles
 
     p = np.asarray(positions, dtype=float).reshape(-1, 2) if np.size(positions) else np.empty((0, 2))

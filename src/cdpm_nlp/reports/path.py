@@ -1,7 +1,7 @@
 """Path outputs: path.csv, path.json, the figures, report.md and timings.json (all written
 atomically); the targets.csv of ``ik --targets``.
 
-Column names are generated from the position axes (``paths.PLANAR_AXES``: x, y in m) and the cable
+Column names are generated from the position axes (``model.paths.PLANAR_AXES``: x, y in m) and the cable
 count, so a spatial or rigid-body extension adds columns without changing these functions. Every
 header carries its unit (``t_s``, ``x_m``, ``L0_1_m``, ``dL0dt_1_m_per_s``, ``tension_end_1_N``;
 ``lambda_i`` is dimensionless). Rows of samples that were not reached keep their time, position
@@ -265,7 +265,7 @@ def path_markdown(sc: Scenario, run: PathRun, m: dict | None = None) -> str:
 def write_path_report(sc: Scenario, run: PathRun, out: Path, *, csv=path_csv, metadata=path_metadata,
                       robot_figure=None) -> list[Path]:
     """The `path` command's folder: path.csv, path.json, the five figures, report.md, timings.json
-    (``csv``, ``metadata`` and ``robot_figure``: the body robots' versions, see ``body_path_report``)."""
+    (``csv``, ``metadata`` and ``robot_figure``: the body robots' versions, see ``reports.pose_path``)."""
     out = Path(out)
     meta = metadata(sc, run)
     files = [write_text(out / "path.csv", csv(run)), write_json(out / "path.json", meta)]

@@ -1,4 +1,4 @@
-"""The `path` report of a body robot: ``path_report``'s files, with the platform's orientation
+"""The `path` report of a body robot: ``reports.path``'s files, with the platform's orientation
 columns (degrees) for a rigid platform, the dimension and platform in path.json, and the path drawn
 over the robot in 3D (spatial) with a few configurations from their catenary profiles."""
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 The report files (report.md, run.json, the CSVs, the figures and the workspace files) hold only
 what a rerun reproduces bit for bit, so rerunning over committed results leaves ``git status``
-clean; times and the machine go to timings.json (see report.py), which .gitignore lists.
+clean; times and the machine go to timings.json (see ``reports.paper``), which .gitignore lists.
 """
 from __future__ import annotations
 

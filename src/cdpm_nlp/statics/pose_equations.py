@@ -4,7 +4,7 @@ expressions: one mechanism for the direct and the inverse problem.
 Per cable i the unknowns are its horizontal tension (H_i signed in the plane; the vector h_i in
 space), its vertical anchor reaction V_i [N] and its unstretched length L0_i [m]. The cable lies in
 the vertical plane of h_i, and its free end is offset from the anchor by the closed form of
-``cable`` (in space: h_i times a factor of |h_i|^2, smooth for a vertical cable). Its pull on the
+``statics.cable`` (in space: h_i times a factor of |h_i|^2, smooth for a vertical cable). Its pull on the
 platform is f_i = (-h_i, V_i - w_i L0_i) (Eq. 4 per cable). The equations:
 
     a_i + offset_i(h_i, V_i, L0_i) = p + R b_i                      (compatibility, Eq. 5, dim per cable)

@@ -1,7 +1,7 @@
 """Independent re-evaluation of a reported solution in plain NumPy (no CasADi, no solver state).
 
 Each cable's end point is recomputed from the reported H, V, L0 with the closed form of Eq. (3) in the
-general form derived in ``cable.py``; the forces on the end-effector are summed (Eq. 4). A solution
+general form derived in ``statics.cable``; the forces on the end-effector are summed (Eq. 4). A solution
 is only called solved or reached when these numbers are within tolerance.
 """
 from __future__ import annotations
@@ -56,7 +56,7 @@ def _offsets(H, V, L0, w, EA) -> np.ndarray:
 def spatial_end_offsets(hx, hy, V, L0, w, EA) -> np.ndarray:
     """(m, 3) offsets [m] of cable ends from their anchors in space (gravity -z), elementwise over
     arrays: the horizontal offset is the horizontal tension vector (hx, hy) [N] times the planar
-    closed form's factor of its norm (see ``cable.end_point_spatial``)."""
+    closed form's factor of its norm (see ``statics.cable.end_point_spatial``)."""
     hx, hy, V, L0, w, EA = (np.ravel(v) for v in np.broadcast_arrays(
         *(np.asarray(v, dtype=float) for v in (hx, hy, V, L0, w, EA))))
     with np.errstate(all="ignore"):

@@ -1,5 +1,5 @@
 """Independent re-evaluation of a body-robot solution in plain NumPy (no CasADi, no solver state):
-cable ends from the closed form (``verify``), attachment points from the pose, forces and moments."""
+cable ends from the closed form (``statics.verify``), attachment points from the pose, forces and moments."""
 from __future__ import annotations
 
 from dataclasses import dataclass

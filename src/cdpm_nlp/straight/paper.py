@@ -162,7 +162,7 @@ class SagCostSolver:
 
     def along(self, targets) -> list[SagCost]:
         """``at`` for many targets (rows [m]) at once: the straight model's lengths of each, then
-        every DK together (``dk_batch.solve_many``, each from its own target with the straight
+        every DK together (``direct.batch.solve_many``, each from its own target with the straight
         cables' forces: no target depends on another); a target whose straight model has no
         closed form, or whose DK the batch does not solve, is solved by ``at`` (chained along the
         list). The same numbers as ``at`` target by target, to rounding."""
@@ -173,7 +173,7 @@ class SagCostSolver:
         idx = np.flatnonzero(ok) if body is not None else np.zeros(0, int)
         if idx.size:
             r = self.robot
-            d = r.anchors[None] - pts[idx, None, :]  # toward the anchors (body_start.cable_guess)
+            d = r.anchors[None] - pts[idx, None, :]  # toward the anchors (statics.start.cable_guess)
             u = d / np.linalg.norm(d, axis=2)[..., None]
             f = u * np.hypot(H[idx], V[idx])[..., None]
             F = np.stack([-f[..., 0], f[..., 1] + r.weight_per_length * L0[idx]], axis=2)
@@ -204,7 +204,7 @@ class SagCostSolver:
 
     def _continued(self, L0, t, chain):
         """(position, per cable (H, V)) of the DK by Newton's method on the whole square system
-        (``body_dk.BodyDirect.continued``: quadratic from a neighbour, where the force-form Newton
+        (``direct.pose.BodyDirect.continued``: quadratic from a neighbour, where the force-form Newton
         of ``DirectSolver`` can take tens of steps on light, stretchy cables such as CSB's), from
         the last equilibrium extrapolated along a straight chain of targets; (None, None) without
         one or when it does not converge (then ``DirectSolver.solve`` decides)."""

@@ -3,17 +3,17 @@ straight-cable model really put the platform.
 
 The straight-cable model (CASPR-like) is the same robot with weightless elastic cables along their
 chords. Its lengths at a pose are L0_i = l_i / (1 + T_i/EA_i) with the tensions of its
-minimum-2-norm distribution (the 'tension' objective of ``body_ik`` on the weightless copy, bounds
+minimum-2-norm distribution (the 'tension' objective of ``inverse.pose`` on the weightless copy, bounds
 held, no sag bound). Given to the winches of the real robot (heavy, sagging cables), they put the
-platform where its direct problem says (``body_dk``, started at the target pose): the differences
+platform where its direct problem says (``direct.pose``, started at the target pose): the differences
 are the position error [m] and, for a rigid platform, the rotation error [deg] (the angle of
 R_dk R_target^T). With a free orientation (``free_orientation``, or a rigid platform whose
 orientation follows from equilibrium) the straight model is asked the same question: the position,
 its own orientation free (within the same bound), and its answer is the target pose; the rotation
 error is then measured from the orientation the straight model chose. Both solves are this tool's
 own, verified as every answer is; where the least-norm tensions lie strictly within their bounds
-they are the straight IK's optimum in closed form (``sagcost.least_norm_tensions``). The planar point mass has its own module (``sagcost``),
-with the same definition.
+they are the straight IK's optimum in closed form (``straight.paper.least_norm_tensions``). The planar
+point mass has its own module (``straight.paper``), with the same definition.
 """
 from __future__ import annotations
 
@@ -141,7 +141,7 @@ class BodySagCostSolver:
         l = np.linalg.norm(d, axis=2)
         with np.errstate(all="ignore"):
             u = d / l[..., None]
-            if r.rigid:  # body_check.wrench: the forces, then their moments about the centre of mass
+            if r.rigid:  # statics.verify_pose.wrench: the forces, then their moments about the centre of mass
                 arm = np.broadcast_to(((r.attachments - r.com) @ R.T)[None], u.shape)
                 mom = arm[..., 0:1] * u[..., 1:2] - arm[..., 1:2] * u[..., 0:1] if r.dim == 2 else np.cross(arm, u)
                 W = np.concatenate([u, mom], axis=2)  # (K, n, dof): A^T
@@ -160,7 +160,7 @@ class BodySagCostSolver:
     def along(self, targets, angles=None) -> list[BodySagCost]:
         """``at`` for many poses at once (rows of targets [m]; angles: one row per pose [rad], or
         None): the straight model's lengths of each in closed form, then every DK together
-        (``dk_batch.solve_many``, each from its own pose with the straight cables' forces, the
+        (``direct.batch.solve_many``, each from its own pose with the straight cables' forces, the
         start of a one-off ``at``); the others (no closed form, or not solved by the batch) by
         ``at``, chained along the list. The same numbers as ``at`` pose by pose, to rounding."""
         r = self.robot
