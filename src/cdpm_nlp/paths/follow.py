@@ -185,4 +185,4 @@ def solve_targets(robot: Robot, settings: InverseSettings | None, points: np.nda
     return TargetsRun(**arr, wall_time=time.perf_counter() - t_start, objective=obj, lambda_max=lm)
 
 
-__all__ = ["TargetsRun", "WARM_RADIUS", "solve_path", "solve_targets"]
+__all__ = ["TargetsRun", "solve_path", "solve_targets"]

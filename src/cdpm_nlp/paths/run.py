@@ -277,5 +277,5 @@ def exit_status(counts: dict) -> str:
     return "failed" if counts.get("failed") else "unreachable" if counts.get("unreachable") else "reached"
 
 
-__all__ = ["BRANCH_RULE", "CONFIGURATIONS", "JUMP_FACTOR", "JUMP_FLOOR_M", "PathRun", "PointsRun", "STATUSES",
-           "branch_check", "exit_status", "sag_column", "sag_gaps", "stretches"]
+__all__ = ["BRANCH_RULE", "JUMP_FACTOR", "JUMP_FLOOR_M", "PathRun", "PointsRun", "branch_check", "exit_status",
+           "stretches"]
