@@ -4,7 +4,7 @@ trapezoidal speed profile and its samples, and paths or target lists read from C
 Everything here is dimension-generic: a position is an array of length ``dim`` and the columns are
 named from a list of axes, ``PLANAR_AXES`` = x, y [m] for the planar point mass of this package. A
 spatial or rigid-body extension adds axes (z, or orientation angles with their units) and keeps
-the rest. No solver is imported here (``path_solve`` solves the samples).
+the rest. No solver is imported here (``paths.follow`` solves the samples).
 
 Primitives (``PathSpec``): ``line`` (from -> to), ``polyline`` (points, straight segments between
 them), ``circle`` (centre, radius, start angle, direction ccw/cw, turns; in the robot's plane).
@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from cdpm_nlp.errors import UsageError
+from cdpm_nlp.model.columns import _cell, header_order
 
 PLANAR_AXES: tuple[tuple[str, str], ...] = (("x", "m"), ("y", "m"))  # (name, unit) of each position axis
 SPATIAL_AXES: tuple[tuple[str, str], ...] = (*PLANAR_AXES, ("z", "m"))
@@ -297,23 +298,16 @@ def _read_text(path: Path) -> str:
         raise UsageError(f"{name}: not a UTF-8 text file") from None
 
 
-def _cell(text: str) -> str:
-    text = text if len(text) <= 40 else text[:40] + "…"
-    return repr(text)
-
-
 def read_table(path, columns: tuple[str, ...], what: str, optional: tuple[str, ...] = (),
                ignore: tuple[str, ...] = ()) -> tuple[np.ndarray, np.ndarray]:
     """The numbers of a CSV file with a header naming ``columns`` (any order, each with or without
     its unit: ``t_s``, ``x_m``; spaces around names and values ignored; blank lines skipped; the
     tool's own result columns and ``ignore`` skipped, ``optional`` named in messages: see
-    ``table_columns``), as an array (rows, len(columns)) in the order of ``columns``, and each
+    ``model.columns``), as an array (rows, len(columns)) in the order of ``columns``, and each
     row's number. Rows are numbered from 1 after the header, blank lines counted (row k is line
     k + 1 of a file whose header is its first line). In the tool's own targets.csv of a body robot
     (a row per target and cable) a target's rows after its first are skipped. Every problem is a
     UsageError naming the file, the row and the column."""
-    from cdpm_nlp.model.columns import header_order
-
     p = Path(path)
     name = str(p)
     text = _read_text(p)

@@ -1,7 +1,7 @@
 """Paths for winch control of a body robot (spatial, rigid platform): every sample solved from the
-previous one (the active-set Newton fast path of ``body_ik``), the exact rates dL0/dt
-(``body_rates``), the branch check and the unreachable stretches of ``path_solve``, and what
-ignoring sag costs (``body_sagcost``) along the way. The run is a ``path_solve.PathRun`` (its
+previous one (the active-set Newton fast path of ``inverse.pose``), the exact rates dL0/dt
+(``inverse.pose_rates``), the branch check and the unreachable stretches of ``paths.run``, and what
+ignoring sag costs (``straight.pose``) along the way. The run is a ``paths.run.PathRun`` (its
 columns, summary and report are shared with the planar point mass) with the platform's angles.
 """
 from __future__ import annotations
@@ -15,8 +15,7 @@ from cdpm_nlp.model.platform import BodyRobot
 from cdpm_nlp.inverse.pose import BodyInverse
 from cdpm_nlp.inverse.pose_rates import pose_rates
 from cdpm_nlp.straight.pose import BodySagCostSolver
-from cdpm_nlp.reports.path import CONFIGURATIONS
-from cdpm_nlp.paths.follow import PathRun, _check_branches, _empty, _Progress, _record, sag_column
+from cdpm_nlp.paths.run import CONFIGURATIONS, PathRun, _check_branches, _empty, _Progress, _record, sag_column
 from cdpm_nlp.model.paths import PathSamples, PathSpec, velocities
 from cdpm_nlp.model.robot import InverseSettings
 from cdpm_nlp.compiled.status import check_interrupted
