@@ -102,7 +102,7 @@ class BodyBaked:
         order += border
         block += [n] * len(border)
         if sorted(order) != list(range(self.nx + rows.size)):
-            raise RuntimeError("export_body: the KKT unknowns are not a partition")  # pragma: no cover
+            raise RuntimeError("export.pose: the KKT unknowns are not a partition")  # pragma: no cover
         return order, block
 
 
@@ -275,7 +275,7 @@ def c_source(b: BodyBaked, pre: str, start_state: dict, iterations: int, functio
     for k, v in subs.items():
         driver = driver.replace(k, v)
     if "@" in driver:
-        raise RuntimeError("export_body: unsubstituted placeholder")  # pragma: no cover
+        raise RuntimeError("export.pose: unsubstituted placeholder")  # pragma: no cover
     return source_head(pre) + generated_code(cg) + driver
 
 

@@ -28,7 +28,7 @@ from cdpm_nlp.plots.maps import cable_maps, reachability_map, required_lambda_ma
 
 def render(name: str, *args) -> bytes:
     """The PNG bytes of the figure function ``name`` of this module called with ``args`` (its
-    path argument is not written): for drawing figures in worker processes (``report``)."""
+    path argument is not written): for drawing figures in worker processes (``reports.paper``)."""
     _CAPTURE.on, _CAPTURE.png = True, b""
     try:
         globals()[name](*args)

@@ -206,7 +206,7 @@ def path_markdown(sc: Scenario, run: PathRun, m: dict | None = None) -> str:
              "sample's answer (the Newton fast path; cold after a sample that was not reached), verified "
              "independently like every answer of this tool (cable ends within 1e-9 m of the target). The rates "
              "dL0/dt are exact (" + st.get("rates", "implicit function theorem on the certified optimum, "
-                                            "`sensitivity.length_rates`") + ").\n",
+                                            "`inverse.rates.length_rates`") + ").\n",
              "| quantity | value |", "|---|---|",
              f"| samples | {sm['samples']} |", f"| reached | {sm['reached']} |",
              f"| unreachable | {sm['unreachable']} |", f"| failed | {sm['failed']} |",

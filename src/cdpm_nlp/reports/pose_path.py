@@ -35,7 +35,7 @@ def body_path_metadata(sc, run: BodyPathRun) -> dict:
              columns=columns(run.n, tuple(run.samples.axes) + _angle_axes(r), sag=run.sag_error is not None),
              orientation=None if not r.rigid else ("free: found by the solver (from equilibrium or "
                                                    "--free-orientation)" if run.free else "commanded"))
-    m["settings"]["rates"] = "implicit function theorem on the certified optimum, `body_rates.pose_rates`"
+    m["settings"]["rates"] = "implicit function theorem on the certified optimum, `inverse.pose_rates.pose_rates`"
     return m
 
 
