@@ -185,7 +185,7 @@ def test_closed_circle_returns_to_its_first_lengths(csb):
 
 
 def test_rates_match_finite_differences(csb):
-    """Exact dL0/dt (sensitivity.length_rates) along a smooth path against central differences of
+    """Exact dL0/dt (inverse.rates.length_rates) along a smooth path against central differences of
     the L0 solution, h = 1e-6 m along the velocity."""
     pytest.importorskip("cdpm_nlp.inverse.rates")
     spec = parse_scenario(CSB_TEXT + PATHS).paths["across"]
@@ -431,7 +431,7 @@ def test_the_documented_path_examples_parse():
 
 
 def test_without_rates_every_step_is_unchecked_and_the_rate_columns_empty(csb, monkeypatch):
-    """A build without sensitivity.length_rates (a stand-in returning no rates): no step is flagged
+    """A build without inverse.rates.length_rates (a stand-in returning no rates): no step is flagged
     or checked, the dL0dt columns are empty, the rest is solved as usual."""
     import cdpm_nlp.paths.follow as ps
     from cdpm_nlp.reports.path import path_csv
