@@ -140,7 +140,7 @@ def test_planar_area_is_the_refined_boundarys_and_inside_the_box(csb, monkeypatc
     def crossings(fn, edges, *args):
         return [tuple(np.asarray(e[2]) + rng.random() * (np.asarray(e[3]) - e[2])) for e in edges]
 
-    monkeypatch.setattr(workspace_edge, "_map", crossings)
+    monkeypatch.setattr(workspace_edge, "map_tasks", crossings)
     full = _planar(csb, np.full((6, 9), "reached"))
     workspace_edge.boundary(full, csb, full.settings, 1, "local", None)
     assert full.area == pytest.approx(4.0, rel=1e-12) and full.area <= full.grid_area

@@ -12,7 +12,10 @@ import numpy as np
 
 from cdpm_nlp.inverse.scan import InverseSolver
 from cdpm_nlp.compiled.status import IKStatus
-from cdpm_nlp.workspace.grid_sweep import WorkspaceResult, _column_for, _map, _Progress, _required, _solver_for
+from cdpm_nlp.workspace.executors import map_tasks
+from cdpm_nlp.workspace.grid_point import required
+from cdpm_nlp.workspace.grid_result import WorkspaceResult
+from cdpm_nlp.workspace.grid_solvers import column_for, solver_for
 from cdpm_nlp.workspace.track import StarChain, domains
 
 
@@ -23,7 +26,7 @@ def _inside(status: str) -> bool:
 def _lam_star(solver: InverseSolver, target, warm=None) -> tuple[float, object]:
     r = solver.solve(target, objective="max", lambda_max=math.inf, warm=warm, required=False)
     if r.reached:
-        return _required(r), r.warm
+        return required(r), r.warm
     return (math.inf if r.status is IKStatus.UNREACHABLE else math.nan), None
 
 
@@ -35,11 +38,11 @@ def _refine_edge(args) -> tuple[float, float] | None:
     bisection steps whenever the secant leaves the bracket.
     """
     scenario, settings, p0, p1, f0, f1, sides = args
-    solver = _solver_for(scenario)
+    solver = solver_for(scenario)
     lm = settings.lambda_max
     p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
     # the solves, each from the last answer; by the exported C step where it takes them (``sides``)
-    lam_star = StarChain(_column_for(scenario, settings, sides) if sides is not None else None,
+    lam_star = StarChain(column_for(scenario, settings, sides) if sides is not None else None,
                          partial(_lam_star, solver))
 
     def g(lam: float) -> float:
@@ -116,7 +119,7 @@ def boundary(res: WorkspaceResult, scenario, settings, jobs, executor, scheduler
                     edges.append((scenario, settings, (xs[ix], ys[iy]), (xs[jx], ys[jy]), fval(iy, ix), fval(jy, jx),
                                   sides))
                     keys.append(((iy, ix), (jy, jx)))
-    pts = _map(_refine_edge, edges, jobs, executor, scheduler, _Progress(len(edges), False), lambda _: 1)
+    pts = map_tasks(_refine_edge, edges, jobs, executor, scheduler, None, lambda _: 1)  # no progress bar
     cross = {k: p for k, p in zip(keys, pts) if p is not None}
     res.boundary = [p for p in pts if p is not None]
     area = 0.0

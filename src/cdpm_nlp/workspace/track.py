@@ -1,7 +1,7 @@
 """A grid column through the exported C step (``ctrack``), for large sweeps.
 
 A column is two warm chains, bottom-up: Lambda* (objective 'max' without a sag bound) and the
-requested objective at Lambda_max (``workspace.solve_point``). Where ``solve_point`` would keep the
+requested objective at Lambda_max (``grid_point.solve_point``). Where ``solve_point`` would keep the
 warm local answer, the C step gives it: a point is the C step's when it certifies the step, the
 independent check holds (``Tracker.check``) and the answer is not one where the solve strategy
 would scan the family (``ik_seeds.FamilySeeds.risky_at``: a cable near its anchor's vertical or near
@@ -24,7 +24,7 @@ import time
 import numpy as np
 
 from cdpm_nlp.export import ctrack
-from cdpm_nlp.workspace.grid_sweep import PointData, SweepSettings, _nan_point, solve_point
+from cdpm_nlp.workspace.grid_point import PointData, SweepSettings, nan_point, solve_point
 
 TRACK_MIN_POINTS = 500  # grid points of a domain for its libraries to be built
 # Newton iterations per step at most: a grid step is longer than a path's. With the controller's
@@ -108,7 +108,7 @@ class Column:
             if s.beyond(lam[j]):
                 if self.obj is not None:
                     self.obj.unload()  # solve_point's next objective solve starts cold
-                out.append(_nan_point(n, "unreachable", float(lam[j]), 0.0, "needs a larger Lambda_max"))
+                out.append(nan_point(n, "unreachable", float(lam[j]), 0.0, "needs a larger Lambda_max"))
             elif self.obj is None:
                 out.append(self._point(float(lam[j]), star["H"][j], star["V"][j], star["L0"][j], chords[j]))
             else:
@@ -132,7 +132,7 @@ class Column:
                         out.append(self._point(float(lam[j]), *res.raw, chords[j]))
                     else:
                         self.obj.unload()
-                        out.append(_nan_point(n, "failed", float(lam[j]), 0.0, res.reason))
+                        out.append(nan_point(n, "failed", float(lam[j]), 0.0, res.reason))
                     j += 1
                 continue
             j += 1
