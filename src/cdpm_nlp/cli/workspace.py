@@ -111,9 +111,8 @@ def cmd_workspace(args) -> int:
     shape = grid.shape
     say(f"workspace sweep: {' x '.join(map(str, shape))} = {_count(shape)} targets...")
     options = dict(lambda_max=args.lambda_max, objective=args.objective, jobs=args.jobs, sag_cost=args.sag_cost,
-                   progress=not args.quiet, while_waiting=plots.preload)
-    if args.executor != "local":
-        options.update(executor=args.executor, scheduler=args.scheduler)
+                   executor=args.executor, scheduler=args.scheduler, progress=not args.quiet,
+                   while_waiting=plots.preload)  # every kind: local processes or a Dask cluster
     result = sweep(sc, grid, **options)
     say(f"writing report to {out}/...")
     files = write_workspace_report(sc, result, out)  # written only once the sweep is complete

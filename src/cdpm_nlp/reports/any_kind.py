@@ -30,7 +30,7 @@ def write_workspace_report(sc, res, out: Path) -> list[Path]:
 
     files = pose.write_workspace_files(sc, res, out)
     files.append(write_text(out / "report.md", f"# {sc.name}: workspace\n\n" + pose.workspace_markdown(sc, res)))
-    files.append(paper.write_timings(out, {"wall_s": res.wall_time, "jobs": res.jobs}))
+    files.append(paper.write_timings(out, {"wall_s": res.wall_time, "jobs": res.jobs, "executor": res.executor}))
     return files
 
 

@@ -261,7 +261,8 @@ def run_body_scenario(sc: BodyScenario, out: Path, *, jobs: int | None = None, w
         t.pop("iterations", None)
     files.append(write_json(out / "run.json", summary))
     files.append(write_json(out / TIMINGS, {"environment": environment(), "workspace_s": None if ws is None
-                                            else ws.wall_time, "jobs": None if ws is None else ws.jobs}))
+                                            else ws.wall_time, "jobs": None if ws is None else ws.jobs,
+                                            "executor": None if ws is None else ws.executor}))
     reached = sum(res.reached for res in results)
     lines = [f"{sc.name}: {reached} of {len(results)} targets reached"]
     if ws is not None:

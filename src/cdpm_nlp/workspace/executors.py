@@ -26,14 +26,6 @@ def check(executor: str, jobs: int | None) -> int:
     return jobs
 
 
-def check_flags(executor: str, scheduler: str | None) -> None:
-    """The command line's --executor and --scheduler go together (the `workspace` command, any kind)."""
-    if executor == "dask" and not scheduler:
-        raise UsageError("--executor dask needs --scheduler ADDRESS")
-    if scheduler and executor != "dask":
-        raise UsageError("--scheduler goes with --executor dask")
-
-
 class Progress:
     """A progress bar on stderr (a terminal only) over ``total`` points; ``once()`` runs at the first
     update (work for this process while the workers solve)."""

@@ -8,23 +8,23 @@ a neighbour's min-max answer, or where straight cables within the tension bounds
 platform, is first tried against the sag-bounded certificate
 (``BodyInverse.excluded``): when it holds, the point is unreachable (exact) and its Lambda* comes
 from the DK start alone (``BodyInverse.required_from_dk``; NaN if that finds none). Lines do not
-depend on the number of workers, so any ``jobs`` gives bit-identical results.
+depend on the number of workers, so any ``jobs`` and a Dask cluster give bit-identical results
+(``executors``).
 """
 from __future__ import annotations
 
 import math
-import os
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
-from cdpm_nlp.inverse.pose import BodyInverse
-from cdpm_nlp.straight.pose import BodySagCostSolver
-from cdpm_nlp.model.platform_scenario import BodyGrid, BodyScenario
-from cdpm_nlp.workspace.measure import GridMeasure, grid_measure
-from cdpm_nlp.workspace.pool import pmap
 from cdpm_nlp.compiled.status import IKStatus
+from cdpm_nlp.inverse.pose import BodyInverse
+from cdpm_nlp.model.platform_scenario import BodyGrid, BodyScenario
+from cdpm_nlp.straight.pose import BodySagCostSolver
+from cdpm_nlp.workspace import executors
+from cdpm_nlp.workspace.measure import GridMeasure, grid_measure
 
 STATUSES = ("reached", "unreachable", "failed")
 
@@ -46,6 +46,7 @@ class BodyWorkspaceResult:
     wall_time: float = 0.0
     jobs: int = 1
     sag_error: np.ndarray | None = None  # m: where straight-cable lengths put the platform (``body_sagcost``)
+    executor: str = "local"
 
     @property
     def counts(self) -> dict[str, int]:
@@ -122,12 +123,16 @@ def _line(task):
 
 
 def sweep(sc: BodyScenario, grid: BodyGrid | None = None, *, lambda_max: float | None = None,
-          objective: str | None = None, jobs: int | None = None, sag_cost: bool = False) -> BodyWorkspaceResult:
-    """Solve every point of the constant-orientation grid (the scenario's unless given); with
-    ``sag_cost`` also where straight-cable lengths put the platform (``body_sagcost``)."""
+          objective: str | None = None, jobs: int | None = None, executor: str = "local", scheduler=None,
+          sag_cost: bool = False) -> BodyWorkspaceResult:
+    """Solve every point of the constant-orientation grid (the scenario's unless given) on ``jobs``
+    local processes (default: all cores) or a Dask scheduler (address or distributed.Client) with
+    ``executor='dask'``; with ``sag_cost`` also where straight-cable lengths put the platform
+    (``body_sagcost``)."""
     grid = grid or sc.workspace
     r = sc.robot
     lam_max = sc.inverse.lambda_max if lambda_max is None else float(lambda_max)
+    jobs = executors.check(executor, jobs)
     obj = sc.inverse.objective if objective is None else objective
     angles = None if grid.orientation is None or not r.rigid else np.radians(grid.orientation)
     axes = grid.values()
@@ -137,9 +142,8 @@ def sweep(sc: BodyScenario, grid: BodyGrid | None = None, *, lambda_max: float |
     for ix, iz in others:
         pts = [np.array([axes[0][ix], y] + ([axes[2][iz]] if len(shape) == 3 else [])) for y in axes[1]]
         tasks.append((r, sc.inverse, lam_max, obj, angles, pts, sag_cost))
-    jobs = jobs or os.cpu_count() or 1
     t0 = time.perf_counter()
-    lines = pmap(_line, tasks, jobs)
+    lines = executors.map_tasks(_line, tasks, jobs, executor, scheduler)
     n = r.n
     status = np.empty(shape, dtype=object)
     req = np.full(shape, np.nan)
@@ -152,4 +156,5 @@ def sweep(sc: BodyScenario, grid: BodyGrid | None = None, *, lambda_max: float |
             for arr, v in zip(arrays, vals):
                 arr[idx] = v
     return BodyWorkspaceResult(sc.name, grid, lam_max, obj, status.astype(str), req, *arrays,
-                               wall_time=time.perf_counter() - t0, jobs=jobs, sag_error=sag if sag_cost else None)
+                               wall_time=time.perf_counter() - t0, jobs=jobs, sag_error=sag if sag_cost else None,
+                               executor=executor)
