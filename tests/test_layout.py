@@ -35,11 +35,8 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("cli", "__main__"),
 )
 
-# to remove: issue 24 (another branch breaks the cycle in workspace/; then this list is empty)
-ALLOWED_CYCLES: tuple[frozenset[str], ...] = (
-    frozenset({"cdpm_nlp.workspace.edge", "cdpm_nlp.workspace.grid_sweep", "cdpm_nlp.workspace.track"}),
-)
-# to remove: issue 24 (importer, imported) pairs against LAYERS not fixed yet; none left
+ALLOWED_CYCLES: tuple[frozenset[str], ...] = ()  # none
+# (importer, imported) pairs allowed against LAYERS: none
 ALLOWED_EDGES: frozenset[tuple[str, str]] = frozenset()
 
 
