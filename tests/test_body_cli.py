@@ -181,15 +181,17 @@ def test_many_targets_of_a_body_robot(tmp_path, capsys):
     f.write_text("x,y,z,roll_deg,pitch_deg,yaw_deg\n0,0,2,0,0,10\n1,-1,1.5,2,0,0\n")
     code, out, _ = cli(["ik", "scenarios/cogiro8.yaml", "--targets", f], capsys)
     rows = out.splitlines()
-    assert code == 0 and rows[0].startswith("target,x_m,y_m,z_m,roll_deg") and len(rows) == 1 + 2 * 8
-    assert rows[1].split(",")[6] == "10.0"
+    # one row per target, the planar point mass's columns with the orientation after the position
+    assert code == 0 and rows[0].startswith("x_m,y_m,z_m,roll_deg,pitch_deg,yaw_deg,L0_1_m") and len(rows) == 1 + 2
+    assert float(rows[1].split(",")[5]) == pytest.approx(10.0, abs=1e-9) and rows[1].endswith(",reached")
     g = tmp_path / "c.csv"
     g.write_text("y,x,z\n25,30,10\n25,30,30\n")  # any column order; the second target is above the anchors
     code, out, _ = cli(["ik", "scenarios/crane4.yaml", "--targets", g, "--out", tmp_path / "o"], capsys)
     assert code == 3 and out == f"crane4: 2 targets: 1 reached, 1 unreachable, 0 failed; wrote {tmp_path / 'o' / 'targets.csv'}\n"
     rows = (tmp_path / "o" / "targets.csv").read_text().splitlines()
-    assert rows[-1].split(",")[4] == "unreachable" and rows[1].split(",")[1:4] == ["30.0", "25.0", "10.0"]
-    assert rows[0].endswith(",sag_error_m") and float(rows[1].split(",")[-1]) > 1e-4 and rows[-1].endswith(",")
+    assert rows[-1].endswith(",unreachable") and rows[1].split(",")[0:3] == ["30.0", "25.0", "10.0"]
+    assert rows[0].endswith(",sag_error_m,status") and float(rows[1].split(",")[-2]) > 1e-4
+    assert rows[-1].split(",")[-2] == ""  # no sag error where the target is not reached
     code, out, _ = cli(["ik", "scenarios/crane4.yaml", "--targets", g, "--no-sag-cost"], capsys)
     assert code == 3 and "sag_error_m" not in out.splitlines()[0]
     code, _, err = cli(["ik", "scenarios/crane4.yaml", "--targets", f], capsys)  # roll_deg for a point mass

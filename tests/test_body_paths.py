@@ -283,7 +283,7 @@ def test_ik_targets_with_a_free_orientation_fills_the_sag_column(tmp_path, capsy
     assert code == 0, err
     rows = [ln.split(",") for ln in text.splitlines()]
     col = rows[0].index("sag_error_m")
-    assert len(rows) == 1 + 3 * 3 and all(0 < float(r[col]) < 1e-2 for r in rows[1:])
+    assert len(rows) == 1 + 3 and all(0 < float(r[col]) < 1e-2 for r in rows[1:])
     assert "sag_error_m empty" not in err
 
 

@@ -107,9 +107,9 @@ def test_planar_workspace_csv_headers_carry_units(tmp_path, capsys):
         head = (tmp_path / "w" / name).read_text().splitlines()[0].split(",")
         assert all(UNIT.match(c) for c in head), (name, head)
     head = (tmp_path / "w" / "workspace.csv").read_text().splitlines()[0].split(",")
-    # the names the spatial and rigid-platform workspace.csv use (body_report.workspace_csv)
+    # the names the spatial and rigid-platform workspace.csv use (reports.pose.workspace_csv)
     assert head[:2] == ["x_m", "y_m"]
-    assert {"lambda_1", "tension_end_1_N", "tension_anchor_1_N", "L0_1_m"} <= set(head)
+    assert {"lambda_1", "tension_end_1_N", "tension_anchor_1_N", "L0_1_m", "length_1_m"} <= set(head)
 
 
 def test_ik_targets_summary_is_the_same_for_every_kind(tmp_path, capsys):
@@ -123,7 +123,8 @@ def test_ik_targets_summary_is_the_same_for_every_kind(tmp_path, capsys):
         code, out, _ = cli(["ik", scenario, "--targets", targets, "--out", out_dir, "--no-sag-cost"], capsys)
         assert code == exit_code and f": {want}; wrote " in out, out
         code, out, err = cli(["ik", scenario, "--targets", targets, "--no-sag-cost"], capsys)
-        assert code == exit_code and want in err and out.startswith(("x_m,", "target,"))
+        assert code == exit_code and want in err and out.startswith("x_m,y_m,")  # one format for every kind
+        assert out.splitlines()[0].endswith(",status")
 
 
 def test_validate_describes_every_kind_alike(capsys):
@@ -174,7 +175,7 @@ def test_the_tools_own_targets_csv_reads_back_as_targets(tmp_path, capsys):
     code, out, _ = cli(["ik", CRANE, "--targets", tmp_path / "a" / "targets.csv", "--out", tmp_path / "b",
                         "--no-sag-cost"], capsys)
     assert code == 0 and "2 targets: 2 reached" in out  # one target per target, not per cable row
-    key = lambda r: (r["target"], r["cable"], r["x_m"], r["y_m"], r["z_m"])  # noqa: E731
+    key = lambda r: (r["x_m"], r["y_m"], r["z_m"], r["L0_1_m"][:12])  # noqa: E731
     assert [key(r) for r in _rows(tmp_path / "a" / "targets.csv")] == [key(r) for r in _rows(tmp_path / "b" /
                                                                                               "targets.csv")]
     planar = tmp_path / "p.csv"
@@ -327,3 +328,28 @@ def test_the_solvers_angles_in_its_own_output_are_skipped_where_orientation_foll
     given.write_text("t,x,y,theta_deg\n0,2.0,1.0,0.5\n")
     with pytest.raises(UsageError, match="follows from equilibrium"):
         _path_csv(given, robot)
+
+
+def test_workspace_and_targets_csv_have_the_same_columns_for_every_kind(tmp_path, capsys):
+    # one CSV convention: the position (and a rigid platform's angles), then per cable the same
+    # names, then the sag error and the status, whatever the kind
+    def cable_columns(head):
+        return [c for c in head if re.search(r"_\d+(_|$)", c)]
+
+    heads = {}
+    for name, scenario, grid in (("planar", CSB, ["0.5", "1.5", "2", "-1.5", "-0.5", "2"]),
+                                 ("spatial", CRANE, ["20", "40", "2", "20", "30", "2", "5", "10", "2"])):
+        code, _, _ = cli(["workspace", scenario, "--grid", *grid, "--jobs", "1", "--quiet", "--out", tmp_path / name],
+                         capsys)
+        assert code == 0
+        heads[name] = (tmp_path / name / "workspace.csv").read_text().splitlines()[0].split(",")
+    n = {"planar": 4, "spatial": 4}
+    assert cable_columns(heads["planar"]) == cable_columns(heads["spatial"])
+    assert all(f"length_{i}_m" in heads["spatial"] for i in range(1, n["spatial"] + 1))
+    t2, t3 = tmp_path / "t2.csv", tmp_path / "t3.csv"
+    t2.write_text("x,y\n1.0,-1.2\n")
+    t3.write_text("x,y,z\n30,25,10\n")
+    out2 = cli(["ik", CSB, "--targets", t2], capsys)[1].splitlines()[0].split(",")
+    out3 = cli(["ik", CRANE, "--targets", t3], capsys)[1].splitlines()[0].split(",")
+    assert out2[:2] == ["x_m", "y_m"] and out3[:3] == ["x_m", "y_m", "z_m"]
+    assert out2[2:] == out3[3:] and out3[-2:] == ["sag_error_m", "status"]

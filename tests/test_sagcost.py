@@ -150,12 +150,13 @@ def test_batch_check_matches_the_one_off_check():
     from cdpm_nlp.statics.verify_pose import check, position_tol
     from cdpm_nlp.direct.pose import BodyDirect
     from cdpm_nlp.direct.batch import check_many
+    from cdpm_nlp.model.robot import Robot
     from cdpm_nlp.model.scenario import load_scenario as load
 
     cases = []
     for name in ("csb", "cogiro8", "planar_rigid4"):
         sc = load(f"scenarios/{name}.yaml")
-        r = sc.robot if hasattr(sc.robot, "rigid") else from_planar(sc.robot, bounds=False)
+        r = from_planar(sc.robot, bounds=False) if isinstance(sc.robot, Robot) else sc.robot
         t = sc.targets[0]
         pos = np.asarray(getattr(t, "position", t), dtype=float)
         L0 = np.linalg.norm(r.attachment_world(pos, np.zeros(r.n_angles)) - r.anchors, axis=1) * 1.01

@@ -78,7 +78,10 @@ class DirectSolver:
 
     def __getattr__(self, name: str):
         # the strategy's own methods (e.g. the planar initial_guess) stay reachable
-        return getattr(self.__dict__["_impl"], name)
+        impl = self.__dict__.get("_impl")
+        if impl is None:  # not built yet (copy, unpickling): no strategy to ask
+            raise AttributeError(name)
+        return getattr(impl, name)
 
     def solve(self, lengths, start=None, *, orientation=None, **options):
         """Equilibrium for unstretched ``lengths`` [m] (one per cable).

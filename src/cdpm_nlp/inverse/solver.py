@@ -31,7 +31,10 @@ class InverseSolver:
 
     def __getattr__(self, name: str):
         # the strategy's own methods (e.g. the planar warm_start) stay reachable
-        return getattr(self.__dict__["_impl"], name)
+        impl = self.__dict__.get("_impl")
+        if impl is None:  # not built yet (copy, unpickling): no strategy to ask
+            raise AttributeError(name)
+        return getattr(impl, name)
 
     def solve(self, position, orientation=None, *, free_orientation: bool = False, warm=None, **options):
         """Cable lengths and tensions that put the end-effector at ``position`` [m] with

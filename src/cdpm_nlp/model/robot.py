@@ -186,6 +186,11 @@ class Robot(CableArrays):
         """(n, 2) attachment points [m]: all at the point mass."""
         return _frozen(np.zeros((self.n, 2)))
 
+    @cached_property
+    def com(self) -> np.ndarray:
+        """The centre of mass in the body frame [m]: the point mass itself."""
+        return _frozen(np.zeros(2))
+
     def attachment_world(self, position, angles=None) -> np.ndarray:
         """(n, 2) attachment points [m] at ``position``: the point mass itself, for every cable."""
         return np.repeat(np.asarray(position, dtype=float).reshape(1, 2), self.n, axis=0)

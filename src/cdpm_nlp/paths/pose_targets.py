@@ -1,38 +1,59 @@
-"""Independent targets of a spatial robot or a rigid platform (``ik --targets``): each solved on its
-own, and what ignoring sag costs at each (warm-started from the previous target)."""
+"""Independent targets of a spatial robot or a rigid platform (``ik --targets``, the targets of
+``run``): each solved on its own, and what ignoring sag costs at each (warm-started from the
+previous target). The run is a ``paths.follow.TargetsRun`` (its columns and CSV are the planar
+point mass's) with the platform's angles."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
-from cdpm_nlp.compiled.status import IKStatus, check_interrupted
+import numpy as np
+
+from cdpm_nlp.compiled.status import check_interrupted
 from cdpm_nlp.inverse.pose import BodyInverse
 from cdpm_nlp.model.robot import InverseSettings
+from cdpm_nlp.paths.follow import TargetsRun
+from cdpm_nlp.paths.run import _empty, _record
 
 
 @dataclass
-class BodyTargetsRun:
-    """The answers per target (``BodyInverseResult``) and, with the sag cost, its ``BodySagCost``."""
+class BodyTargetsRun(TargetsRun):
+    """``TargetsRun`` plus the platform's angles per target [rad] (the solution's where reached, the
+    commanded ones elsewhere; NaN for a free orientation not reached), the answers and sag costs."""
 
-    results: list
-    costs: list | None = None
+    angles: np.ndarray | None = None  # (k, n_angles)
+    results: list | None = None  # BodyInverseResult per target
+    costs: list | None = None  # BodySagCost per target, with the sag cost
 
-    @property
-    def counts(self) -> dict[str, int]:
-        return {s.value: sum(r.status is s for r in self.results) for s in IKStatus}
 
-    def sag_gaps(self) -> list[dict] | None:
-        from cdpm_nlp.paths.run import sag_gaps
-
-        if self.costs is None:
-            return None
-        return sag_gaps([r.reached for r in self.results], [c.error for c in self.costs],
-                        [c.reason for c in self.costs])
+def targets_run(robot, results, costs=None, *, objective: str = "sum", lambda_max: float = 1.1,
+                wall_time: float = 0.0) -> BodyTargetsRun:
+    """The run of solved targets: their answers (``BodyInverseResult``) and sag costs (or None)."""
+    K = len(results)
+    arr = _empty(K, robot.n, robot.dim, costs is not None)
+    ang = np.full((K, robot.n_angles), np.nan)
+    for k, res in enumerate(results):
+        arr["position"][k] = res.target
+        _record(arr, k, res)
+        a = res.angles if res.reached else (None if res.free_orientation else res.target_angles)
+        if a is not None and robot.n_angles:
+            ang[k] = a
+    if costs is not None:
+        reached = arr["status"] == "reached"
+        arr["sag_error"][:] = [c.error if ok else math.nan for c, ok in zip(costs, reached)]
+        arr["sag_reason"] = [("" if math.isfinite(c.error) else c.reason) if ok else "" for c, ok in zip(costs, reached)]
+    return BodyTargetsRun(**arr, wall_time=wall_time, objective=objective, lambda_max=lambda_max,
+                          angles=ang, results=list(results), costs=None if costs is None else list(costs))
 
 
 def solve_body_targets(robot, settings: InverseSettings | None, targets, *, objective: str | None = None,
                        lambda_max: float | None = None, fixed=None, free_orientation: bool = False,
                        orientation_bound: float | None = None, sag_cost: bool = True) -> BodyTargetsRun:
     """``targets``: (position [m], angles [rad] or None) per target; ``orientation_bound`` [rad]."""
+    import time
+
+    settings = settings or InverseSettings()
+    t0 = time.perf_counter()
     solver = BodyInverse(robot, settings)
     results = []
     for p, a in targets:
@@ -48,4 +69,6 @@ def solve_body_targets(robot, settings: InverseSettings | None, targets, *, obje
         for p, a in targets:
             c, warm = sag.at(p, a, warm)
             costs.append(c)
-    return BodyTargetsRun(results, costs)
+    return targets_run(robot, results, costs, objective=settings.objective if objective is None else objective,
+                       lambda_max=settings.lambda_max if lambda_max is None else lambda_max,
+                       wall_time=time.perf_counter() - t0)

@@ -84,6 +84,6 @@ def targets_csv(sc, run) -> str:
         from cdpm_nlp.reports.path import targets_csv as planar
 
         return planar(run, PLANAR_AXES)
-    from cdpm_nlp.reports.pose import targets_csv as pose
+    from cdpm_nlp.reports.pose_path import body_targets_csv
 
-    return pose(sc, run.results, run.costs)
+    return body_targets_csv(sc.robot, run)

@@ -24,11 +24,13 @@ RUN_FILES = ("report.md", "run.json", "targets.csv", "sag_cost.csv", "configurat
 
 
 def workspace_csv(res: BodyWorkspaceResult, n: int) -> str:
-    """One row per grid point: coordinates, status, required_lambda, then per cable Lambda, tensions, L0."""
+    """One row per grid point: coordinates, status, required_lambda, then per cable Lambda, tensions,
+    L0 and the stretched length (the planar sweep's columns)."""
     dim = len(res.grid.axes)
+    length = res.length if res.length is not None else np.full(res.L0.shape, np.nan)
     cols = [f"{a}_m" for a in AXES[:dim]] + ["status", "required_lambda"]
     for i in range(1, n + 1):
-        cols += [f"lambda_{i}", f"tension_end_{i}_N", f"tension_anchor_{i}_N", f"L0_{i}_m"]
+        cols += [f"lambda_{i}", f"tension_end_{i}_N", f"tension_anchor_{i}_N", f"L0_{i}_m", f"length_{i}_m"]
     if res.sag_error is not None:
         cols.append("sag_error_m")
     lines = [",".join(cols)]
@@ -37,7 +39,7 @@ def workspace_csv(res: BodyWorkspaceResult, n: int) -> str:
         row = [repr(float(axes[k][j])) for k, j in enumerate(idx)] + [res.status[idx], _num(res.required_lambda[idx])]
         for i in range(n):
             row += [_num(res.lam[idx][i]), _num(res.tension_end[idx][i]), _num(res.tension_anchor[idx][i]),
-                    _num(res.L0[idx][i])]
+                    _num(res.L0[idx][i]), _num(length[idx][i])]
         if res.sag_error is not None:
             row.append(_num(res.sag_error[idx]))
         lines.append(",".join(row))
@@ -108,37 +110,6 @@ def _sag_workspace_lines(res: BodyWorkspaceResult) -> list[str]:
             f"{1e3 * float(e.max()):.4g} mm from the reached grid points (`sag_error_m` in workspace.csv)."
             if e.size else "No reached grid point has a straight-cable answer.")
     return ["What ignoring sag costs: " + text, "", f"![what ignoring sag costs]({SAG_FIGURE})", ""]
-
-
-def targets_csv(sc: BodyScenario, results: list[BodyInverseResult], costs: list[BodySagCost] | None = None) -> str:
-    """One row per target and cable; with ``costs``, each target's straight-cable position error
-    (and rotation error, rigid platforms) in the last columns."""
-    r = sc.robot
-    cols = ["target"] + [f"{a}_m" for a in AXES[:r.dim]]
-    if r.rigid:
-        cols += ["theta_deg"] if r.dim == 2 else ["roll_deg", "pitch_deg", "yaw_deg"]
-    cols += ["status", "required_lambda", "cable", "L0_m", "length_m", "tension_end_N", "tension_anchor_N", "lambda",
-             "H_N", "V_N"]
-    if costs is not None:
-        cols += ["sag_error_m"] + (["rotation_error_deg"] if r.rigid else [])
-    lines = [",".join(cols)]
-    for k, res in enumerate(results, 1):
-        head = [str(k)] + [repr(float(v)) for v in res.target]
-        if r.rigid:
-            ang = res.angles if res.reached else res.target_angles
-            head += [repr(a) for a in wrapped_degrees(ang)] if ang is not None and len(ang) else [""] * r.n_angles
-        head += [res.status.value, _num(res.required_lambda)]
-        tail = []
-        if costs is not None:
-            c = costs[k - 1]
-            tail = [_num(c.error)] + ([_num(c.rotation_error_deg)] if r.rigid else [])
-        if not res.reached:
-            lines.append(",".join(head + [""] * 8 + tail))
-            continue
-        for i, c in enumerate(res.cables, 1):
-            lines.append(",".join(head + [str(i)] + [repr(float(v)) for v in (
-                c.L0, c.length, c.tension_end, c.tension_anchor, c.aspect_ratio, c.H, c.V)] + tail))
-    return "\n".join(lines) + "\n"
 
 
 def sag_cost_csv(sc: BodyScenario, costs: list[BodySagCost]) -> str:
@@ -242,7 +213,11 @@ def run_body_scenario(sc: BodyScenario, out: Path, *, jobs: int | None = None, w
         files.append(bplots.configurations(r, results, out / "configurations.png", sc.name))
     else:
         md += ["No targets in the scenario.", ""]
-    files.append(write_text(out / "targets.csv", targets_csv(sc, results, costs)))
+    from cdpm_nlp.paths.pose_targets import targets_run
+    from cdpm_nlp.reports.pose_path import body_targets_csv
+
+    run = targets_run(r, results, costs, objective=sc.inverse.objective, lambda_max=sc.inverse.lambda_max)
+    files.append(write_text(out / "targets.csv", body_targets_csv(r, run)))
     if sc.targets:
         md += _sag_markdown(sc, costs)
     files.append(write_text(out / "sag_cost.csv", sag_cost_csv(sc, costs)))

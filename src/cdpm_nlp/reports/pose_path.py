@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cdpm_nlp.model.platform import path_degrees
+from cdpm_nlp.model.platform import path_degrees, wrapped_degrees
 from cdpm_nlp.paths.pose import BodyPathRun
 from cdpm_nlp.reports.path import _rows, columns, path_metadata, write_path_report
 
@@ -26,6 +26,17 @@ def body_path_csv(robot, run: BodyPathRun) -> str:
     if robot.rigid:
         view = replace(run, position=np.hstack([run.position, path_degrees(run.angles)]))
     return _rows(view, axes, t=run.t, rate=run.rate, jump=run.branch_jump)
+
+
+def body_targets_csv(robot, run) -> str:
+    """targets.csv: the position, the platform's angles [deg] (rigid), then the planar columns (one
+    row per target, as the planar point mass's targets.csv and path.csv without the time columns)."""
+    axes = tuple(("xyz"[k], "m") for k in range(robot.dim)) + _angle_axes(robot)
+    view = run
+    if robot.rigid:
+        deg = np.array([wrapped_degrees(a) if np.all(np.isfinite(a)) else [np.nan] * a.size for a in run.angles])
+        view = replace(run, position=np.hstack([run.position, deg.reshape(run.angles.shape)]))
+    return _rows(view, axes)
 
 
 def body_path_metadata(sc, run: BodyPathRun) -> dict:

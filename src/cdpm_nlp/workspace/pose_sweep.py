@@ -47,6 +47,7 @@ class BodyWorkspaceResult:
     jobs: int = 1
     sag_error: np.ndarray | None = None  # m: where straight-cable lengths put the platform (``body_sagcost``)
     executor: str = "local"
+    length: np.ndarray | None = None  # m: stretched cable lengths [..., cable], as the planar sweep's
 
     @property
     def counts(self) -> dict[str, int]:
@@ -75,7 +76,7 @@ class BodyWorkspaceResult:
 
 
 def _line(task):
-    """One grid line along y: [(status, Lambda*, lam, T_end, T_anchor, L0, sag error)] per point."""
+    """One grid line along y: [(status, Lambda*, lam, T_end, T_anchor, L0, length, sag error)] per point."""
     robot, settings, lambda_max, objective, angles, points, sag_cost = task
     solver = BodyInverse(robot, settings, compiled=True)
     sag = BodySagCostSolver(robot, settings, compiled=True) if sag_cost else None
@@ -90,7 +91,7 @@ def _line(task):
             # straight-cable starts end in local infeasibility at such points (BodyInverse docs)
             need = solver.required_from_dk(p, angles)
             if not need <= lambda_max * (1 + 1e-9):
-                out.append(("unreachable", need, nan, nan, nan, nan, err))
+                out.append(("unreachable", need, nan, nan, nan, nan, nan, err))
                 warm_obj = None
                 continue
         m = solver.solve(p, angles, lambda_max=math.inf, objective="max", warm=warm_max)
@@ -116,9 +117,10 @@ def _line(task):
         warm_obj = res if res.reached else None
         if res is not None and res.reached:
             out.append((status, need, res.aspect_ratios, np.array([c.tension_end for c in res.cables]),
-                        np.array([c.tension_anchor for c in res.cables]), np.array([c.L0 for c in res.cables]), err))
+                        np.array([c.tension_anchor for c in res.cables]), np.array([c.L0 for c in res.cables]),
+                        np.array([c.length for c in res.cables]), err))
         else:
-            out.append((status, need, nan, nan, nan, nan, err))
+            out.append((status, need, nan, nan, nan, nan, nan, err))
     return out
 
 
@@ -147,7 +149,7 @@ def sweep(sc: BodyScenario, grid: BodyGrid | None = None, *, lambda_max: float |
     n = r.n
     status = np.empty(shape, dtype=object)
     req = np.full(shape, np.nan)
-    arrays = [np.full((*shape, n), np.nan) for _ in range(4)]
+    arrays = [np.full((*shape, n), np.nan) for _ in range(5)]
     sag = np.full(shape, np.nan)
     for (ix, iz), line in zip(others, lines):
         for iy, (st, need, *vals, err) in enumerate(line):
@@ -155,6 +157,6 @@ def sweep(sc: BodyScenario, grid: BodyGrid | None = None, *, lambda_max: float |
             status[idx], req[idx], sag[idx] = st, need, err
             for arr, v in zip(arrays, vals):
                 arr[idx] = v
-    return BodyWorkspaceResult(sc.name, grid, lam_max, obj, status.astype(str), req, *arrays,
+    return BodyWorkspaceResult(sc.name, grid, lam_max, obj, status.astype(str), req, *arrays[:4], length=arrays[4],
                                wall_time=time.perf_counter() - t0, jobs=jobs, sag_error=sag if sag_cost else None,
                                executor=executor)
