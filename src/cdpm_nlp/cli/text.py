@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-import numpy as np
 
 from cdpm_nlp.model.platform import wrapped_degrees
 
@@ -96,12 +95,6 @@ def write_solution_files(args, robot, res, title: str) -> None:
     if args.csv is not None:
         write_text(args.csv, cables_csv(robot, res.cables, res.position))
     if args.plot is not None:
-        if robot.rigid or robot.dim == 3:
-            from cdpm_nlp.plots.pose import solution_figure
+        from cdpm_nlp.plots import solution
 
-            solution_figure(robot, res.cables, res.position, Path(args.plot), title)
-        else:
-            from cdpm_nlp.plots import solution_figure
-
-            raw = tuple(np.array([getattr(c, k) for c in res.cables]) for k in ("H", "V", "L0"))
-            solution_figure(robot, raw, res.position, Path(args.plot), title)
+        solution(robot, res.cables, res.position, Path(args.plot), title)

@@ -26,6 +26,19 @@ from cdpm_nlp.plots.figures import (configuration_figure, path_lambda_figure, pa
 from cdpm_nlp.plots.maps import cable_maps, reachability_map, required_lambda_map, sag_error_map
 
 
+def solution(robot, cables, position, path, title: str):
+    """The figure of one solution (DK or IK) of any robot kind: the planar point mass in the
+    paper's style (``figures.solution_figure``), the others with their platform (``pose``)."""
+    import numpy as np
+
+    if robot.rigid or robot.dim == 3:
+        from cdpm_nlp.plots.pose import solution_figure as pose_figure
+
+        return pose_figure(robot, cables, position, path, title)
+    raw = tuple(np.array([getattr(c, k) for c in cables]) for k in ("H", "V", "L0"))
+    return solution_figure(robot, raw, position, path, title)
+
+
 def render(name: str, *args) -> bytes:
     """The PNG bytes of the figure function ``name`` of this module called with ``args`` (its
     path argument is not written): for drawing figures in worker processes (``reports.paper``)."""
@@ -39,4 +52,4 @@ def render(name: str, *args) -> bytes:
 
 __all__ = ["cable_maps", "configuration_figure", "path_lambda_figure", "path_lengths_figure", "path_rates_figure",
            "path_robot_figure", "path_tensions_figure", "pose_label", "pose_number", "preload", "reachability_map",
-           "render", "required_lambda_map", "sag_error_map", "solution_figure"]
+           "render", "required_lambda_map", "sag_error_map", "solution", "solution_figure"]

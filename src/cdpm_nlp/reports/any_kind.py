@@ -1,6 +1,6 @@
 """The reports of every robot kind behind one interface: the commands call these, and each picks the
 kind's writer (the planar point mass's paper reproduction and refined workspace report, ``paper``,
-``reproduce``, ``path``; the others', ``pose``, ``pose_path``)."""
+``reproduce``; the others', ``pose``; the paths of every kind, ``path``)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -62,7 +62,7 @@ def write_path_report(sc, run, out: Path) -> list[Path]:
         from cdpm_nlp.reports.path import write_path_report as planar
 
         return planar(sc, run, out)
-    from cdpm_nlp.reports.pose_path import write_body_path_report
+    from cdpm_nlp.reports.path import write_body_path_report
 
     return write_body_path_report(sc, run, out)
 
@@ -72,7 +72,7 @@ def path_metadata(sc, run) -> dict:
         from cdpm_nlp.reports.path import path_metadata as planar
 
         return planar(sc, run)
-    from cdpm_nlp.reports.pose_path import body_path_metadata
+    from cdpm_nlp.reports.path import body_path_metadata
 
     return body_path_metadata(sc, run)
 
@@ -84,6 +84,6 @@ def targets_csv(sc, run) -> str:
         from cdpm_nlp.reports.path import targets_csv as planar
 
         return planar(run, PLANAR_AXES)
-    from cdpm_nlp.reports.pose_path import body_targets_csv
+    from cdpm_nlp.reports.path import body_targets_csv
 
     return body_targets_csv(sc.robot, run)

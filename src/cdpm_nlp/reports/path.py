@@ -1,5 +1,6 @@
-"""Path outputs: path.csv, path.json, the figures, report.md and timings.json (all written
-atomically); the targets.csv of ``ik --targets``.
+"""Path outputs of every robot kind: path.csv, path.json, the figures, report.md and timings.json
+(all written atomically); the targets.csv of ``ik --targets`` and of ``run``. A rigid platform's
+rows carry its angles [deg] after the position; path.json its dimension and platform.
 
 Column names are generated from the position axes (``model.paths.PLANAR_AXES``: x, y in m) and the cable
 count, so a spatial or rigid-body extension adds columns without changing these functions. Every
@@ -11,11 +12,13 @@ wall times go to timings.json (as for the workspace report).
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from cdpm_nlp.io import write_json, write_text
+from cdpm_nlp.model.platform import path_degrees, wrapped_degrees
 from cdpm_nlp.paths.run import BRANCH_RULE, CONFIGURATIONS, JUMP_FACTOR, JUMP_FLOOR_M, PathRun, PointsRun
 from cdpm_nlp.reports.paper import TIMINGS, write_timings
 from cdpm_nlp.model.robot import Scenario
@@ -265,7 +268,7 @@ def path_markdown(sc: Scenario, run: PathRun, m: dict | None = None) -> str:
 def write_path_report(sc: Scenario, run: PathRun, out: Path, *, csv=path_csv, metadata=path_metadata,
                       robot_figure=None) -> list[Path]:
     """The `path` command's folder: path.csv, path.json, the five figures, report.md, timings.json
-    (``csv``, ``metadata`` and ``robot_figure``: the body robots' versions, see ``reports.pose_path``)."""
+    (``csv``, ``metadata`` and ``robot_figure``: the body robots' versions, see ``reports.path``)."""
     out = Path(out)
     meta = metadata(sc, run)
     files = [write_text(out / "path.csv", csv(run)), write_json(out / "path.json", meta)]
@@ -273,3 +276,55 @@ def write_path_report(sc: Scenario, run: PathRun, out: Path, *, csv=path_csv, me
     files.append(write_text(out / "report.md", path_markdown(sc, run, meta)))
     files.append(write_timings(out, {"path": path_timings(run)}))
     return files
+
+
+# ------------------------------------------------- spatial robots and rigid platforms (``paths.pose``)
+ANGLE_AXES = {2: (("theta", "deg"),), 3: (("roll", "deg"), ("pitch", "deg"), ("yaw", "deg"))}
+
+
+def _angle_axes(robot) -> tuple:
+    return ANGLE_AXES[robot.dim] if robot.rigid else ()
+
+
+def body_path_csv(robot, run) -> str:
+    """path.csv: t_s, the position, the platform's angles [deg] (rigid), then the planar columns."""
+    axes = tuple(run.samples.axes) + _angle_axes(robot)
+    view = run
+    if robot.rigid:
+        view = replace(run, position=np.hstack([run.position, path_degrees(run.angles)]))
+    return _rows(view, axes, t=run.t, rate=run.rate, jump=run.branch_jump)
+
+
+def body_targets_csv(robot, run) -> str:
+    """targets.csv: the position, the platform's angles [deg] (rigid), then the planar columns (one
+    row per target, as the planar point mass's targets.csv and path.csv without the time columns)."""
+    axes = tuple(("xyz"[k], "m") for k in range(robot.dim)) + _angle_axes(robot)
+    view = run
+    if robot.rigid:
+        deg = np.array([wrapped_degrees(a) if np.all(np.isfinite(a)) else [np.nan] * a.size for a in run.angles])
+        view = replace(run, position=np.hstack([run.position, deg.reshape(run.angles.shape)]))
+    return _rows(view, axes)
+
+
+def body_path_metadata(sc, run) -> dict:
+    r = sc.robot
+    m = path_metadata(sc, run)
+    m.update(dimension=r.dim, platform=r.platform,
+             columns=columns(run.n, tuple(run.samples.axes) + _angle_axes(r), sag=run.sag_error is not None),
+             orientation=None if not r.rigid else ("free: found by the solver (from equilibrium or "
+                                                   "--free-orientation)" if run.free else "commanded"))
+    m["settings"]["rates"] = "implicit function theorem on the certified optimum, `inverse.pose_rates.pose_rates`"
+    return m
+
+
+def _robot_figure(sc, run, path: Path, title: str) -> Path:
+    from cdpm_nlp.plots import pose as bplots
+
+    return bplots.path_figure(sc.robot, run.position, run.reached, run.shown or [], path,
+                              f"{title}: the path over the robot, cables at {len(run.shown or [])} samples")
+
+
+def write_body_path_report(sc, run, out: Path) -> list[Path]:
+    return write_path_report(sc, run, out, csv=lambda r: body_path_csv(sc.robot, r), metadata=body_path_metadata,
+                             robot_figure=_robot_figure)
+

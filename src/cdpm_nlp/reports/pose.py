@@ -214,7 +214,7 @@ def run_body_scenario(sc: BodyScenario, out: Path, *, jobs: int | None = None, w
     else:
         md += ["No targets in the scenario.", ""]
     from cdpm_nlp.paths.pose_targets import targets_run
-    from cdpm_nlp.reports.pose_path import body_targets_csv
+    from cdpm_nlp.reports.path import body_targets_csv
 
     run = targets_run(r, results, costs, objective=sc.inverse.objective, lambda_max=sc.inverse.lambda_max)
     files.append(write_text(out / "targets.csv", body_targets_csv(r, run)))

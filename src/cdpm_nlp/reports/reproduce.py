@@ -103,6 +103,12 @@ def identify_mass_per_length(robot: Robot, targets, x_d, y_d, lambda0: float,
     return m, rms
 
 
+def _csv_text(text: str) -> str:
+    """A free-text CSV cell, as every sag_cost.csv writes it: quoted (double quotes inside become
+    single ones), empty for no text."""
+    return '"' + text.replace('"', "'") + '"' if text else ""
+
+
 def _f(x, nd=4):
     if x is None or (isinstance(x, float) and not math.isfinite(x)):
         return "—"
@@ -226,12 +232,14 @@ def run_scenario(sc: Scenario, out: Path, *, jobs: int | None = None, workspace:
         md.append("")
     if costs:
         md += _sag_cost_markdown(labels, costs, n)
-        scsv = ["case,x_T_m,y_T_m," + ",".join(f"L0_straight_{i + 1}_m" for i in range(n)) + ",x_m,y_m,sag_error_m"]
+        # the columns of every kind's sag_cost.csv (``reports.pose.sag_cost_csv``); the target is the case label
+        scsv = ["target,x_m,y_m," + ",".join(f"straight_L0_{i + 1}_m" for i in range(n))
+                + ",real_x_m,real_y_m,sag_error_m,reason"]
         for lab, c in zip(labels, costs):
             L = [""] * n if c.lengths is None else [f"{v:.10g}" for v in c.lengths]
             pos = ["", ""] if c.position is None else [f"{v:.10g}" for v in c.position]
             scsv.append(",".join([lab, f"{c.target[0]:g}", f"{c.target[1]:g}", *L, *pos,
-                                  "" if not math.isfinite(c.error) else f"{c.error:.6e}"]))
+                                  "" if not math.isfinite(c.error) else f"{c.error:.6e}", _csv_text(c.reason)]))
         pending.append(lambda: write_text(out / "sag_cost.csv", "\n".join(scsv) + "\n"))
     notes = [f"- ({lab}) target ({t[0]:g}, {t[1]:g}): {r.cap_note()}" for lab, t, _, r, _, _ in rows
              if r.reached and r.cap_note()]
