@@ -188,3 +188,58 @@ def test_certified_lambda_bound_never_exceeds_a_verified_lambda_star():
         assert capped_cone_proof(sc.robot, t, np.zeros(3), d.tmax, d.tmin, bound) is not None
         checked += 1
     assert checked == 3
+
+
+# ---------------------------------------------- a cable straight above the target (issue 25, vertical)
+def _on_a_vertical(offsets, z_anchor=0.0, n_extra=0):
+    """A spatial point mass: cable 1's anchor straight above the origin's vertical, the others at
+    the horizontal ``offsets`` [m] from it, all at height ``z_anchor``."""
+    anchors = [(0.0, 0.0, z_anchor)] + [(float(x), float(y), z_anchor) for x, y in offsets]
+    return BodyRobot(tuple(BodyCable(a, 5e3, 0.02) for a in anchors), 0.5)
+
+
+def test_the_paper_robot_written_in_space_is_unreachable_below_its_first_anchor():
+    # the CSA robot in the plane y = 0 of a spatial frame: the planar solver proves (0, -0.2)
+    # unreachable (cables 2 and 3 pull right, cable 1 is vertical); in space the same holds
+    sc = load_scenario("scenarios/csa.yaml")
+    r = sc.robot
+    space = BodyRobot(tuple(BodyCable((c.anchor[0], 0.0, c.anchor[1]), c.EA, c.mass_per_length) for c in r.cables),
+                      r.end_effector_mass, None, r.gravity)
+    planar = BodyInverse(space, sc.inverse).solve((0.0, 0.0, -0.2))
+    assert planar.status is IKStatus.UNREACHABLE and planar.required_lambda is None
+    assert "one side" in planar.reason
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_vertical_claim_never_excludes_an_equilibrium_on_the_vertical(seed):
+    # anchors around the vertical on both sides (no open half-plane holds them): the claim must not
+    # fire, and the target is reached with cable 1 hanging straight down to it
+    rng = np.random.default_rng(seed)
+    k = int(rng.integers(2, 5))
+    phi = np.linspace(0, 2 * np.pi, k, endpoint=False) + rng.uniform(-0.3, 0.3)
+    if k == 2:
+        phi = np.array([0.0, np.pi]) + phi[0]
+    rad = rng.uniform(1.0, 3.0, k)
+    robot = _on_a_vertical(np.column_stack([rad * np.cos(phi), rad * np.sin(phi)]))
+    from cdpm_nlp.inverse.pose_proofs import cone_of_chords, one_side
+
+    d = robot.anchors[1:, :2]
+    assert not one_side(d / np.linalg.norm(d, axis=1)[:, None])
+    assert cone_of_chords(robot, (0.0, 0.0, -1.0)) is None
+    # and a real equilibrium exactly on the vertical exists for these anchors: DK of symmetric-ish
+    # lengths lands near it; the proof never claims a DK equilibrium unreachable
+    L0 = np.linalg.norm(robot.anchors - np.array([0.0, 0.0, -1.0]), axis=1) * 1.005
+    dk = BodyDirect(robot).solve(L0, start=(np.array([0.0, 0.0, -1.0]), np.zeros(0)))
+    if dk.solved:
+        assert cone_of_chords(robot, dk.position) is None
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_other_cables_on_one_side_of_the_vertical_are_proven_unreachable(seed):
+    rng = np.random.default_rng(100 + seed)
+    k = int(rng.integers(1, 5))
+    phi = rng.uniform(-1.2, 1.2, k)  # within an arc of 2.4 rad < pi: an open half-plane holds them
+    rad = rng.uniform(0.5, 3.0, k)
+    robot = _on_a_vertical(np.column_stack([rad * np.cos(phi), rad * np.sin(phi)]))
+    res = BodyInverse(robot).solve((0.0, 0.0, -float(rng.uniform(0.3, 2.0))))
+    assert res.status is IKStatus.UNREACHABLE and res.required_lambda is None and "one side" in res.reason

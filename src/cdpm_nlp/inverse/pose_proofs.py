@@ -10,7 +10,9 @@ horizontal direction to anchor i, s_i >= 0) with sum s_i e_i = 0 and sum s_i tan
 When no s >= 0 with sum s_i e_i = 0 gives sum s_i tan(theta_i) > 0, no cable lengths, sag bound or
 tension reach the target. The linear program max {c.s : E s = 0, sum s = 1, s >= 0} is solved
 exactly on its vertices (at most dim nonzeros: antiparallel pairs, triangles around the origin).
-A cable straight above the target (a vertical pull up) gives no claim.
+A cable straight above the target (a vertical pull up) can carry the weight: then the claim is only
+that the other cables, each pulling toward its anchor with H > 0, cannot balance horizontally (all
+on one side of the target).
 """
 from __future__ import annotations
 
@@ -32,9 +34,14 @@ def cone_of_chords(robot: BodyRobot, target) -> str | None:
     dh = d[:, :-1]
     rho = np.linalg.norm(dh, axis=1)
     vertical = rho <= 1e-12 * robot.span
+    e = dh[~vertical] / np.maximum(rho[~vertical, None], 1e-300)
     if np.any(vertical & (d[:, -1] > 0)):
+        # a cable straight above can carry the weight; but every other cable pulls toward its anchor
+        # with H > 0 (a cable with H = 0 hangs vertically), so their horizontal pulls must still balance
+        if e.shape[0] and one_side(e):
+            return ("the cables off the vertical all pull to one side: their horizontal pulls cannot balance "
+                    "(a cable straight above the target carries no horizontal force)")
         return None
-    e = dh[~vertical] / rho[~vertical, None]
     c = d[~vertical, -1] / rho[~vertical]
     best = _lp_max(e, c)
     if best is None:
@@ -44,6 +51,23 @@ def cone_of_chords(robot: BodyRobot, target) -> str | None:
         return ("no cable pull balancing the horizontal forces points upward at the target: every cable would "
                 "have to hang above its chord (cone of chords)")
     return None
+
+
+def one_side(e: np.ndarray, margin: float = 1e-9) -> bool:
+    """Do the unit horizontal directions ``e`` (rows) all lie strictly within an open half-plane
+    (half-line, planar): a direction u with u . e_i >= margin for every i? Then no positive pulls
+    along them sum to zero. Exact with the margin: the half-plane is the one bisecting the smallest
+    arc that holds every direction."""
+    if e.shape[1] == 1:
+        return bool(np.all(e[:, 0] >= margin) or np.all(e[:, 0] <= -margin))
+    ang = np.sort(np.arctan2(e[:, 1], e[:, 0]))
+    gaps = np.diff(np.concatenate([ang, ang[:1] + 2 * np.pi]))
+    k = int(np.argmax(gaps))
+    if gaps[k] <= np.pi:
+        return False
+    mid = ang[(k + 1) % ang.size] + 0.5 * (2 * np.pi - gaps[k])  # the middle of the arc that holds them all
+    u = np.array([np.cos(mid), np.sin(mid)])
+    return bool(np.min(e @ u) >= margin)
 
 
 def _lp_max(e: np.ndarray, c: np.ndarray) -> float | None:
