@@ -4,6 +4,8 @@ energy in (H_i, V_i), whose optimum solves the paper's 2n equations); every othe
 (``direct.pose``). Both return results with the same fields (``direct.result.Outcome``)."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from cdpm_nlp.errors import UsageError
@@ -25,7 +27,7 @@ def point(value, dim: int, field: str, unit: str = "m") -> np.ndarray:
         p = np.asarray(value, dtype=float).ravel()
     except (TypeError, ValueError):
         raise UsageError(f"{field}: expected {dim} numbers [{unit}], got {value!r}") from None
-    if p.size != dim or not np.all(np.isfinite(p)):
+    if p.size != dim or not np.isfinite(p).all():
         what = "coordinates" if unit == "m" else "angles"
         raise UsageError(f"{field}: expected {dim} finite {what} [{unit}], got {value!r}")
     return p
@@ -39,7 +41,7 @@ def lengths_of(value, n: int) -> np.ndarray:
         raise UsageError(f"lengths: expected {n} numbers [m], got {value!r}") from None
     if L0.size != n:
         raise UsageError(f"lengths: expected {n} values (one per cable), got {L0.size}")
-    if not np.all(np.isfinite(L0)) or np.any(L0 <= 0):
+    if not L0.min() > 0 or not math.isfinite(L0.max()):  # the min is NaN where any value is
         raise UsageError("lengths: every unstretched length must be a finite number > 0 [m]")
     return L0
 
