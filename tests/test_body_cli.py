@@ -190,8 +190,8 @@ def test_many_targets_of_a_body_robot(tmp_path, capsys):
     assert code == 3 and out == f"crane4: 2 targets: 1 reached, 1 unreachable, 0 failed; wrote {tmp_path / 'o' / 'targets.csv'}\n"
     rows = (tmp_path / "o" / "targets.csv").read_text().splitlines()
     assert rows[-1].endswith(",unreachable") and rows[1].split(",")[0:3] == ["30.0", "25.0", "10.0"]
-    assert rows[0].endswith(",sag_error_m,status") and float(rows[1].split(",")[-2]) > 1e-4
-    assert rows[-1].split(",")[-2] == ""  # no sag error where the target is not reached
+    assert rows[0].endswith(",sag_error_m,required_lambda,status") and float(rows[1].split(",")[-3]) > 1e-4
+    assert rows[-1].split(",")[-3] == ""  # no sag error where the target is not reached
     code, out, _ = cli(["ik", "scenarios/crane4.yaml", "--targets", g, "--no-sag-cost"], capsys)
     assert code == 3 and "sag_error_m" not in out.splitlines()[0]
     code, _, err = cli(["ik", "scenarios/crane4.yaml", "--targets", f], capsys)  # roll_deg for a point mass

@@ -352,4 +352,4 @@ def test_workspace_and_targets_csv_have_the_same_columns_for_every_kind(tmp_path
     out2 = cli(["ik", CSB, "--targets", t2], capsys)[1].splitlines()[0].split(",")
     out3 = cli(["ik", CRANE, "--targets", t3], capsys)[1].splitlines()[0].split(",")
     assert out2[:2] == ["x_m", "y_m"] and out3[:3] == ["x_m", "y_m", "z_m"]
-    assert out2[2:] == out3[3:] and out3[-2:] == ["sag_error_m", "status"]
+    assert out2[2:] == out3[3:] and out3[-3:] == ["sag_error_m", "required_lambda", "status"]

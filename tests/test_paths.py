@@ -346,7 +346,7 @@ def test_targets_file_gives_one_row_per_target(tmp_path, capsys):
     header = lines[0].split(",")
     assert header[:2] == ["x_m", "y_m"] and header[2:6] == ["L0_1_m", "tension_end_1_N", "tension_anchor_1_N",
                                                              "lambda_1"]
-    assert header[-2:] == ["sag_error_m", "status"] and not any(c.startswith(("t_s", "dL0dt")) for c in header)
+    assert header[-3:] == ["sag_error_m", "required_lambda", "status"] and not any(c.startswith(("t_s", "dL0dt")) for c in header)
     rows = [dict(zip(header, r.split(","))) for r in lines[1:]]
     assert [r["status"] for r in rows] == ["reached", "reached", "unreachable"]
     assert (rows[0]["x_m"], rows[0]["y_m"]) == ("0.3", "-1.0") and rows[2]["L0_1_m"] == ""
@@ -356,7 +356,7 @@ def test_targets_file_gives_one_row_per_target(tmp_path, capsys):
                          capsys)
     assert code == 3 and "wrote" in out
     text = (tmp_path / "o" / "targets.csv").read_text()
-    assert text.splitlines()[0].endswith("lambda_3,status") and len(text.splitlines()) == 4
+    assert text.splitlines()[0].endswith("lambda_3,required_lambda,status") and len(text.splitlines()) == 4
 
 
 def _csa():
@@ -444,3 +444,20 @@ def test_without_rates_every_step_is_unchecked_and_the_rate_columns_empty(csb, m
     lines = path_csv(run).splitlines()
     j = lines[0].split(",").index("dL0dt_2_m_per_s")
     assert all(r.split(",")[j] == "" for r in lines[1:])
+
+
+def test_targets_csv_gives_the_required_lambda_of_a_target_not_reached(tmp_path, capsys):
+    # at Lambda_max = 1 the first target is reached, the second needs a little more sag: its row says
+    # how much, as the one-off IK does
+    import csv
+
+    f = tmp_path / "t.csv"
+    f.write_text("x,y\n1.0,-0.05\n0.3,-1.0\n")
+    code, out, _ = cli(["ik", SCENARIOS / "csa.yaml", "--targets", f, "--lambda-max", "1.0", "--no-sag-cost"],
+                       capsys)
+    rows = list(csv.DictReader(out.splitlines()))
+    one = InverseSolver(*_csa()).solve((0.3, -1.0), lambda_max=1.0)
+    assert code == 3 and rows[0]["status"] == "reached" and rows[0]["required_lambda"] == ""
+    assert rows[1]["status"] == "unreachable" == str(one.status) and one.required_lambda is not None
+    assert float(rows[1]["required_lambda"]) == pytest.approx(one.required_lambda, rel=1e-6)
+    assert float(rows[1]["required_lambda"]) > 1.0

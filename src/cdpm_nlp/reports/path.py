@@ -33,10 +33,11 @@ FIGURES = {
 PATH_FILES = ("path.csv", "path.json", "report.md", *FIGURES.values())
 
 
-def columns(n: int, axes, *, time: bool = True, rates: bool = True, sag: bool = True, jump: bool = True) -> list[str]:
+def columns(n: int, axes, *, time: bool = True, rates: bool = True, sag: bool = True, jump: bool = True,
+            required: bool = False) -> list[str]:
     """The CSV header: t_s, the position axes with their units, per cable i from 1 L0_i_m,
-    dL0dt_i_m_per_s, tension_end_i_N, tension_anchor_i_N, lambda_i; then sag_error_m, status,
-    branch_jump (each optional as flagged)."""
+    dL0dt_i_m_per_s, tension_end_i_N, tension_anchor_i_N, lambda_i; then sag_error_m,
+    required_lambda, status, branch_jump (each optional as flagged)."""
     cols = (["t_s"] if time else []) + [f"{a}_{_unit(u)}" for a, u in axes]
     for i in range(1, n + 1):
         cols.append(f"L0_{i}_m")
@@ -45,6 +46,8 @@ def columns(n: int, axes, *, time: bool = True, rates: bool = True, sag: bool = 
         cols += [f"tension_end_{i}_N", f"tension_anchor_{i}_N", f"lambda_{i}"]
     if sag:
         cols.append("sag_error_m")
+    if required:
+        cols.append("required_lambda")
     cols.append("status")
     if jump:
         cols.append("branch_jump")
@@ -60,10 +63,10 @@ def _num(v) -> str:
     return repr(v) if math.isfinite(v) else ""
 
 
-def _rows(run: PointsRun, axes, t=None, rate=None, jump=None) -> str:
+def _rows(run: PointsRun, axes, t=None, rate=None, jump=None, required: bool = False) -> str:
     sag = run.sag_error is not None
     lines = [",".join(columns(run.n, axes, time=t is not None, rates=rate is not None, sag=sag,
-                              jump=jump is not None))]
+                              jump=jump is not None, required=required))]
     for k in range(run.status.size):
         ok = run.status[k] == "reached"
         row = [] if t is None else [_num(t[k])]
@@ -76,6 +79,8 @@ def _rows(run: PointsRun, axes, t=None, rate=None, jump=None) -> str:
                 else ["", "", ""]
         if sag:
             row.append(_num(run.sag_error[k]) if ok else "")
+        if required:  # the smallest Lambda_max found to reach a target not reached (empty: none)
+            row.append("" if ok else _num(run.required_lambda[k]))
         row.append(str(run.status[k]))
         if jump is not None:
             row.append(str(int(jump[k])))
@@ -89,8 +94,8 @@ def path_csv(run: PathRun) -> str:
 
 def targets_csv(run: PointsRun, axes) -> str:
     """One row per target: path.csv's columns without t_s, the rates and branch_jump (there is no
-    step between independent targets)."""
-    return _rows(run, axes)
+    step between independent targets), with the required_lambda of a target not reached."""
+    return _rows(run, axes, required=True)
 
 
 def _lm(v: float):
@@ -303,7 +308,7 @@ def body_targets_csv(robot, run) -> str:
     if robot.rigid:
         deg = np.array([wrapped_degrees(a) if np.all(np.isfinite(a)) else [np.nan] * a.size for a in run.angles])
         view = replace(run, position=np.hstack([run.position, deg.reshape(run.angles.shape)]))
-    return _rows(view, axes)
+    return _rows(view, axes, required=True)
 
 
 def body_path_metadata(sc, run) -> dict:
