@@ -15,32 +15,27 @@ from cdpm_nlp.workspace.track import Column
 _SOLVERS = threading.local()
 
 
+def _cached(slot: str, key, build):
+    """This thread's object in ``slot`` for ``key``, built (under the build lock) when the key changes."""
+    cached = getattr(_SOLVERS, slot, None)
+    if cached is None or cached[0] != key:
+        with jit.BUILD_LOCK:  # re-entrant: a build may ask for another cached solver
+            cached = (key, build())
+            setattr(_SOLVERS, slot, cached)
+    return cached[1]
+
+
 def solver_for(scenario: Scenario) -> InverseSolver:
     """This thread's IK solver of the scenario's robot and inverse settings."""
-    key = (scenario.robot, scenario.inverse)
-    cached = getattr(_SOLVERS, "entry", None)
-    if cached is None or cached[0] != key:
-        with jit.BUILD_LOCK:
-            _SOLVERS.entry = (key, InverseSolver(scenario.robot, scenario.inverse))
-    return _SOLVERS.entry[1]
+    return _cached("entry", (scenario.robot, scenario.inverse), lambda: InverseSolver(scenario.robot, scenario.inverse))
 
 
 def column_for(scenario: Scenario, settings: SweepSettings, sides) -> Column:
     """The C step's column solver (``track.Column``), cached like ``solver_for``."""
-    key = (scenario.robot, scenario.inverse, settings, sides)
-    cached = getattr(_SOLVERS, "column", None)
-    if cached is None or cached[0] != key:
-        solver = solver_for(scenario)
-        with jit.BUILD_LOCK:
-            _SOLVERS.column = (key, Column(solver, settings, sides))
-    return _SOLVERS.column[1]
+    return _cached("column", (scenario.robot, scenario.inverse, settings, sides),
+                   lambda: Column(solver_for(scenario), settings, sides))
 
 
 def sag_for(scenario: Scenario) -> SagCostSolver:
     """The straight-cable solver of ``sagcost``, cached like ``solver_for``."""
-    key = (scenario.robot, scenario.inverse)
-    cached = getattr(_SOLVERS, "sag", None)
-    if cached is None or cached[0] != key:
-        with jit.BUILD_LOCK:
-            _SOLVERS.sag = (key, SagCostSolver(scenario.robot, scenario.inverse))
-    return _SOLVERS.sag[1]
+    return _cached("sag", (scenario.robot, scenario.inverse), lambda: SagCostSolver(scenario.robot, scenario.inverse))
