@@ -57,10 +57,6 @@ def _retire_stale(out: Path, command: str) -> None:
     retire(out, dict.fromkeys(names))
 
 
-def _fmt(x: float, width: int = 10) -> str:
-    return f"{x:{width}.6g}"
-
-
 def _check_files(args) -> None:
     """--plot / --csv: the files must be writable, checked before solving (exit 2, nothing written)."""
     from cdpm_nlp.io import folder_problem

@@ -11,6 +11,7 @@ import numpy as np
 from cdpm_nlp.cli.args import EXIT_FAILED, EXIT_OK, EXIT_UNREACHABLE
 from cdpm_nlp.cli.common import _announce_compiling, _check_files, _check_out, _exit_of, _say
 from cdpm_nlp.cli.dk import coordinates
+from cdpm_nlp.cli.poses import read_targets
 from cdpm_nlp.cli.text import AXES, pose_line, pose_title, print_cables, verification_line, write_solution_files
 from cdpm_nlp.compiled.status import IKStatus
 from cdpm_nlp.errors import UsageError
@@ -46,20 +47,6 @@ def _orientation_flags(args, r) -> tuple[bool, float | None]:
     return free, None if args.orientation_bound is None else math.radians(args.orientation_bound)
 
 
-def _targets_file(path, robot) -> list[tuple[np.ndarray, np.ndarray | None]]:
-    """--targets FILE.csv: a header naming x, y (, z) [m] and, for a rigid platform whose
-    orientation does not follow from equilibrium, optionally theta_deg or roll_deg, pitch_deg,
-    yaw_deg; one target per row."""
-    from cdpm_nlp.cli.poses import orientation_columns, pose_columns
-    from cdpm_nlp.model.paths import read_table
-
-    names = tuple("xyz"[:robot.dim])
-    angles = orientation_columns(path, robot)
-    optional, skip = pose_columns(robot)
-    table = read_table(path, names + angles, "target", () if angles else optional, skip)[0]
-    return [(row[:robot.dim], np.radians(row[robot.dim:]) if angles else None) for row in table]
-
-
 def _targets(args, sc, fixed) -> int:
     """ik --targets FILE.csv: targets.csv in --out, else on stdout; the counts on one line."""
     from cdpm_nlp.io import write_text
@@ -72,7 +59,7 @@ def _targets(args, sc, fixed) -> int:
             raise UsageError(f"{flag}: not with --targets (its output is one CSV row per target)")
     r = sc.robot
     free, bound = _orientation_flags(args, r)
-    targets = _targets_file(args.targets, r)  # every row checked before anything is solved
+    targets = read_targets(args.targets, r)  # every row checked before anything is solved
     out = None
     if args.out is not None:
         out = Path(args.out)

@@ -60,3 +60,16 @@ def path_csv(path, robot) -> tuple:
     pos = data[:, 1:1 + robot.dim]
     samples = PathSamples(t, pos, velocities(t, pos), None, axes, velocity_exact=False)
     return samples, (np.radians(data[:, 1 + robot.dim:]) if with_angles else None)
+
+
+def read_targets(path, robot) -> list[tuple[np.ndarray, np.ndarray | None]]:
+    """--targets FILE.csv: a header naming x, y (, z) [m] and, for a rigid platform whose
+    orientation does not follow from equilibrium, optionally theta_deg or roll_deg, pitch_deg,
+    yaw_deg; one target per row."""
+    from cdpm_nlp.model.paths import read_table
+
+    names = tuple("xyz"[:robot.dim])
+    angles = orientation_columns(path, robot)
+    optional, skip = pose_columns(robot)
+    table = read_table(path, names + angles, "target", () if angles else optional, skip)[0]
+    return [(row[:robot.dim], np.radians(row[robot.dim:]) if angles else None) for row in table]

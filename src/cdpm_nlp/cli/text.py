@@ -61,26 +61,16 @@ def start_hint(robot) -> str:
             f"{names} near the pose you expect")
 
 
-def _attachment_and_force(robot, c, position):
-    """A cable's attachment point [m] and pull on the end-effector [N]; a planar point mass's cable
-    states give H and V only: the pull is (-H, V - w L0) (the tension at the end, Eqs. 1-3)."""
-    if hasattr(c, "force_on_platform"):
-        return c.attachment_world, c.force_on_platform
-    return tuple(position), None
-
-
 def cables_csv(robot, cables, position) -> str:
     """One row per cable, units in the header (the same columns for every kind)."""
     ax = [a.lower() for a in AXES[:robot.dim]]
     head = (["cable"] + [f"anchor_{a}_m" for a in ax] + [f"attachment_{a}_m" for a in ax]
             + ["H_N", "V_N", "L0_m", "length_m", "tension_anchor_N", "tension_end_N", "lambda"]
             + [f"force_{a}_N" for a in ax])
-    w = robot.weight_per_length
+    from cdpm_nlp.direct.result import attachments_and_pulls
+
     rows = [",".join(head)]
-    for i, c in enumerate(cables):
-        att, force = _attachment_and_force(robot, c, position)
-        if force is None:
-            force = (-c.H, c.V - w[i] * c.L0)
+    for i, (c, (att, force)) in enumerate(zip(cables, attachments_and_pulls(robot, cables, position))):
         vals = [*robot.anchors[i], *att, c.H, c.V, c.L0, c.length, c.tension_anchor, c.tension_end,
                 c.aspect_ratio, *force]
         rows.append(",".join([str(i + 1)] + [repr(float(v)) for v in vals]))

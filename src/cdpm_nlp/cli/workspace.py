@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 from cdpm_nlp.cli.args import EXIT_FAILED, EXIT_OK, finite, positive_int
@@ -109,7 +110,7 @@ def cmd_workspace(args) -> int:
     say = _say(args)
     _announce_compiling(args)
     shape = grid.shape
-    say(f"workspace sweep: {' x '.join(map(str, shape))} = {_count(shape)} targets...")
+    say(f"workspace sweep: {' x '.join(map(str, shape))} = {math.prod(shape)} targets...")
     options = dict(lambda_max=args.lambda_max, objective=args.objective, jobs=args.jobs, sag_cost=args.sag_cost,
                    executor=args.executor, scheduler=args.scheduler, progress=not args.quiet,
                    while_waiting=plots.preload)  # every kind: local processes or a Dask cluster
@@ -121,13 +122,6 @@ def cmd_workspace(args) -> int:
         print(result.summary_line())
         print(f"wrote {len(files)} files to {out}/")
     return EXIT_OK if result.counts.get("failed", 0) == 0 else EXIT_FAILED
-
-
-def _count(shape) -> int:
-    k = 1
-    for n in shape:
-        k *= n
-    return k
 
 
 def cmd_run(args) -> int:

@@ -31,6 +31,19 @@ class Outcome:
         return tuple(wrapped_degrees(angles))
 
 
+def point_mass_pull(robot, i: int, c) -> list[float]:
+    """Cable ``i``'s pull on a planar point mass [N] from its state ``c``: (-H, V - w L0), the
+    tension at the end-effector end (Eqs. 1-3)."""
+    return [-c.H, c.V - float(robot.weight_per_length[i]) * c.L0]
+
+
+def attachments_and_pulls(robot, cables, position) -> list[tuple]:
+    """(attachment point [m], pull on the end-effector [N]) per cable, for every kind: the general
+    cable states carry both; a planar point mass's are the point itself and ``point_mass_pull``."""
+    return [(c.attachment_world, c.force_on_platform) if hasattr(c, "force_on_platform")
+            else (tuple(position), point_mass_pull(robot, i, c)) for i, c in enumerate(cables)]
+
+
 def point_mass_fields(robot, position, cables) -> tuple[dict, list[dict]]:
     """The JSON fields a planar point mass's result shares with every kind's (``pose_result.pose_dict``
     and ``BodyCableState.to_dict``): no orientation, the identity rotation, and per cable its
@@ -39,10 +52,9 @@ def point_mass_fields(robot, position, cables) -> tuple[dict, list[dict]]:
     pose = {"orientation": None, "rotation_matrix": [[1.0, 0.0], [0.0, 1.0]]}
     if robot is None:
         return pose, [c.to_dict() for c in cables]
-    w = robot.weight_per_length
     at = None if position is None else [float(v) for v in position]
     out = [{"H": c.H, "h": [c.H], **{k: v for k, v in c.to_dict().items() if k != "H"}, "attachment_world": at,
-            "force_on_platform": [-c.H, c.V - float(w[i]) * c.L0]} for i, c in enumerate(cables)]
+            "force_on_platform": point_mass_pull(robot, i, c)} for i, c in enumerate(cables)]
     return pose, out
 
 

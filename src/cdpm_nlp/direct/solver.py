@@ -61,7 +61,18 @@ def _is_result(start) -> bool:
     return hasattr(start, "position") and hasattr(start, "cables")
 
 
-class DirectSolver:
+class Dispatch:
+    """A public solver in front of its robot kind's strategy (``self._impl``): the strategy's own
+    attributes (e.g. the planar ``initial_guess``, ``warm_start``) stay reachable through it."""
+
+    def __getattr__(self, name: str):
+        impl = self.__dict__.get("_impl")
+        if impl is None:  # not built yet (copy, unpickling): no strategy to ask
+            raise AttributeError(name)
+        return getattr(impl, name)
+
+
+class DirectSolver(Dispatch):
     """Direct kinematics of one robot (any kind): the equilibrium the platform takes for given
     unstretched cable lengths. Functions are built once and reused across solves.
 
@@ -78,12 +89,6 @@ class DirectSolver:
 
             self._impl = BodyDirect(robot, compiled=compiled)
 
-    def __getattr__(self, name: str):
-        # the strategy's own methods (e.g. the planar initial_guess) stay reachable
-        impl = self.__dict__.get("_impl")
-        if impl is None:  # not built yet (copy, unpickling): no strategy to ask
-            raise AttributeError(name)
-        return getattr(impl, name)
 
     def solve(self, lengths, start=None, *, orientation=None, **options):
         """Equilibrium for unstretched ``lengths`` [m] (one per cable).

@@ -4,13 +4,13 @@ solution family, proofs); every other kind is solved on the pose (``inverse.pose
 solves, certificates). Both return results with the same fields (``direct.result.Outcome``)."""
 from __future__ import annotations
 
-from cdpm_nlp.direct.solver import check_robot, point
+from cdpm_nlp.direct.solver import Dispatch, check_robot, point
 from cdpm_nlp.errors import UsageError
 from cdpm_nlp.model.platform import angles_from_degrees
 from cdpm_nlp.model.robot import InverseSettings, Robot
 
 
-class InverseSolver:
+class InverseSolver(Dispatch):
     """Sag-bounded IK for one robot (any kind) and its settings; NLPs are built once and reused
     for every target. ``compiled`` (spatial and rigid robots): the Newton fast path compiled to C."""
 
@@ -28,13 +28,6 @@ class InverseSolver:
 
             self._impl = BodyInverse(robot, settings, compiled=compiled)
         self.settings = self._impl.settings
-
-    def __getattr__(self, name: str):
-        # the strategy's own methods (e.g. the planar warm_start) stay reachable
-        impl = self.__dict__.get("_impl")
-        if impl is None:  # not built yet (copy, unpickling): no strategy to ask
-            raise AttributeError(name)
-        return getattr(impl, name)
 
     def solve(self, position, orientation=None, *, free_orientation: bool = False, warm=None, **options):
         """Cable lengths and tensions that put the end-effector at ``position`` [m] with

@@ -4,7 +4,6 @@ previous target). The run is a ``paths.follow.TargetsRun`` (its columns and CSV 
 point mass's) with the platform's angles."""
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -13,7 +12,7 @@ from cdpm_nlp.compiled.status import check_interrupted
 from cdpm_nlp.inverse.pose import BodyInverse
 from cdpm_nlp.model.robot import InverseSettings
 from cdpm_nlp.paths.follow import TargetsRun
-from cdpm_nlp.paths.run import _empty, _record
+from cdpm_nlp.paths.run import _empty, _record, sag_column
 
 
 @dataclass
@@ -38,10 +37,8 @@ def targets_run(robot, results, costs=None, *, objective: str = "sum", lambda_ma
         a = res.angles if res.reached else (None if res.free_orientation else res.target_angles)
         if a is not None and robot.n_angles:
             ang[k] = a
-    if costs is not None:
-        reached = arr["status"] == "reached"
-        arr["sag_error"][:] = [c.error if ok else math.nan for c, ok in zip(costs, reached)]
-        arr["sag_reason"] = [("" if math.isfinite(c.error) else c.reason) if ok else "" for c, ok in zip(costs, reached)]
+    if costs is not None:  # computed already: the shared column takes the reached targets' ones
+        sag_column(arr, lambda ok: [costs[k] for k in ok])
     return BodyTargetsRun(**arr, wall_time=wall_time, objective=objective, lambda_max=lambda_max,
                           angles=ang, results=list(results), costs=None if costs is None else list(costs))
 
