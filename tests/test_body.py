@@ -11,7 +11,7 @@ from scipy.integrate import quad
 from cdpm_nlp.model.robot import Cable, Robot
 
 from cdpm_nlp.model.rotations import rotation
-from cdpm_nlp.statics.verify_pose import position_tol
+from cdpm_nlp.statics.verify import position_tol
 from cdpm_nlp.direct.pose import BodyDirect
 from cdpm_nlp.inverse.pose import BodyInverse
 from cdpm_nlp.statics.start import structure_matrix

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from cdpm_nlp.model.robot import Cable, Robot
 
 from cdpm_nlp.model.rotations import rotation
-from cdpm_nlp.statics.verify_pose import check
+from cdpm_nlp.statics.verify import check
 from cdpm_nlp.direct.pose import BodyDirect
 from cdpm_nlp.inverse.pose import BodyInverse
 from cdpm_nlp.model.settings import InverseSettings

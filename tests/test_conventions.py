@@ -39,7 +39,7 @@ def _angles_in_range(values) -> bool:
 # ------------------------------------------------------------------------------ 7. angles, DK stability
 def test_reported_angles_are_wrapped_and_mean_the_same_rotation():
     from cdpm_nlp.model.rotations import wrapped_degrees
-    from cdpm_nlp.direct.pose_result import pose_dict
+    from cdpm_nlp.direct.result import pose_dict
 
     sc = load_scenario(COGIRO)
     raw = np.radians([-583.776744, -49.308587, 1610.54341])

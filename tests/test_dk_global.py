@@ -18,7 +18,7 @@ import pytest
 from cdpm_nlp import DirectSolver, InverseSolver, load_scenario
 from cdpm_nlp.direct.pose_chart import angles_of, cayley, turn_angle
 from cdpm_nlp.model.rotations import rotation
-from cdpm_nlp.statics.verify_pose import check, position_tol
+from cdpm_nlp.statics.verify import check, position_tol
 from tests.reference.random_rigid import cases, same_pose
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -146,7 +146,7 @@ def test_many_targets_at_once_give_the_sag_costs_of_one_off_solves(name):
 def test_batch_check_matches_the_one_off_check():
     """``dk_batch.check_many`` is ``body_check.check(...).ok`` stacked: on solved equilibria and on
     perturbed ones (a length, a force, the position), point mass and rigid platform alike."""
-    from cdpm_nlp.statics.verify_pose import check, position_tol
+    from cdpm_nlp.statics.verify import check, position_tol
     from cdpm_nlp.direct.pose import BodyDirect
     from cdpm_nlp.direct.batch import check_many
     from cdpm_nlp.model.robot import Robot

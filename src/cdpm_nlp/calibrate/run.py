@@ -51,9 +51,9 @@ def _pose_errors(d: np.ndarray, robot) -> tuple[np.ndarray, np.ndarray, np.ndarr
 
 def _verify(robot, model: PoseModel, X: np.ndarray) -> float:
     """The largest position error of the independent check of every pose's equilibrium [m]
-    (``statics.verify_pose.check``; inf where a force balance fails)."""
+    (``statics.verify.check``; inf where a force balance fails)."""
     from cdpm_nlp.model.offsets import unstretched
-    from cdpm_nlp.statics.verify_pose import check, position_tol
+    from cdpm_nlp.statics.verify import check, position_tol
 
     body = robot
     Lr, Fr = model.scales[:2]

@@ -34,7 +34,7 @@ def cmd_calibrate(args) -> int:
                     sigma_tension=args.sigma_tension, robust=not args.no_robust, suggest=args.suggest_poses or 0)
     if not np.isfinite(res.verification_error):  # nothing is reported that the independent check rejects
         print(f"{sc.name}: FAILED: a pose's equilibrium in the calibrated robot did not pass the independent "
-              "check (statics.verify_pose); nothing written", file=sys.stderr)
+              "check (statics.verify); nothing written", file=sys.stderr)
         return EXIT_FAILED
     retire(out, FILES)
     write_calibration(out, args.scenario, res, sc.name)

@@ -6,7 +6,7 @@ together: one mapped call of the compiled residual-and-Jacobian function per ite
 NumPy solves, each sample with its own step halving. The start of each sample is its own (the
 target pose, straight-cable forces), refined first with the pose held (the cables alone, whose
 shape for given ends is unique), so no sample depends on another. Every answer is verified
-independently with the tests of ``statics.verify_pose.check`` (``check_many``: the same closed forms and
+independently with the tests of ``statics.verify.check`` (``check_many``: the same closed forms and
 tolerances, stacked) and classified by the stiffness of ``direct.pose.stiffness`` (stacked). A sample
 that does not converge or verify is marked unsolved: the caller solves it one by one.
 """
@@ -19,7 +19,7 @@ import numpy as np
 from cdpm_nlp.model.robot import Robot
 
 from cdpm_nlp.model.rotations import rotation
-from cdpm_nlp.statics.verify_pose import FORCE_TOL, position_tol
+from cdpm_nlp.statics.verify import FORCE_TOL, position_tol
 from cdpm_nlp.direct.pose import _functions, parameters
 from cdpm_nlp.compiled.fastcall import mapped as _mapped
 from cdpm_nlp.statics.verify import end_offsets, spatial_end_offsets
@@ -28,7 +28,7 @@ from cdpm_nlp.statics.verify import end_offsets, spatial_end_offsets
 class ManyDK:
     """Per sample k: solved (converged, verified, finite stiffness), stable (stiffness positive
     definite), the pose (position [m], angles [rad]), per cable forces (h, V) [N] (as
-    ``BodyDirectResult.forces``) and Newton's iterations."""
+    ``DirectResult.forces``) and Newton's iterations."""
 
     solved: np.ndarray  # (K,) bool
     stable: np.ndarray  # (K,) bool

@@ -20,7 +20,7 @@ import threading
 import numpy as np
 
 from cdpm_nlp.direct.paper_nlp import _dk_ipopt, _oracle, _primal, _state
-from cdpm_nlp.direct.result import CableState, DirectResult
+from cdpm_nlp.direct.result import CableState, DirectResult, cable_states
 from cdpm_nlp.errors import UsageError
 from cdpm_nlp.compiled.fastcall import Packed
 from cdpm_nlp.model.robot import Robot
@@ -308,11 +308,7 @@ class DirectSolver:
         stiffness eigenvalues [N/m]."""
         r = self.robot
         ta, te, length, flex = self._states(H, V, L0, r.weight_per_length, r.EA)
-        l = chords(r, position)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            lam = np.where(l > 0, np.asarray(L0, dtype=float) / l, np.inf)
-        rows = zip(*(np.asarray(v, dtype=float).tolist() for v in (H, V, L0, length, te, ta, lam)))
-        return tuple(CableState(*row) for row in rows), self._stiffness_eigenvalues(flex)
+        return cable_states(r, position, None, H, V, L0, (ta, te, length)), self._stiffness_eigenvalues(flex)
 
     def stiffness_eigenvalues(self, H, V, L0) -> np.ndarray:
         """Eigenvalues [N/m] of the tangent stiffness of the cable forces on the end-effector."""

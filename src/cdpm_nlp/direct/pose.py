@@ -20,9 +20,9 @@ import numpy as np
 from cdpm_nlp.model.robot import Robot
 from cdpm_nlp.model.rotations import rotation
 from cdpm_nlp.direct.pose_chart import ChartNewton, angles_of, stretch_tensions
-from cdpm_nlp.statics.verify_pose import check, position_tol
+from cdpm_nlp.statics.verify import check, position_tol
 from cdpm_nlp.statics.pose_equations import Statics
-from cdpm_nlp.direct.pose_result import BodyDirectResult, cable_states
+from cdpm_nlp.direct.result import DirectResult, cable_states
 from cdpm_nlp.statics.start import cable_guess, straight_tensions
 from cdpm_nlp.errors import UsageError
 from cdpm_nlp.compiled.fastcall import Packed
@@ -142,8 +142,8 @@ class BodyDirect:
         self.robot = robot
         self.compiled = compiled
 
-    def solve(self, L0, start=None, guess: BodyDirectResult | None = None, newton: bool = True,
-              describe: bool = True) -> BodyDirectResult:
+    def solve(self, L0, start=None, guess: DirectResult | None = None, newton: bool = True,
+              describe: bool = True) -> DirectResult:
         """Equilibrium for unstretched lengths L0 [m]; start: (position [m], angles [rad]) or None;
         guess: a solved neighbour (nearby lengths), from which Newton's method on the square system
         is tried first (continuation along a path or a grid). From ``start``: the globalised
@@ -207,7 +207,7 @@ class BodyDirect:
         res = self._result(x, p, L0, Lr, Fr, SolverStatus.CONVERGED, it, "newton", describe, K)
         return res if res.solved else None
 
-    def _newton(self, L0, guess: BodyDirectResult, Lr: float, Fr: float, max_iter: int = 12, describe: bool = True):
+    def _newton(self, L0, guess: DirectResult, Lr: float, Fr: float, max_iter: int = 12, describe: bool = True):
         """Newton's method from a neighbour's equilibrium (``_newton_x``)."""
         u = guess.forces if guess.forces is not None else np.column_stack(
             [np.array([c.h for c in guess.cables]), [c.V for c in guess.cables]])
@@ -219,9 +219,9 @@ class BodyDirect:
         return self._newton_x(x, np.concatenate([parameters(self.robot, Lr, Fr), L0 / Lr]), L0, Lr, Fr, max_iter,
                               describe)
 
-    def continued(self, L0, position, angles, forces, describe: bool = True) -> BodyDirectResult | None:
+    def continued(self, L0, position, angles, forces, describe: bool = True) -> DirectResult | None:
         """The equilibrium for lengths L0 [m] by Newton's method alone, from a nearby one: pose
-        (position [m], angles [rad]) and per cable (h, V) [N] (``BodyDirectResult.forces``), as
+        (position [m], angles [rad]) and per cable (h, V) [N] (``DirectResult.forces``), as
         along a path; verified, or None (then ``solve`` decides)."""
         L0 = self._lengths(L0)
         Lr, Fr = scales(self.robot, L0)
@@ -266,7 +266,7 @@ class BodyDirect:
         return res if res.solved else None
 
     def _result(self, x, p, L0, Lr, Fr, status, iterations: int, method: str, describe: bool = True,
-                K: np.ndarray | None = None) -> BodyDirectResult:
+                K: np.ndarray | None = None) -> DirectResult:
         """The result at the scaled solution x: verified independently, with its stability."""
         r = self.robot
         q = x[:r.dof]
@@ -280,6 +280,5 @@ class BodyDirect:
         eig = np.linalg.eigvalsh(K) if solved else np.full(r.dof, np.nan)
         msg = "" if solved else f"no verified equilibrium found from the start pose (IPOPT: {status.value})"
         cables = cable_states(r, position, angles, h, V, L0) if solved and describe else ()
-        return BodyDirectResult("solved" if solved else "failed", position, angles, cables,
-                                bool(solved and np.all(eig > 0)), eig, ver, iterations, method, msg, r,
-                                forces=u if solved else None)
+        return DirectResult("solved" if solved else "failed", position, cables, bool(solved and np.all(eig > 0)),
+                            eig, ver, iterations, method, msg, r, angles=angles, forces=u if solved else None)

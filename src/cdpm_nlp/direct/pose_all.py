@@ -12,7 +12,7 @@ squares to straight chords), the platform turned by 90, 180 and 270 deg about ea
 position refitted to the chords), and the level platform moved by a tenth of the span along each
 axis; and the caller's start first where given. From each the globalised Newton method runs twice
 (``BodyDirect.from_start``): energy descent first (a stable equilibrium) and residual Newton first
-(the nearest one, stable or not). Answers are verified (``statics.verify_pose``), classified by
+(the nearest one, stable or not). Answers are verified (``statics.verify``), classified by
 the stiffness's eigenvalues and de-duplicated (within 1e-6 of the span and 1e-6 rad).
 """
 from __future__ import annotations

@@ -1,13 +1,28 @@
-"""The result of a direct solve (``direct.paper``): per-cable states and the verified outcome."""
+"""The result of a direct solve for every robot kind: per-cable states, the pose and the verified
+outcome, and their JSON form.
+
+JSON: ``dimension``, ``platform``, ``position`` [m], ``orientation`` [deg] (null for a point mass),
+``rotation_matrix``, and per cable ``H``, ``h``, ``V``, ``L0``, ``length``, the end tensions, the
+aspect ratio, ``attachment_world`` [m] and ``force_on_platform`` [N]. In space ``H`` is the
+horizontal tension's magnitude (>= 0), in the plane it is signed (> 0 toward +x from the anchor).
+"""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 
-from cdpm_nlp.model.rotations import wrapped_degrees
+from cdpm_nlp.compiled.fastcall import Packed
 from cdpm_nlp.model.robot import Robot
-from cdpm_nlp.statics.verify import Verification
+from cdpm_nlp.model.rotations import rotation, wrapped_degrees
+from cdpm_nlp.statics.verify import Verification, forces_on_platform
+
+
+def number(x) -> float | None:
+    """A finite float, or None (JSON null) for None, nan and infinities."""
+    return None if x is None or not math.isfinite(x) else float(x)
 
 
 class Outcome:
@@ -26,101 +41,106 @@ class Outcome:
     @property
     def orientation(self) -> tuple[float, ...] | None:
         angles, robot = getattr(self, "angles", None), self.robot
-        if angles is None or robot is None or not getattr(robot, "rigid", False):
+        if angles is None or robot is None or not robot.rigid:
             return None
         return tuple(wrapped_degrees(angles))
 
 
-def point_mass_pull(robot, i: int, c) -> list[float]:
-    """Cable ``i``'s pull on a planar point mass [N] from its state ``c``: (-H, V - w L0), the
-    tension at the end-effector end (Eqs. 1-3)."""
-    return [-c.H, c.V - float(robot.weight_per_length[i]) * c.L0]
-
-
-def attachments_and_pulls(robot, cables, position) -> list[tuple]:
-    """(attachment point [m], pull on the end-effector [N]) per cable, for every kind: the general
-    cable states carry both; a planar point mass's are the point itself and ``point_mass_pull``."""
-    return [(c.attachment_world, c.force_on_platform) if hasattr(c, "force_on_platform")
-            else (tuple(position), point_mass_pull(robot, i, c)) for i, c in enumerate(cables)]
-
-
-def point_mass_fields(robot, position, cables) -> tuple[dict, list[dict]]:
-    """The JSON fields a planar point mass's result shares with every kind's (``pose_result.pose_dict``
-    and ``BodyCableState.to_dict``): no orientation, the identity rotation, and per cable its
-    horizontal tension vector h = (H,), the attachment point (the point mass) and the pull on it,
-    (-H, V - w L0) [N] (the tension at the end-effector end, Eqs. 1-3)."""
-    pose = {"orientation": None, "rotation_matrix": [[1.0, 0.0], [0.0, 1.0]]}
-    if robot is None:
-        return pose, [c.to_dict() for c in cables]
-    at = None if position is None else [float(v) for v in position]
-    out = [{"H": c.H, "h": [c.H], **{k: v for k, v in c.to_dict().items() if k != "H"}, "attachment_world": at,
-            "force_on_platform": point_mass_pull(robot, i, c)} for i, c in enumerate(cables)]
-    return pose, out
-
-
 @dataclass(frozen=True)
 class CableState:
-    """One cable at a solution: H, V [N] (signs as in ``statics.cable``), L0 and stretched length [m],
-    tensions at the end-effector and anchor ends [N], aspect ratio L0 / chord [-]."""
+    """One cable at a solution: H [N] (signed in the plane, the magnitude in space), h [N] (the
+    horizontal tension vector), V [N], L0 and stretched length [m], end tensions [N], aspect ratio
+    L0 / chord [-], attachment point in the world frame [m], pull on the end-effector [N]."""
 
     H: float
+    h: tuple[float, ...]
     V: float
     L0: float
     length: float
     tension_end: float
     tension_anchor: float
     aspect_ratio: float
+    attachment_world: tuple[float, ...]
+    force_on_platform: tuple[float, ...]
 
     def to_dict(self) -> dict:
-        return {
-            "H": self.H,
-            "V": self.V,
-            "L0": self.L0,
-            "length": self.length,
-            "tension_end": self.tension_end,
-            "tension_anchor": self.tension_anchor,
-            "aspect_ratio": self.aspect_ratio,
-        }
+        return {"H": self.H, "h": list(self.h), "V": self.V, "L0": self.L0, "length": self.length,
+                "tension_end": self.tension_end, "tension_anchor": self.tension_anchor,
+                "aspect_ratio": self.aspect_ratio, "attachment_world": list(self.attachment_world),
+                "force_on_platform": list(self.force_on_platform)}
+
+
+@lru_cache(maxsize=None)
+def _states(n: int) -> Packed:
+    """Tensions, stretched lengths (and flexibilities) of n cables in one call; they depend on the
+    horizontal tension only through its magnitude."""
+    from cdpm_nlp.direct.paper_nlp import _state
+
+    return Packed(*_state(n))
+
+
+def cable_states(robot: Robot, position, angles, h, V, L0, states=None) -> tuple[CableState, ...]:
+    """The cable states at pose (position [m], angles [rad]; None for a point mass) with the cable
+    unknowns h, V [N], L0 [m]. ``states``: (tension at the anchor, at the end, stretched length)
+    where the caller has them."""
+    h = np.asarray(h, dtype=float).reshape(robot.n, robot.dim - 1)
+    V, L0 = np.asarray(V, dtype=float).ravel(), np.asarray(L0, dtype=float).ravel()
+    P = robot.attachment_world(position, angles)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        chord = np.linalg.norm(P - robot.anchors, axis=1)
+        lam = np.where(chord > 0, L0 / chord, np.inf)
+    f = forces_on_platform(robot, h, V, L0)
+    Hmag = np.linalg.norm(h, axis=1)
+    if states is None:
+        states = _states(robot.n)(Hmag, V, L0, robot.weight_per_length, robot.EA)[:3]
+    ta, te, length = (np.asarray(s, dtype=float).ravel() for s in states)
+    Hs = (h[:, 0] if robot.dim == 2 else Hmag).tolist()
+    hs, Ps, fs = h.tolist(), P.tolist(), f.tolist()  # Python floats in one pass each (a hot path)
+    return tuple(CableState(*row) for row in zip(Hs, map(tuple, hs), V.tolist(), L0.tolist(), length.tolist(),
+                                                  te.tolist(), ta.tolist(), lam.tolist(),
+                                                  map(tuple, Ps), map(tuple, fs)))
+
+
+def pose_dict(robot: Robot, position, angles) -> dict:
+    """The pose's JSON fields: dimension, platform, position, orientation, rotation matrix."""
+    R = rotation(angles, robot.dim) if robot.rigid else np.eye(robot.dim)
+    return {"dimension": robot.dim, "platform": robot.platform,
+            "position": None if position is None else [float(v) for v in position],
+            "orientation": wrapped_degrees(angles) if robot.rigid and angles is not None else None,
+            "rotation_matrix": R.tolist()}
 
 
 @dataclass(frozen=True)
 class DirectResult(Outcome):
-    """Outcome of a direct solve. ``status`` is 'solved' only after independent verification."""
+    """Outcome of a direct solve: 'solved' only after independent verification. ``angles`` [rad]
+    (empty for a point mass). Stiffness eigenvalues are those of the Hessian of the potential
+    energy over the pose (N/m for position, N m/rad for angles); all > 0: stable."""
 
     status: str
     position: np.ndarray
     cables: tuple[CableState, ...]
     stable: bool
-    stiffness_eigenvalues: np.ndarray  # N/m
+    stiffness_eigenvalues: np.ndarray
     verification: Verification
     iterations: int
     method: str
     message: str = ""
     robot: Robot | None = field(default=None, repr=False)
+    angles: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    forces: np.ndarray | None = field(default=None, repr=False)  # (n, dim) per cable (h, V) [N] when solved
 
     @property
     def solved(self) -> bool:
         return self.status == "solved"
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """H, V, L0 as arrays."""
+        """H, V, L0 as arrays (H as in ``CableState``)."""
         return (np.array([c.H for c in self.cables]), np.array([c.V for c in self.cables]),
                 np.array([c.L0 for c in self.cables]))
 
     def to_dict(self) -> dict:
-        pose, cables = point_mass_fields(self.robot, self.position, self.cables)
-        return {
-            "status": self.status,
-            "dimension": 2,
-            "platform": "point",
-            "position": [float(v) for v in self.position],
-            **pose,
-            "stable": self.stable,
-            "stiffness_eigenvalues": [float(v) for v in self.stiffness_eigenvalues],
-            "robot": self.robot.to_dict() if self.robot is not None else None,
-            "cables": cables,
-            "verification": self.verification.to_dict(),
-            "iterations": self.iterations,
-            "method": self.method,
-            "message": self.message,
-        }
+        return {"status": self.status, **pose_dict(self.robot, self.position, self.angles),
+                "stable": self.stable, "stiffness_eigenvalues": [float(v) for v in self.stiffness_eigenvalues],
+                "robot": self.robot.to_dict(), "cables": [c.to_dict() for c in self.cables],
+                "verification": self.verification.to_dict(), "iterations": self.iterations,
+                "method": self.method, "message": self.message}

@@ -150,7 +150,7 @@ def eval_function(b: BodyBaked, name: str) -> ca.Function:
 
 # --------------------------------------------------------------------------- states
 def state_of(result) -> dict:
-    """The C state of a reached ``BodyInverseResult`` with its certified active set, by field of
+    """The C state of a reached ``InverseResult`` with its certified active set, by field of
     the generated struct: pose (position [m], angles [rad]), u (per cable h then V [N], as the NLP's
     variables), L0 [m], lam_g (scaled), x_at / g_at (-1 lower, +1 upper, 0 free or inactive)."""
     if not getattr(result, "reached", False) or result.duals is None or len(result.duals) < 4 \

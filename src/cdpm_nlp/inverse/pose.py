@@ -2,7 +2,7 @@
 
 Each target is solved by IPOPT from several starts (straight-cable statics at a few aspect ratios,
 and the direct solution at lambda0, the paper's warm start); for 'max' also from the 'sum' answer.
-A start's answer counts only after the independent re-evaluation (``statics.verify_pose``) and a check of
+A start's answer counts only after the independent re-evaluation (``statics.verify``) and a check of
 every bound; the best verified answer is reported. When none is found within Lambda_max, the
 min-max Lambda problem without the bound decides: its verified optimum above Lambda_max gives
 ``unreachable`` with that ``required_lambda`` (a multi-start local optimum: ``proof`` says so);
@@ -25,7 +25,7 @@ from cdpm_nlp.inverse.pose_proofs import any_orientation_proof, cone_of_chords
 from cdpm_nlp.inverse.pose_answer import BOUND_TOL, Answers, unreached
 from cdpm_nlp.inverse.pose_nlp import BodyProblemData, build, check_fixed
 from cdpm_nlp.inverse.pose_seeds import predicted
-from cdpm_nlp.direct.pose_result import BodyInverseResult
+from cdpm_nlp.inverse.result import InverseResult
 from cdpm_nlp.statics.start import cable_guess, straight_tensions, structure_matrix
 from cdpm_nlp.errors import UsageError
 from cdpm_nlp.compiled.fastcall import Packed
@@ -35,9 +35,9 @@ from cdpm_nlp.compiled.status import IKStatus, SolverStatus, check_interrupted, 
 START_LAMBDAS = (1.001, 1.02, 1.1)
 
 
-def _proven(base: dict, why: str, proof: str, t0: float) -> BodyInverseResult:
+def _proven(base: dict, why: str, proof: str, t0: float) -> InverseResult:
     """'unreachable' with no Lambda_max: an exact argument holds."""
-    return BodyInverseResult(IKStatus.UNREACHABLE, **base, reason=f"no Lambda_max reaches it: {why}", proof=proof,
+    return InverseResult(IKStatus.UNREACHABLE, **base, reason=f"no Lambda_max reaches it: {why}", proof=proof,
                              solve_time=time.perf_counter() - t0, method="proof")
 
 
@@ -74,8 +74,8 @@ class BodyInverse:
 
     def solve(self, target, angles=None, *, lambda_max: float | None = None, objective: str | None = None,
               fixed=None, free_orientation: bool = False, orientation_bound: float | None = None,
-              warm: BodyInverseResult | None = None,
-              previous: BodyInverseResult | None = None, local: bool = False) -> BodyInverseResult:
+              warm: InverseResult | None = None,
+              previous: InverseResult | None = None, local: bool = False) -> InverseResult:
         """Lengths and tensions that put the platform at ``target`` [m] with ``angles`` [rad]
         (None: zero; ignored with a free orientation), within the sag bound. ``warm``: a reached
         answer at a neighbouring pose, tried first (continuation along a grid or a path);
@@ -102,7 +102,7 @@ class BodyInverse:
             cand = self._seeded(t, a, lam_max, obj, fx, free, orientation_bound, seed)
             if cand is not None and cand["status"] is SolverStatus.CONVERGED:
                 return self.answers.reached(cand, base, t0, optimal=True)
-            return BodyInverseResult(IKStatus.FAILED, **base, reason="the local solve from the warm answer did not "
+            return InverseResult(IKStatus.FAILED, **base, reason="the local solve from the warm answer did not "
                                      "converge", solver_status=SolverStatus.ERROR,
                                      solve_time=time.perf_counter() - t0, method="seeded")
         best = self._best(t, a, lam_max, obj, fx, free, orientation_bound, seed)

@@ -1,5 +1,5 @@
 """Candidates and answers of the body IK (``inverse.pose``): a solver's point verified independently
-(``statics.verify_pose``) and against every bound, and a verified candidate assembled into the reached
+(``statics.verify``) and against every bound, and a verified candidate assembled into the reached
 result (stability from the stiffness, cable states, active bounds)."""
 from __future__ import annotations
 
@@ -9,10 +9,11 @@ import time
 import numpy as np
 
 from cdpm_nlp.model.robot import Robot
-from cdpm_nlp.statics.verify_pose import FORCE_TOL, check, position_tol
+from cdpm_nlp.statics.verify import FORCE_TOL, check, position_tol
 from cdpm_nlp.direct.pose import parameters, scales, stiffness
 from cdpm_nlp.inverse.pose_nlp import BodyProblemData
-from cdpm_nlp.direct.pose_result import BodyInverseResult, cable_states
+from cdpm_nlp.direct.result import cable_states
+from cdpm_nlp.inverse.result import InverseResult
 from cdpm_nlp.compiled.status import IKStatus, SolverStatus
 
 BOUND_TOL = 1e-9  # relative slack of the bounds in the independent check
@@ -144,7 +145,7 @@ class Answers:
                 out.append(f"{c}: min_tension")
         return tuple(out)
 
-    def reached(self, cand, base: dict, t0: float, optimal: bool) -> BodyInverseResult:
+    def reached(self, cand, base: dict, t0: float, optimal: bool) -> InverseResult:
         """The reached result of a verified candidate, with its stability and cable states."""
         r = self.robot
         t, ang, h, V, L0 = cand["target"], cand["angles"], cand["h"], cand["V"], cand["L0"]
@@ -152,7 +153,7 @@ class Answers:
         x = np.concatenate([t / Lr, ang, np.column_stack([h, V]).ravel() / Fr])
         K = stiffness(r, x, np.concatenate([parameters(r, Lr, Fr), L0 / Lr]), Lr, Fr, self.compiled)
         eig = np.linalg.eigvalsh(K)
-        return BodyInverseResult(IKStatus.REACHED, **base, cables=cable_states(r, t, ang, h, V, L0),
+        return InverseResult(IKStatus.REACHED, **base, cables=cable_states(r, t, ang, h, V, L0),
                                  position=t, angles=ang, verification=cand["ver"], stable=bool(np.all(eig > 0)),
                                  stiffness_eigenvalues=eig, active=self.active(cand, base["lambda_max"]),
                                  solver_status=cand["status"], iterations=cand["iterations"],
@@ -161,7 +162,7 @@ class Answers:
                                  duals=cand.get("duals") if optimal else None)
 
 
-def unreached(base: dict, req, cert: str | None, bound: float | None, hint: str, t0: float) -> BodyInverseResult:
+def unreached(base: dict, req, cert: str | None, bound: float | None, hint: str, t0: float) -> InverseResult:
     """The verdict where no solution within the sag bound was found: ``req`` the verified min-max
     Lambda optimum without the bound (None: none), ``cert`` the sag-bounded certificate's reason
     (None: it does not hold), ``bound`` its certified Lambda bound."""
@@ -169,17 +170,17 @@ def unreached(base: dict, req, cert: str | None, bound: float | None, hint: str,
     if req is None:
         if cert is not None:
             more = "" if bound is None else f"; certified: no lengths with every Lambda <= {bound:.4g} reach it"
-            return BodyInverseResult(IKStatus.UNREACHABLE, **base, required_lambda_bound=bound,
+            return InverseResult(IKStatus.UNREACHABLE, **base, required_lambda_bound=bound,
                                      reason=f"no lengths within Lambda_max = {lam_max:g} reach it{more}: {cert}",
                                      proof="sag-bounded cone of chords (exact certificate at this Lambda_max); "
                                      "no verified min-max Lambda optimum (required Lambda* unknown)",
                                      solve_time=time.perf_counter() - t0, method="proof")
-        return BodyInverseResult(IKStatus.FAILED, **base, reason="no verified solution from any start, and no "
+        return InverseResult(IKStatus.FAILED, **base, reason="no verified solution from any start, and no "
                                  "verified min-max Lambda optimum: no verdict" + hint, solver_status=SolverStatus.ERROR,
                                  solve_time=time.perf_counter() - t0, method="multistart")
     need = float(np.max(req["lam"]))
     local = f"min-max Lambda optimum from {req.get('starts', 'several')} starts (local, not certified global)"
-    return BodyInverseResult(IKStatus.UNREACHABLE, **base, required_lambda=need, reason=f"needs Lambda_max >= {need:.6g}",
+    return InverseResult(IKStatus.UNREACHABLE, **base, required_lambda=need, reason=f"needs Lambda_max >= {need:.6g}",
                              proof=local if cert is None else
                              f"sag-bounded cone of chords (exact certificate at this Lambda_max); required Lambda*: {local}",
                              solver_status=req["status"], solve_time=time.perf_counter() - t0, method="multistart")

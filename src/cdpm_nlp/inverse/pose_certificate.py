@@ -28,7 +28,7 @@ import casadi as ca
 import numpy as np
 
 from cdpm_nlp.model.robot import Robot
-from cdpm_nlp.statics.verify_pose import cable_ends, wrench
+from cdpm_nlp.statics.verify import cable_ends, wrench
 from cdpm_nlp.direct.pose import cables_alone, scales
 
 MARGIN = 1e-9

@@ -21,10 +21,10 @@ import numpy as np
 from cdpm_nlp.compiled import newton
 from cdpm_nlp.direct.pose import parameters
 from cdpm_nlp.inverse.pose_nlp import build
-from cdpm_nlp.direct.pose_result import BodyInverseResult
+from cdpm_nlp.inverse.result import InverseResult
 
 
-def pose_rates(solver, res: BodyInverseResult, velocity, angle_rate=None) -> tuple[np.ndarray, np.ndarray] | None:
+def pose_rates(solver, res: InverseResult, velocity, angle_rate=None) -> tuple[np.ndarray, np.ndarray] | None:
     """(dL0/dt [m/s] per cable, d(angles)/dt [rad/s]) of a reached answer of ``solver`` (a
     BodyInverse) when its pose moves with ``velocity`` [m/s] and ``angle_rate`` [rad/s] (prescribed
     angles; None: constant); the angle rates are the prescribed ones, or the solution's own with

@@ -5,16 +5,16 @@ from __future__ import annotations
 import numpy as np
 
 from cdpm_nlp.compiled import newton
-from cdpm_nlp.direct.pose_result import BodyInverseResult
+from cdpm_nlp.inverse.result import InverseResult
 
 
-def seed_of(res: BodyInverseResult) -> tuple:
+def seed_of(res: InverseResult) -> tuple:
     """The start (h, V, L0, angles, duals) a reached answer gives a neighbouring solve."""
     c = res.cables
     return np.array([x.h for x in c]), np.array([x.V for x in c]), np.array([x.L0 for x in c]), res.angles, res.duals
 
 
-def predicted(warm: BodyInverseResult, previous: BodyInverseResult | None, t, a) -> tuple:
+def predicted(warm: InverseResult, previous: InverseResult | None, t, a) -> tuple:
     """The seed (h, V, L0, angles, duals) of ``warm``, extrapolated along a straight chain of
     commanded poses previous -> warm -> (t, a) (a secant predictor: the start error falls from the
     step to its square, and Newton saves an iteration), else ``warm``'s own."""

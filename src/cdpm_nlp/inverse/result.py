@@ -1,5 +1,6 @@
-"""What an inverse solve returns: the result, the warm start it offers the next solve, and the
-bookkeeping of one solve (its best verified answer so far)."""
+"""What an inverse solve returns, for every robot kind: the result; and for the planar point mass's
+strategy (``inverse.scan``) the warm start it offers the next solve and the bookkeeping of one
+solve (its best verified answer so far)."""
 from __future__ import annotations
 
 import math
@@ -9,8 +10,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cdpm_nlp.compiled import newton
-from cdpm_nlp.direct.result import CableState, Outcome, point_mass_fields
+from cdpm_nlp.direct.result import CableState, Outcome, number, pose_dict
 from cdpm_nlp.model.robot import Robot
+from cdpm_nlp.model.rotations import wrapped_degrees
 from cdpm_nlp.compiled.status import IKStatus, SolverStatus
 from cdpm_nlp.statics.verify import Verification
 
@@ -69,39 +71,53 @@ class LocalSolution:
 
 @dataclass(frozen=True)
 class InverseResult(Outcome):
-    """Outcome of one inverse solve.
+    """Outcome of one inverse solve at a target pose, for every robot kind.
 
-    status: reached / unreachable / failed (after verification). cables and position are given only
-    when reached. required_lambda: the smallest Lambda_max that reaches the target (None when no
-    Lambda_max does, or when it was not computed). active: bounds the optimum sits on.
+    status: reached / unreachable / failed (after verification); cables, position and angles [rad]
+    only when reached. target_angles [rad]: the target orientation of a rigid platform (None for
+    a point mass; with ``free_orientation`` the search's start). required_lambda: the smallest
+    Lambda_max found to reach the target (min-max Lambda solve; None when no Lambda_max does, or
+    when it was not computed); required_lambda_bound: where that is unknown, a proven lower bound of
+    it (no lengths with every Lambda below it reach the target); ``proof``: what an 'unreachable'
+    rests on; active: the bounds the optimum sits on; optimal False: a verified solution whose
+    optimality no solver certified.
     """
 
     status: IKStatus
-    target: tuple[float, float]
+    target: tuple[float, ...]
     lambda_max: float
     objective: str
+    target_angles: np.ndarray | None = None
     cables: tuple[CableState, ...] = ()
     position: np.ndarray | None = None
+    angles: np.ndarray | None = None
     required_lambda: float | None = None
-    required_lambda_bound: float | None = None  # a proven lower bound on it, where it is not computed
+    required_lambda_bound: float | None = None
     verification: Verification | None = None
     stable: bool = False
     stiffness_eigenvalues: np.ndarray | None = None
     active: tuple[str, ...] = ()
     reason: str = ""
+    proof: str = ""
     solver_status: SolverStatus | None = None
     iterations: int = 0
     solve_time: float = 0.0
     fixed: tuple[tuple[int, float], ...] = ()
-    raw: tuple[np.ndarray, np.ndarray, np.ndarray] | None = field(default=None, repr=False)
     robot: Robot | None = field(default=None, repr=False)
     method: str = ""
-    optimal: bool = True  # False: a verified solution whose optimality no solver certified
-    warm: WarmStart | None = field(default=None, repr=False)
+    optimal: bool = True
+    free_orientation: bool = False
+    raw: tuple[np.ndarray, np.ndarray, np.ndarray] | None = field(default=None, repr=False)  # planar (H, V, L0)
+    warm: WarmStart | None = field(default=None, repr=False)  # the planar point mass's Newton warm start
+    duals: tuple | None = field(default=None, repr=False)  # the pose NLP's multipliers, for warm starts
 
     @property
     def reached(self) -> bool:
         return self.status is IKStatus.REACHED
+
+    @property
+    def aspect_ratios(self) -> np.ndarray:
+        return np.array([c.aspect_ratio for c in self.cables])
 
     def cap_note(self) -> str:
         """One line when a 'sum' or 'max' answer sits at the default tension cap (max_strain * EA):
@@ -111,44 +127,30 @@ class InverseResult(Outcome):
         return (f"objective '{self.objective}' put cables at the default tension cap max_strain*EA; "
                 "objective 'tension' gives the least tensions that reach the target (--objective tension)")
 
-    @property
-    def aspect_ratios(self) -> np.ndarray:
-        return np.array([c.aspect_ratio for c in self.cables])
-
     def to_dict(self) -> dict:
-        def num(x):
-            return None if x is None or not math.isfinite(x) else float(x)
-
-        pose, cables = point_mass_fields(self.robot, self.position, self.cables)
-        return {
-            "status": self.status.value,
-            "target": list(self.target),
-            "target_orientation": None,
-            "free_orientation": False,
-            "lambda_max": num(self.lambda_max),
-            "objective": self.objective,
-            "fixed": {str(i): lam for i, lam in self.fixed},  # cable numbers from 1
-            "required_lambda": num(self.required_lambda),
-            "required_lambda_lower_bound": num(self.required_lambda_bound),
-            "dimension": 2,
-            "platform": "point",
-            "position": None if self.position is None else [float(v) for v in self.position],
-            **pose,
-            "stable": self.stable,
-            "stiffness_eigenvalues": None if self.stiffness_eigenvalues is None
-            else [float(v) for v in self.stiffness_eigenvalues],
-            "robot": self.robot.to_dict() if self.robot is not None else None,
-            "cables": cables,
-            "verification": None if self.verification is None else self.verification.to_dict(),
-            "active_bounds": list(self.active),
-            "reason": self.reason,
-            "proof": "",
-            "solver_status": None if self.solver_status is None else self.solver_status.value,
-            "method": self.method,
-            "optimal": self.optimal if self.status is IKStatus.REACHED else None,
-            "iterations": self.iterations,
-            "solve_time": self.solve_time,
-        }
+        r = self.robot
+        ang = self.angles if self.angles is not None else self.target_angles
+        d = {"status": self.status.value, "target": list(self.target),
+             "target_orientation": None if self.target_angles is None or not r.rigid or self.free_orientation
+             else wrapped_degrees(self.target_angles),
+             "free_orientation": self.free_orientation,
+             "lambda_max": number(self.lambda_max), "objective": self.objective,
+             "fixed": {str(i): lam for i, lam in self.fixed},  # cable numbers from 1
+             "required_lambda": number(self.required_lambda),
+             "required_lambda_lower_bound": number(self.required_lambda_bound),
+             **pose_dict(r, self.position, ang if self.reached else None),
+             "stable": self.stable,
+             "stiffness_eigenvalues": None if self.stiffness_eigenvalues is None
+             else [float(v) for v in self.stiffness_eigenvalues],
+             "robot": r.to_dict(), "cables": [c.to_dict() for c in self.cables],
+             "verification": None if self.verification is None else self.verification.to_dict(),
+             "active_bounds": list(self.active), "reason": self.reason, "proof": self.proof,
+             "solver_status": None if self.solver_status is None else self.solver_status.value,
+             "method": self.method, "optimal": self.optimal if self.reached else None,
+             "iterations": self.iterations, "solve_time": self.solve_time}
+        if not self.reached:
+            d["rotation_matrix"] = None
+        return d
 
 
 def objective_value(objective: str, raw, prob: dict, robot: Robot) -> float:

@@ -34,7 +34,7 @@ class BodyPathRun(PathRun):
     the position, NaN for a free orientation) and a few reached samples' answers for the figure."""
 
     angles: np.ndarray | None = None  # (k, n_angles)
-    shown: list | None = None  # BodyInverseResult at up to CONFIGURATIONS samples
+    shown: list | None = None  # InverseResult at up to CONFIGURATIONS samples
     free: bool = False  # the orientation was the solver's (from equilibrium or --free-orientation)
 
 

@@ -21,13 +21,13 @@ class BodyTargetsRun(TargetsRun):
     commanded ones elsewhere; NaN for a free orientation not reached), the answers and sag costs."""
 
     angles: np.ndarray | None = None  # (k, n_angles)
-    results: list | None = None  # BodyInverseResult per target
+    results: list | None = None  # InverseResult per target
     costs: list | None = None  # BodySagCost per target, with the sag cost
 
 
 def targets_run(robot, results, costs=None, *, objective: str = "sum", lambda_max: float = 1.1,
                 wall_time: float = 0.0) -> BodyTargetsRun:
-    """The run of solved targets: their answers (``BodyInverseResult``) and sag costs (or None)."""
+    """The run of solved targets: their answers (``InverseResult``) and sag costs (or None)."""
     K = len(results)
     arr = _empty(K, robot.n, robot.dim, costs is not None)
     ang = np.full((K, robot.n_angles), np.nan)

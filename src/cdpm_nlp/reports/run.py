@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from cdpm_nlp.direct.pose_result import BodyInverseResult
+from cdpm_nlp.inverse.result import InverseResult
 from cdpm_nlp.inverse.pose import BodyInverse
 from cdpm_nlp.io import write_json, write_text
 from cdpm_nlp.model.rotations import wrapped_degrees
@@ -57,7 +57,7 @@ def _sag_markdown(sc: Scenario, costs: list[BodySagCost]) -> list[str]:
     return lines + [""]
 
 
-def _target_markdown(sc: Scenario, k: int, res: BodyInverseResult) -> list[str]:
+def _target_markdown(sc: Scenario, k: int, res: InverseResult) -> list[str]:
     r = sc.robot
     pos = ", ".join(f"{v:g}" for v in res.target)
     ang = ""

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from cdpm_nlp.model.robot import Robot
-from cdpm_nlp.statics.verify_pose import wrench
+from cdpm_nlp.statics.verify import wrench
 
 
 def structure_matrix(robot: Robot, position, angles) -> np.ndarray:

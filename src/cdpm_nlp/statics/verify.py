@@ -1,8 +1,11 @@
-"""Independent re-evaluation of a reported solution in plain NumPy (no CasADi, no solver state).
+"""Independent re-evaluation of a reported solution in plain NumPy (no CasADi, no solver state),
+for every robot kind.
 
-Each cable's end point is recomputed from the reported H, V, L0 with the closed form of Eq. (3) in the
-general form derived in ``statics.cable``; the forces on the end-effector are summed (Eq. 4). A solution
-is only called solved or reached when these numbers are within tolerance.
+Each cable's end point is recomputed from the reported horizontal tension (vector) h, V and L0 with
+the closed form of Eq. (3) in the general form derived in ``statics.cable``, and held against its
+attachment point (the point mass itself, or the platform's attachment at the pose); the forces on
+the end-effector are summed (Eq. 4) and, for a rigid platform, their moments about the centre of
+mass. A solution is only called solved or reached when these numbers are within tolerance.
 """
 from __future__ import annotations
 
@@ -11,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cdpm_nlp.model.robot import Robot
+from cdpm_nlp.model.rotations import rotation
 
 
 def _asinhc(z: np.ndarray) -> np.ndarray:
@@ -24,17 +28,6 @@ def _asinhc(z: np.ndarray) -> np.ndarray:
     z2 = z[small] ** 2
     out[small] = 1.0 - z2 / 6.0 + 3.0 * z2**2 / 40.0 - 5.0 * z2**3 / 112.0
     return out
-
-
-def cable_ends(robot: Robot, H, V, L0) -> np.ndarray:
-    """(n, 2) positions [m] of the cables' free ends, anchor + catenary offset."""
-    with np.errstate(all="ignore"):  # non-finite results fail the verification; no warnings
-        return _cable_ends(robot, H, V, L0)
-
-
-def _cable_ends(robot: Robot, H, V, L0) -> np.ndarray:
-    H, V, L0 = (np.asarray(v, dtype=float) for v in (H, V, L0))
-    return robot.anchors + _offsets(H, V, L0, robot.weight_per_length, robot.EA)
 
 
 def end_offsets(H, V, L0, w, EA) -> np.ndarray:
@@ -102,41 +95,92 @@ def net_force(robot: Robot, H, V, L0) -> np.ndarray:
     return np.array([fx, fy])
 
 
+POSITION_TOL = 1e-9  # m, floor of the position tolerance
+FORCE_TOL = 1e-9  # of the total weight carried (forces) and of that times the platform size (moments)
+
+
 @dataclass(frozen=True)
 class Verification:
-    """Independent check of a solution.
-
-    max_position_error [m]: largest distance of a cable end from the reported position (or target).
-    equilibrium_error [-]: norm of the net force over the total weight carried.
-    """
+    """An independent check of a solution. max_position_error [m]: largest distance of a cable end
+    from its attachment point (or the reported position, or target). equilibrium_error [-]: |net
+    force| over the total weight carried. moment_error [-]: |net moment about the centre of mass|
+    over the total weight times the platform size (0 for a point mass)."""
 
     max_position_error: float
     equilibrium_error: float
+    moment_error: float = 0.0
 
-    def ok(self, position_tol: float, force_tol: float) -> bool:
-        return bool(
-            np.isfinite(self.max_position_error)
-            and np.isfinite(self.equilibrium_error)
-            and self.max_position_error <= position_tol
-            and self.equilibrium_error <= force_tol
-        )
+    def ok(self, position_tol: float, force_tol: float = FORCE_TOL) -> bool:
+        v = (self.max_position_error, self.equilibrium_error, self.moment_error)
+        return bool(np.all(np.isfinite(v)) and v[0] <= position_tol and v[1] <= force_tol and v[2] <= force_tol)
 
     def to_dict(self) -> dict:
-        return {"max_position_error": self.max_position_error, "equilibrium_error": self.equilibrium_error}
+        return {"max_position_error": self.max_position_error, "equilibrium_error": self.equilibrium_error,
+                "moment_error": self.moment_error}
+
+
+def position_tol(robot: Robot) -> float:
+    return max(POSITION_TOL, 1e-12 * robot.span)
+
+
+def forces_on_platform(robot: Robot, h, V, L0) -> np.ndarray:
+    """(n, dim) pull of each cable on the platform [N]: (-h, V - w L0)."""
+    h = np.asarray(h, dtype=float).reshape(robot.n, robot.dim - 1)
+    return np.column_stack([-h, np.asarray(V, dtype=float) - robot.weight_per_length * np.asarray(L0, dtype=float)])
+
+
+def wrench(robot: Robot, angles, f: np.ndarray) -> np.ndarray:
+    """(dof x n) wrenches of per-cable forces f (n x dim) applied at the attachment points: the
+    forces, and for a rigid platform their moments about the centre of mass (planar: a scalar)."""
+    if not robot.rigid:
+        return f.T
+    R = rotation(angles, robot.dim)
+    r = (robot.attachments - robot.com) @ R.T
+    if robot.dim == 2:
+        return np.vstack([f.T, r[:, 0] * f[:, 1] - r[:, 1] * f[:, 0]])
+    # r x f, written out (np.cross costs more than the rest of the check on these small arrays)
+    return np.vstack([f.T, r[:, 1] * f[:, 2] - r[:, 2] * f[:, 1], r[:, 2] * f[:, 0] - r[:, 0] * f[:, 2],
+                      r[:, 0] * f[:, 1] - r[:, 1] * f[:, 0]])
+
+
+def cable_ends(robot: Robot, h, V, L0) -> np.ndarray:
+    """(n, dim) positions [m] of the cables' free ends, anchor + catenary offset; ``h``: the
+    horizontal tensions (n,) in the plane (signed, > 0 toward +x from the anchor), (n, 2) in space."""
+    h = np.asarray(h, dtype=float).reshape(robot.n, robot.dim - 1)
+    w, EA = robot.weight_per_length, robot.EA
+    if robot.dim == 2:
+        off = end_offsets(h[:, 0], V, L0, w, EA)
+    else:
+        off = spatial_end_offsets(h[:, 0], h[:, 1], V, L0, w, EA)
+    return robot.anchors + off
+
+
+def check(robot: Robot, position, angles, h, V, L0) -> Verification:
+    """Verify a pose with its cable unknowns: ends on the attachments, forces and moments balanced."""
+    with np.errstate(all="ignore"):
+        ends = cable_ends(robot, h, V, L0)
+        P = robot.attachment_world(position, angles)
+        err = float(np.max(np.linalg.norm(ends - P, axis=1)))
+        f = forces_on_platform(robot, h, V, L0)
+        scale = force_scale(robot, L0)
+        net = f.sum(axis=0)
+        net[-1] -= robot.weight
+        eq = float(np.linalg.norm(net) / scale)
+        mom = 0.0
+        if robot.rigid:
+            m = wrench(robot, angles, f)[robot.dim:].sum(axis=1)
+            mom = float(np.linalg.norm(m) / (scale * max(robot.size, 1e-300)))
+    vals = [v if np.isfinite(v) else float("inf") for v in (err, eq, mom)]
+    return Verification(*vals)
 
 
 def verify(robot: Robot, H, V, L0, position=None) -> tuple[Verification, np.ndarray]:
-    """Check a solution; ``position`` (a target) defaults to the mean of the cable ends.
-
-    Returns the verification and the position it refers to.
-    """
-    ends = cable_ends(robot, H, V, L0)
+    """Check a planar point mass's solution (H, V, L0): its cable ends at one point, forces
+    balanced; ``position`` (a target) defaults to the mean of the cable ends. Returns the
+    verification and the position it refers to."""
     with np.errstate(all="ignore"):
+        ends = cable_ends(robot, H, V, L0)
         p = ends.mean(axis=0) if position is None else np.asarray(position, dtype=float)
         err = float(np.max(np.hypot(*(ends - p).T)))
         eq = float(np.hypot(*net_force(robot, H, V, L0)) / force_scale(robot, L0))
-    if not np.isfinite(err):
-        err = float("inf")
-    if not np.isfinite(eq):
-        eq = float("inf")
-    return Verification(err, eq), p
+    return Verification(*(v if np.isfinite(v) else float("inf") for v in (err, eq))), p

@@ -27,7 +27,7 @@ from cdpm_nlp.model.robot import Robot
 from cdpm_nlp.model.rotations import rotation, wrapped_degrees
 from cdpm_nlp.direct.pose import BodyDirect, continuation
 from cdpm_nlp.inverse.pose import BodyInverse
-from cdpm_nlp.direct.pose_result import _num
+from cdpm_nlp.direct.result import number as _num
 from cdpm_nlp.statics.start import cable_guess, structure_matrix
 from cdpm_nlp.direct.batch import solve_many
 from cdpm_nlp.model.settings import InverseSettings, tension_bounds
@@ -143,7 +143,7 @@ class BodySagCostSolver:
         l = np.linalg.norm(d, axis=2)
         with np.errstate(all="ignore"):
             u = d / l[..., None]
-            if r.rigid:  # statics.verify_pose.wrench: the forces, then their moments about the centre of mass
+            if r.rigid:  # statics.verify.wrench: the forces, then their moments about the centre of mass
                 arm = np.broadcast_to(((r.attachments - r.com) @ R.T)[None], u.shape)
                 mom = arm[..., 0:1] * u[..., 1:2] - arm[..., 1:2] * u[..., 0:1] if r.dim == 2 else np.cross(arm, u)
                 W = np.concatenate([u, mom], axis=2)  # (K, n, dof): A^T
