@@ -81,12 +81,10 @@ def cables_csv(robot, cables, position) -> str:
     head = (["cable"] + [f"anchor_{a}_m" for a in ax] + [f"attachment_{a}_m" for a in ax]
             + ["H_N", "V_N", "L0_m", "length_m", "tension_anchor_N", "tension_end_N", "lambda"]
             + [f"force_{a}_N" for a in ax])
-    from cdpm_nlp.direct.result import attachments_and_pulls
-
     rows = [",".join(head)]
-    for i, (c, (att, force)) in enumerate(zip(cables, attachments_and_pulls(robot, cables, position))):
-        vals = [*robot.anchors[i], *att, c.H, c.V, c.L0, c.length, c.tension_anchor, c.tension_end,
-                c.aspect_ratio, *force]
+    for i, c in enumerate(cables):
+        vals = [*robot.anchors[i], *c.attachment_world, c.H, c.V, c.L0, c.length, c.tension_anchor, c.tension_end,
+                c.aspect_ratio, *c.force_on_platform]
         rows.append(",".join([str(i + 1)] + [repr(float(v)) for v in vals]))
     return "\n".join(rows) + "\n"
 
