@@ -442,7 +442,7 @@ def test_without_rates_every_step_is_rewalked_and_the_rate_columns_empty(csb, mo
     run = solve_path(csb.robot, csb.inverse, sample_path(spec, 5.0), spec=spec, sag_cost=False)
     assert run.counts["reached"] == len(run.t) and not run.checked.any() and run.flagged == []
     assert run.joined[1:].all() and run.unchecked.size == 0 and run.jumps == []
-    lines = path_csv(run).splitlines()
+    lines = path_csv(run, csb.robot).splitlines()
     j = lines[0].split(",").index("dL0dt_2_m_per_s")
     assert all(r.split(",")[j] == "" for r in lines[1:])
 

@@ -52,7 +52,7 @@ def _targets(args, sc, fixed) -> int:
     """ik --targets FILE.csv: targets.csv in --out, else on stdout; the counts on one line."""
     from cdpm_nlp.io import write_text
     from cdpm_nlp.paths.any_kind import solve_targets
-    from cdpm_nlp.reports.any_kind import targets_csv
+    from cdpm_nlp.reports.path import targets_csv
 
     for flag, given in (("--json", args.json), ("--plot", args.plot is not None), ("--csv", args.csv is not None),
                         ("--orientation", args.orientation is not None)):
@@ -72,7 +72,7 @@ def _targets(args, sc, fixed) -> int:
     if r.rigid:
         options.update(free_orientation=free, orientation_bound=bound)
     run = solve_targets(sc, targets, say=say, **options)
-    text = targets_csv(sc, run)
+    text = targets_csv(run, sc.robot)
     for g in run.sag_gaps() or []:
         say(f"sag_error_m empty at {g['samples']} reached targets (the first in row {g['first_sample'] + 1}): "
             f"{g['reason']}")

@@ -48,7 +48,7 @@ def cmd_path(args) -> int:
     from cdpm_nlp.model.paths import DEFAULT_RATE, check_rate
     from cdpm_nlp.model.scenario import load_scenario
     from cdpm_nlp.paths import solve_path
-    from cdpm_nlp.reports.any_kind import path_metadata, write_path_report
+    from cdpm_nlp.reports.path import path_metadata, write_path_report
 
     sc = load_scenario(args.scenario)
     r = sc.robot

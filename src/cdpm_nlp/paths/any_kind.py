@@ -43,7 +43,7 @@ def solve_targets(scenario, targets, *, say=None, **options):
     """Independent targets of ``scenario``, each solved on its own: ``targets`` is a list of
     (position [m], angles [rad] or None). ``options``: ``objective``, ``lambda_max``, ``fixed``,
     ``sag_cost`` and (rigid platforms) ``free_orientation``, ``orientation_bound`` [rad]. The run
-    has ``counts`` and ``sag_gaps()``; ``reports.any_kind.targets_csv`` writes it."""
+    has ``counts`` and ``sag_gaps()``; ``reports.path.targets_csv`` writes it."""
     import numpy as np
 
     if not isinstance(scenario, Scenario):

@@ -26,7 +26,7 @@ from cdpm_nlp.model.settings import InverseSettings
 from cdpm_nlp.model.robot import Robot
 from cdpm_nlp.compiled.status import check_interrupted
 from cdpm_nlp.inverse.result import WarmStart
-from cdpm_nlp.paths.run import (PathRun, PointsRun, _check_branches, _empty, _Progress, _record, sag_column,
+from cdpm_nlp.paths.run import (PathRun, TargetsRun, _check_branches, _empty, _Progress, _record, sag_column,
                               step_check, steps_check)
 from cdpm_nlp.paths.rivals import Rivals
 from cdpm_nlp.paths.seams import VALUE_REL, hermite, join, objective_values
@@ -290,12 +290,6 @@ def _tracked(tracker, arr: dict, rate: np.ndarray, samples: PathSamples, k: int,
 WARM_RADIUS = 0.1  # of the robot's span: a target this close to the previous one starts from its answer
 
 
-@dataclass
-class TargetsRun(PointsRun):
-    objective: str = "sum"
-    lambda_max: float = 1.1
-
-
 def solve_targets(robot: Robot, settings: InverseSettings | None, points: np.ndarray, *,
                   objective: str | None = None, lambda_max: float | None = None, fixed=None,
                   sag_cost: bool = True, say=None) -> TargetsRun:
@@ -338,4 +332,4 @@ def solve_targets(robot: Robot, settings: InverseSettings | None, points: np.nda
     return TargetsRun(**arr, wall_time=time.perf_counter() - t_start, objective=obj, lambda_max=lm)
 
 
-__all__ = ["TargetsRun", "solve_path", "solve_targets"]
+__all__ = ["solve_path", "solve_targets"]

@@ -5,13 +5,12 @@ ignoring sag costs (``straight.pose``) along the way. Each step that is not smoo
 rule is re-walked (``paths.seams.join``: connected, or an unavoidable jump); at a jump, and every
 CHECK_EVERY samples, the sample is held against a one-off solve of its pose, and a better one-off
 answer is walked back over the samples since the last check to where it overtakes. The run is a
-``paths.run.PathRun`` (its columns, summary and report are shared with the planar point mass)
-with the platform's angles.
+``paths.run.PathRun``, as the planar point mass's (with the platform's angles and a few samples'
+answers for the figure).
 """
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -27,22 +26,11 @@ from cdpm_nlp.model.settings import InverseSettings
 from cdpm_nlp.compiled.status import check_interrupted
 
 
-@dataclass
-class BodyPathRun(PathRun):
-    """A solved body path: ``PathRun`` plus the platform's angles per sample [rad] (the solution's:
-    prescribed, or found with a free orientation; where not reached the commanded ones, kept like
-    the position, NaN for a free orientation) and a few reached samples' answers for the figure."""
-
-    angles: np.ndarray | None = None  # (k, n_angles)
-    shown: list | None = None  # BodyInverseResult at up to CONFIGURATIONS samples
-    free: bool = False  # the orientation was the solver's (from equilibrium or --free-orientation)
-
-
 def solve_body_path(robot: Robot, settings: InverseSettings | None, samples: PathSamples,
                     angles: np.ndarray | None = None, *, name: str = "path", source: str = "scenario",
                     spec: PathSpec | None = None, objective: str | None = None, sag_cost: bool = True,
                     rate_hz: float | None = None, free_orientation: bool = False,
-                    orientation_bound: float | None = None, compiled: bool = True, say=None) -> BodyPathRun:
+                    orientation_bound: float | None = None, compiled: bool = True, say=None) -> PathRun:
     """Solve every sample in order. ``angles`` (k, n_angles) [rad]: the commanded orientation per
     sample (None: zero, or free where the robot's orientation follows from equilibrium or with
     ``free_orientation``); its rates are estimated from the samples like a CSV path's velocities.
@@ -56,10 +44,10 @@ def solve_body_path(robot: Robot, settings: InverseSettings | None, samples: Pat
                             orientation_bound=orientation_bound) if sag_cost else None
     cmd = None if angles is None or free else np.asarray(angles, dtype=float).reshape(K, na)
     omega = None if cmd is None else velocities(samples.t, cmd)
-    arr = _empty(K, n, samples.position.shape[1], sag_cost)
+    arr = _empty(K, n, samples.position.shape[1], sag_cost, na)
     arr["position"][:] = samples.position
     rate = np.full((K, n), np.nan)
-    ang_out = np.full((K, na), np.nan)
+    ang_out = arr["angles"]
     picks = set(np.unique(np.round(np.linspace(0, K - 1, min(CONFIGURATIONS, K))).astype(int)).tolist())
     shown: dict[int, object] = {}
     answers: dict[int, object] = {}  # the reached answers since the last one-off check
@@ -145,10 +133,9 @@ def solve_body_path(robot: Robot, settings: InverseSettings | None, samples: Pat
         check_interrupted()
     if sag is not None:  # the reached samples' straight-cable comparison at once
         sag_column(arr, lambda ok: sag.along(samples.position[ok], None if cmd is None else cmd[ok]), say)
-    run = BodyPathRun(**arr, wall_time=time.perf_counter() - t_start, name=name, source=source, spec=spec,
-                      samples=samples, objective=obj, lambda_max=settings.lambda_max, rate_hz=rate_hz, rate=rate,
-                      angles=ang_out, shown=[shown[k] for k in sorted(shown)], free=free,
-                      joined=joined, jumps=jumps)
+    run = PathRun(**arr, wall_time=time.perf_counter() - t_start, name=name, source=source, spec=spec,
+                  samples=samples, objective=obj, lambda_max=settings.lambda_max, rate_hz=rate_hz, rate=rate,
+                  shown=[shown[k] for k in sorted(shown)], free=free, joined=joined, jumps=jumps)
     _check_branches(run)
     return run
 

@@ -1,51 +1,35 @@
 """Independent targets of a spatial robot or a rigid platform (``ik --targets``, the targets of
 ``run``): each solved on its own, and what ignoring sag costs at each (warm-started from the
-previous target). The run is a ``paths.follow.TargetsRun`` (its columns and CSV are the planar
-point mass's) with the platform's angles."""
+previous target). The run is a ``paths.run.TargetsRun``, as the planar point mass's (with the
+platform's angles, the answers and the sag costs)."""
 from __future__ import annotations
-
-from dataclasses import dataclass
-
-import numpy as np
 
 from cdpm_nlp.compiled.status import check_interrupted
 from cdpm_nlp.inverse.pose import BodyInverse
 from cdpm_nlp.model.settings import InverseSettings
-from cdpm_nlp.paths.follow import TargetsRun
-from cdpm_nlp.paths.run import _empty, _record, sag_column
-
-
-@dataclass
-class BodyTargetsRun(TargetsRun):
-    """``TargetsRun`` plus the platform's angles per target [rad] (the solution's where reached, the
-    commanded ones elsewhere; NaN for a free orientation not reached), the answers and sag costs."""
-
-    angles: np.ndarray | None = None  # (k, n_angles)
-    results: list | None = None  # BodyInverseResult per target
-    costs: list | None = None  # BodySagCost per target, with the sag cost
+from cdpm_nlp.paths.run import TargetsRun, _empty, _record, sag_column
 
 
 def targets_run(robot, results, costs=None, *, objective: str = "sum", lambda_max: float = 1.1,
-                wall_time: float = 0.0) -> BodyTargetsRun:
+                wall_time: float = 0.0) -> TargetsRun:
     """The run of solved targets: their answers (``BodyInverseResult``) and sag costs (or None)."""
     K = len(results)
-    arr = _empty(K, robot.n, robot.dim, costs is not None)
-    ang = np.full((K, robot.n_angles), np.nan)
+    arr = _empty(K, robot.n, robot.dim, costs is not None, robot.n_angles)
     for k, res in enumerate(results):
         arr["position"][k] = res.target
         _record(arr, k, res)
         a = res.angles if res.reached else (None if res.free_orientation else res.target_angles)
         if a is not None and robot.n_angles:
-            ang[k] = a
+            arr["angles"][k] = a
     if costs is not None:  # computed already: the shared column takes the reached targets' ones
         sag_column(arr, lambda ok: [costs[k] for k in ok])
-    return BodyTargetsRun(**arr, wall_time=wall_time, objective=objective, lambda_max=lambda_max,
-                          angles=ang, results=list(results), costs=None if costs is None else list(costs))
+    return TargetsRun(**arr, wall_time=wall_time, objective=objective, lambda_max=lambda_max,
+                      results=list(results), costs=None if costs is None else list(costs))
 
 
 def solve_body_targets(robot, settings: InverseSettings | None, targets, *, objective: str | None = None,
                        lambda_max: float | None = None, fixed=None, free_orientation: bool = False,
-                       orientation_bound: float | None = None, sag_cost: bool = True) -> BodyTargetsRun:
+                       orientation_bound: float | None = None, sag_cost: bool = True) -> TargetsRun:
     """``targets``: (position [m], angles [rad] or None) per target; ``orientation_bound`` [rad]."""
     import time
 

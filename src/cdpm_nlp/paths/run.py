@@ -1,7 +1,8 @@
-"""The record of a solved path or list of targets, shared by the planar point mass (``paths.follow``)
-and the body robots (``paths.pose``): the per-sample arrays (``PointsRun``, ``PathRun``), the
-unreachable (or failed) stretches, the branch check, the straight-cable column and the progress
-line of a solve.
+"""The record of a solved path or list of targets, one type each for every robot kind, built by the
+planar point mass's strategy (``paths.follow``) and the general one (``paths.pose``,
+``paths.pose_targets``): the per-sample arrays (``PointsRun``; a point mass's orientation columns
+empty), a path (``PathRun``) and a list of independent targets (``TargetsRun``); the unreachable
+(or failed) stretches, the branch check, the straight-cable column and the progress line of a solve.
 
 **Branch check.** The inverse problem has an (n - 2)-dimensional family of solutions, and the
 optimum may jump between branches of it (a winch would have to jump with it). With the exact rates
@@ -101,7 +102,9 @@ def step_check(arr: dict, rate: np.ndarray, samples: PathSamples, k: int):
 @dataclass
 class PointsRun:
     """Per sample (k of them) and cable (n): arrays in SI units, NaN where there is no number
-    (a sample not reached; a rate not defined; a sag cost that could not be computed)."""
+    (a sample not reached; a rate not defined; a sag cost that could not be computed). ``angles``
+    (k, n_angles) [rad]: a rigid platform's orientation (the solution's where reached, else the
+    commanded one, NaN for a free orientation); (k, 0) for a point mass."""
 
     n: int
     position: np.ndarray  # (k, dim) m
@@ -120,6 +123,9 @@ class PointsRun:
     optimal: np.ndarray | None = None  # (k,) False: reached (verified) but its optimality not certified
     wall_time: float = 0.0
     sag_reason: list[str] | None = None  # (k,) why a reached sample's sag_error is NaN ("" where it is not)
+    angles: np.ndarray | None = None  # (k, n_angles) rad; (k, 0) for a point mass
+    objective: str = "sum"
+    lambda_max: float = 1.1
 
     def sag_gaps(self) -> list[dict] | None:
         """``sag_gaps`` of the run (None without the sag cost)."""
@@ -136,14 +142,15 @@ class PointsRun:
 
 @dataclass
 class PathRun(PointsRun):
-    """A solved path: the PointsRun arrays plus times, rates and the branch check."""
+    """A solved path of any robot kind: the PointsRun arrays plus times, rates and the branch
+    check; ``shown``: a few reached samples' answers for the figure (None: the figure picks them
+    from the arrays, ``reports.path``); ``free``: the orientation was the solver's (from
+    equilibrium or ``free_orientation``; False for a point mass)."""
 
     name: str = ""
     source: str = "scenario"  # or the CSV file it was read from
     spec: PathSpec | None = None
     samples: PathSamples | None = None
-    objective: str = "sum"
-    lambda_max: float = 1.1
     rate_hz: float | None = None
     rate: np.ndarray | None = None  # (k, n) m/s, NaN where undefined
     branch_jump: np.ndarray | None = None  # (k,) 1 where the step into sample k is flagged
@@ -151,6 +158,8 @@ class PathRun(PointsRun):
     flagged: list[dict] = field(default_factory=list)
     joined: np.ndarray | None = None  # (k,) the step into sample k was re-walked in substeps: connected
     jumps: list[dict] = field(default_factory=list)  # unavoidable jumps of the optimum (paths.seams)
+    shown: list | None = None  # inverse answers at up to CONFIGURATIONS samples
+    free: bool = False
 
     @property
     def t(self) -> np.ndarray:
@@ -201,6 +210,15 @@ class PathRun(PointsRun):
         }
 
 
+@dataclass
+class TargetsRun(PointsRun):
+    """Independent targets of any robot kind, each solved on its own: the PointsRun arrays, and
+    (where the strategy keeps them) the inverse answers and sag costs per target."""
+
+    results: list | None = None  # the inverse answer per target
+    costs: list | None = None  # the sag cost per target, with the sag cost
+
+
 def sag_gaps(reached, error, reason=None) -> list[dict]:
     """The reached samples (or targets) whose sag error is NaN, grouped by ``reason`` (one string
     per sample): [{"reason", "samples", "first_sample"}], the most frequent first."""
@@ -236,12 +254,13 @@ def stretches(t: np.ndarray, status: np.ndarray, reason: list[str], required: np
     return out
 
 
-def _empty(k: int, n: int, dim: int, sag: bool) -> dict:
+def _empty(k: int, n: int, dim: int, sag: bool, n_angles: int = 0) -> dict:
     nan = lambda *s: np.full(s, np.nan)  # noqa: E731
     return dict(n=n, position=nan(k, dim), status=np.array(["failed"] * k, dtype=object), reason=[""] * k,
                 required_lambda=nan(k), L0=nan(k, n), H=nan(k, n), V=nan(k, n), tension_end=nan(k, n),
                 tension_anchor=nan(k, n), lam=nan(k, n), sag_error=nan(k) if sag else None, method=[""] * k,
-                sample_time=np.zeros(k), optimal=np.ones(k, dtype=bool), sag_reason=[""] * k if sag else None)
+                sample_time=np.zeros(k), optimal=np.ones(k, dtype=bool), sag_reason=[""] * k if sag else None,
+                angles=nan(k, n_angles))
 
 
 def _record(arr: dict, k: int, res) -> None:
@@ -349,5 +368,5 @@ def exit_status(counts: dict) -> str:
     return "failed" if counts.get("failed") else "unreachable" if counts.get("unreachable") else "reached"
 
 
-__all__ = ["BRANCH_RULE", "JUMP_FACTOR", "JUMP_FLOOR_M", "PathRun", "PointsRun", "branch_check", "exit_status",
-           "stretches"]
+__all__ = ["BRANCH_RULE", "JUMP_FACTOR", "JUMP_FLOOR_M", "PathRun", "PointsRun", "TargetsRun", "branch_check",
+           "exit_status", "stretches"]

@@ -1,6 +1,7 @@
 """The reports of every robot kind behind one interface: the commands call these, and each picks the
 kind's writer (the workspace of every kind, ``workspace``; ``run``: the planar point mass's paper
-reproduction, ``reproduce``, the others' targets report, ``run``; the paths of every kind, ``path``)."""
+reproduction, ``reproduce``, the others' targets report, ``run``). The paths and targets of every
+kind have one writer each, in ``reports.path``."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -46,35 +47,3 @@ def run_scenario(sc, out: Path, *, jobs: int | None, workspace: bool, progress: 
     from cdpm_nlp.reports.run import run_body_scenario
 
     return run_body_scenario(sc, out, jobs=jobs, workspace=workspace, say=say)
-
-
-def write_path_report(sc, run, out: Path) -> list[Path]:
-    if _planar(sc):
-        from cdpm_nlp.reports.path import write_path_report as planar
-
-        return planar(sc, run, out)
-    from cdpm_nlp.reports.path import write_body_path_report
-
-    return write_body_path_report(sc, run, out)
-
-
-def path_metadata(sc, run) -> dict:
-    if _planar(sc):
-        from cdpm_nlp.reports.path import path_metadata as planar
-
-        return planar(sc, run)
-    from cdpm_nlp.reports.path import body_path_metadata
-
-    return body_path_metadata(sc, run)
-
-
-def targets_csv(sc, run) -> str:
-    """targets.csv of ``paths.any_kind.solve_targets``."""
-    if _planar(sc):
-        from cdpm_nlp.model.paths import PLANAR_AXES
-        from cdpm_nlp.reports.path import targets_csv as planar
-
-        return planar(run, PLANAR_AXES, sc.robot)
-    from cdpm_nlp.reports.path import body_targets_csv
-
-    return body_targets_csv(sc.robot, run)

@@ -122,10 +122,10 @@ def run_body_scenario(sc: Scenario, out: Path, *, jobs: int | None = None, works
     else:
         md += ["No targets in the scenario.", ""]
     from cdpm_nlp.paths.pose_targets import targets_run
-    from cdpm_nlp.reports.path import body_targets_csv
+    from cdpm_nlp.reports.path import targets_csv
 
     run = targets_run(r, results, costs, objective=sc.inverse.objective, lambda_max=sc.inverse.lambda_max)
-    files.append(write_text(out / "targets.csv", body_targets_csv(r, run)))
+    files.append(write_text(out / "targets.csv", targets_csv(run, r)))
     if sc.targets:
         md += _sag_markdown(sc, costs)
     files.append(write_text(out / "sag_cost.csv", sag_cost_csv(sc, costs)))
