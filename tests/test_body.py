@@ -360,17 +360,17 @@ def test_sag_cost_is_zero_for_weightless_cables_and_the_straight_lengths_are_the
     robot, so its lengths put the platform on the target; with heavy cables they are
     l_i / (1 + T_i/EA_i) with the least-norm tensions T = pinv(A) w (bounds inactive), and the
     platform really settles where the DK of those lengths says, away from the target."""
-    from cdpm_nlp.straight.pose import BodySagCostSolver
+    from cdpm_nlp.straight.solver import SagCostSolver
 
     light = Robot(tuple(Cable(a, 1e6, 0.0) for a in CRANE), 30.0)
     target = np.array([21.0, 17.0, 12.0])
-    c, _ = BodySagCostSolver(light).at(target)
+    c, _ = SagCostSolver(light).at(target)
     assert c.error < 1e-9 and not c.reason
     rigid = Robot(tuple(replace(cb, mass_per_length=0.0) for cb in planar_rigid().cables), 10.0)
-    c, _ = BodySagCostSolver(rigid).at(np.array([1.6, 1.2]), np.radians([3.0]))
+    c, _ = SagCostSolver(rigid).at(np.array([1.6, 1.2]), np.radians([3.0]))
     assert c.error < 1e-9 and c.rotation_error_deg < 1e-7
     heavy = crane(EA=2e5, m=0.5)
-    c, _ = BodySagCostSolver(heavy).at(target)
+    c, _ = SagCostSolver(heavy).at(target)
     A = structure_matrix(heavy, target, np.zeros(0))
     w = np.zeros(A.shape[0])
     w[-1] = heavy.weight

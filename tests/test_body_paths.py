@@ -162,14 +162,14 @@ def test_a_rigid_planar_platform_on_two_cables_finds_its_orientation_along_a_pat
 def test_the_sag_column_of_a_path_equals_one_off_sag_costs():
     """Along a path the straight-cable DK starts from the last two samples' equilibria (a secant
     predictor) and the IK from the last two answers: the same numbers as solves from scratch."""
-    from cdpm_nlp.straight.pose import BodySagCostSolver
+    from cdpm_nlp.straight.solver import SagCostSolver
 
     sc = load_scenario(COGIRO)
     spec = PathSpec("segment", "line", 0.5, 2.0, points=((-0.5, 0.2, 1.8), (0.5, -0.1, 2.3)))
     samples = sample_path(spec, 50.0)
     run = solve_body_path(sc.robot, sc.inverse, samples, spec=spec, sag_cost=True, compiled=False)
     assert run.counts["reached"] == len(samples)
-    one = BodySagCostSolver(sc.robot, sc.inverse)
+    one = SagCostSolver(sc.robot, sc.inverse)
     ik = BodyInverse(sc.robot, sc.inverse)
     for k in (2, len(samples) // 2, len(samples) - 1):
         p = samples.position[k]
@@ -211,7 +211,7 @@ def test_a_free_orientation_path_is_compared_with_the_straight_models_own_answer
     comparison needs no more IPOPT solves than the path itself."""
     from cdpm_nlp.paths import pose as body_path
     from cdpm_nlp.direct.pose import BodyDirect
-    from cdpm_nlp.straight.pose import straight_body
+    from cdpm_nlp.straight.cost import straight_robot
 
     robot, settings = _three_cable_platform()
     spec = PathSpec("l", "line", 0.5, 1.0, points=((1.8, 1.4), (2.2, 1.6)))
@@ -230,7 +230,7 @@ def test_a_free_orientation_path_is_compared_with_the_straight_models_own_answer
     assert run.counts["reached"] == K and np.ptp(run.angles) > 0
     assert np.all(np.isfinite(run.sag_error)) and run.summary()["sag_error_missing"] == []
     assert phase["sag"] <= max(phase["before"], 2), phase
-    straight = straight_body(robot)
+    straight = straight_robot(robot)
     ik = BodyInverse(straight, replace(settings, lambda_max=float("inf"), objective="tension"))
     for k in (0, K // 2, K - 1):
         p = samples.position[k]
@@ -249,17 +249,18 @@ def test_a_free_orientation_path_is_compared_with_the_straight_models_own_answer
 def test_where_the_straight_model_has_no_answer_the_path_says_why(monkeypatch, tmp_path, capsys):
     """A reached sample without a sag_error_m is counted with its reason: in path.json's summary,
     the report and the command's summary (here the straight model is made to fail beyond x = 2)."""
-    from cdpm_nlp.straight.pose import BodySagCost, BodySagCostSolver
+    from cdpm_nlp.straight.cost import SagCost
+    from cdpm_nlp.straight.solver import SagCostSolver
 
-    orig = BodySagCostSolver.at
+    orig = SagCostSolver.at
     why = "straight-cable IK unreachable: no tension distribution (test)"
 
     def at(self, target, angles=None, warm=None):
         if target[0] > 2.0:
-            return BodySagCost(None, None, None, float("nan"), float("nan"), why), None
+            return SagCost(tuple(target), None, None, float("nan"), why, None, float("nan")), None
         return orig(self, target, angles, warm)
 
-    monkeypatch.setattr(BodySagCostSolver, "at", at)
+    monkeypatch.setattr(SagCostSolver, "at", at)
     s, out = _three_cable_file(tmp_path), tmp_path / "o"
     code, text, err = cli(["path", s, "l", "--free-orientation", "--out", out], capsys)
     assert code == 0, err

@@ -1,11 +1,13 @@
-"""What ignoring sag costs (sagcost.py): straight-cable lengths given to the real robot."""
+"""What ignoring sag costs (straight.solver): straight-cable lengths given to the real robot."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
 from cdpm_nlp import Cable, DirectSolver, InverseSolver, Robot
-from cdpm_nlp.straight.paper import SagCostSolver, straight_robot
+from cdpm_nlp.straight.closed import closed_form
+from cdpm_nlp.straight.cost import straight_robot
+from cdpm_nlp.straight.solver import SagCostSolver
 from cdpm_nlp.model.scenario import load_scenario
 
 ANCHORS = [(0.0, 0.0), (0.5, -0.1), (1.25, 0.25), (2.0, 0.15)]
@@ -54,35 +56,28 @@ def test_unreachable_straight_target_is_reported_not_raised():
 
 
 @pytest.mark.parametrize("name", ["csb", "cogiro8", "crane4"])
-def test_closed_form_straight_lengths_equal_the_straight_ik(name):
+def test_closed_form_straight_lengths_equal_the_straight_ik(name, monkeypatch):
     """Where the least-norm tensions are strictly within their bounds the sag cost uses them in
     closed form: the lengths and the error equal those of the straight-cable IK (the NLP) within
     1e-9 m, and the closed form is used at most targets (it is not a dead branch)."""
-    from cdpm_nlp.straight.pose import BodySagCostSolver
+    from cdpm_nlp.straight import solver as module
 
     sc = load_scenario(f"scenarios/{name}.yaml")
     rng = np.random.default_rng(4)
+    solver = SagCostSolver(sc.robot, sc.inverse)
     if name == "csb":
-        solver = SagCostSolver(sc.robot, sc.inverse)
-        pts = [(rng.uniform(0.2, 1.8), rng.uniform(-2.0, -0.4)) for _ in range(12)]
-        closed = [solver._closed_form(p) is not None for p in pts]
-        args = [(p,) for p in pts]
+        pts = [np.array([rng.uniform(0.2, 1.8), rng.uniform(-2.0, -0.4)]) for _ in range(12)]
     else:
-        solver = BodySagCostSolver(sc.robot, sc.inverse)
         lo, hi = (np.array([-3.0, -2.0, 1.0]), np.array([3.0, 2.0, 3.0])) if name == "cogiro8" else \
             (np.array([10.0, 10.0, 5.0]), np.array([50.0, 40.0, 20.0]))
         pts = [rng.uniform(lo, hi) for _ in range(8)]
-        closed = [solver._closed_form(p, None) is not None for p in pts]
-        args = [(p, None) for p in pts]
+    closed = [closed_form(sc.robot, solver._bounds, p, np.zeros(sc.robot.n_angles)) is not None for p in pts]
     assert sum(closed) >= len(pts) // 2
-    for a, c in zip(args, closed):
-        fast, _ = solver.at(*a)
-        keep = solver._closed_form
-        solver._closed_form = lambda *x: None
-        try:
-            slow, _ = solver.at(*a)
-        finally:
-            solver._closed_form = keep
+    for p in pts:
+        fast, _ = solver.at(p)
+        with monkeypatch.context() as m:
+            m.setattr(module, "closed_form", lambda *x: None)
+            slow, _ = solver.at(p)
         assert (fast.lengths is None) == (slow.lengths is None)
         if fast.lengths is not None:
             np.testing.assert_allclose(fast.lengths, slow.lengths, atol=1e-9)
@@ -99,7 +94,7 @@ def test_a_chain_of_targets_gives_the_sag_costs_of_one_off_solves(name):
     warm = None
     for k, s in enumerate(np.linspace(0.0, 1.0, 12)):
         t = (0.7 + 0.5 * s, -1.0 - 0.2 * s)
-        c, warm = sag.at(t, warm)
+        c, warm = sag.at(t, warm=warm)
         if k >= 2:
             assert warm[1] is not None and warm[1][1] is not None  # chained: the continuation ran
         ref = cold.at(t)[0]
@@ -126,7 +121,7 @@ def test_many_targets_at_once_give_the_sag_costs_of_one_off_solves(name):
         calls.append(out)
         return out
 
-    import cdpm_nlp.straight.paper as module
+    import cdpm_nlp.straight.solver as module
 
     module.solve_many = spy
     try:
@@ -185,8 +180,6 @@ def test_many_poses_at_once_give_the_sag_costs_of_one_off_solves(name, per_pose)
     """The body robots' ``along``: each pose's one-off sag cost (position within 1e-9 m, rotation
     within 1e-7 deg), outside poses included; orientations given per pose for a rigid platform
     (``per_pose``), or one for all (the closed forms stacked)."""
-    from cdpm_nlp.straight.pose import BodySagCostSolver
-
     sc = load_scenario(f"scenarios/{name}.yaml")
     r = sc.robot
     first = np.asarray(sc.targets[0].position, dtype=float)
@@ -196,12 +189,43 @@ def test_many_poses_at_once_give_the_sag_costs_of_one_off_solves(name, per_pose)
     angles = rng.uniform(-0.05, 0.05, (8, r.n_angles)) if r.rigid and not r.orientation_from_equilibrium else None
     if not per_pose and angles is not None:
         angles = np.broadcast_to(angles[0], angles.shape).copy()
-    many = BodySagCostSolver(r, sc.inverse).along(pts, angles)
+    many = SagCostSolver(r, sc.inverse).along(pts, angles)
     for k, c in enumerate(many):
-        ref = BodySagCostSolver(r, sc.inverse).at(pts[k], None if angles is None else angles[k])[0]
+        ref = SagCostSolver(r, sc.inverse).at(pts[k], None if angles is None else angles[k])[0]
         if np.isnan(ref.error):
             assert np.isnan(c.error)
             continue
         assert np.max(np.abs(c.position - ref.position)) <= 1e-9 and abs(c.error - ref.error) <= 1e-9
-        assert abs(c.rotation_error_deg - ref.rotation_error_deg) <= 1e-7
+        if r.rigid:
+            assert abs(c.rotation_error_deg - ref.rotation_error_deg) <= 1e-7
+        else:  # a point mass has no orientation
+            assert c.rotation_error_deg is None and c.angles is None and "rotation_error_deg" not in c.to_dict()
     assert sum(np.isfinite(c.error) for c in many) >= 5
+
+
+def test_the_planar_point_mass_gives_the_same_sag_cost_by_its_exact_and_the_general_strategies(monkeypatch):
+    """One solver for every kind: CSB as the planar point mass (``inverse.scan``, ``direct.paper``)
+    and routed through the general strategies (``inverse.pose``, ``direct.pose``; ``general``) gives
+    the same straight lengths and sag error within 1e-9 m, one target at a time, with the closed
+    form and without it (the straight IK of each strategy), and for a list at once."""
+    from cdpm_nlp.straight import solver as module
+
+    sc = load_scenario("scenarios/csb.yaml")
+    exact = SagCostSolver(sc.robot, sc.inverse)
+    general = SagCostSolver(sc.robot, sc.inverse, general=True)
+    assert exact._paper and not general._paper
+    pts = np.array([(0.4, -0.6), (1.0, -1.2), (1.6, -1.8), (1.3, -0.5)])
+
+    def same(a, b):
+        assert a.reason == b.reason and not a.reason, (a.reason, b.reason)
+        assert np.max(np.abs(a.lengths - b.lengths)) <= 1e-9
+        assert abs(a.error - b.error) <= 1e-9 and a.error > 1e-6  # a real sag cost, not rounding
+        assert a.to_dict().keys() == b.to_dict().keys() and "rotation_error_deg" not in a.to_dict()
+
+    for p in pts:
+        same(exact.at(p)[0], general.at(p)[0])
+        with monkeypatch.context() as m:
+            m.setattr(module, "closed_form", lambda *x: None)
+            same(exact.at(p)[0], general.at(p)[0])
+    for a, b in zip(exact.along(pts), general.along(pts)):
+        same(a, b)

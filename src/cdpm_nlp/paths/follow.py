@@ -48,7 +48,7 @@ def solve_path(robot: Robot, settings: InverseSettings | None, samples: PathSamp
     """Solve every sample of ``samples`` in order (each the solver's optimum, started from the
     previous answer), with the exact rates dL0/dt at each reached sample, the seams of the steps
     that the branch check does not pass (``paths.seams``) and (``sag_cost``) where straight-cable
-    lengths put the end-effector (``straight.paper``). ``say``: a progress callback."""
+    lengths put the end-effector (``straight.solver``). ``say``: a progress callback."""
     settings = settings or InverseSettings()
     obj = settings.objective if objective is None else objective
     solver = solver or InverseSolver(robot, settings)
@@ -59,7 +59,7 @@ def solve_path(robot: Robot, settings: InverseSettings | None, samples: PathSamp
     follow = InverseSolver(robot, replace(solver.settings, global_search="never"))
     sag = None
     if sag_cost:
-        from cdpm_nlp.straight.paper import SagCostSolver
+        from cdpm_nlp.straight.solver import SagCostSolver
 
         sag = sag_solver or SagCostSolver(robot, settings)
     rates_fn = _length_rates()
@@ -309,7 +309,7 @@ def solve_targets(robot: Robot, settings: InverseSettings | None, points: np.nda
     lm = settings.lambda_max if lambda_max is None else lambda_max
     sag = None
     if sag_cost:
-        from cdpm_nlp.straight.paper import SagCostSolver
+        from cdpm_nlp.straight.solver import SagCostSolver
 
         sag = SagCostSolver(robot, settings)
     points = np.asarray(points, dtype=float)

@@ -1,7 +1,7 @@
 """Paths for winch control of a body robot (spatial, rigid platform): every sample solved from the
 previous one (the active-set Newton fast path of ``inverse.pose``), the exact rates dL0/dt
 (``inverse.pose_rates``), the branch check and the unreachable stretches of ``paths.run``, and what
-ignoring sag costs (``straight.pose``) along the way. Each step that is not smooth by the branch
+ignoring sag costs (``straight.solver``) along the way. Each step that is not smooth by the branch
 rule is re-walked (``paths.seams.join``: connected, or an unavoidable jump); at a jump, and every
 CHECK_EVERY samples, the sample is held against a one-off solve of its pose, and a better one-off
 answer is walked back over the samples since the last check to where it overtakes. The run is a
@@ -18,7 +18,7 @@ import numpy as np
 from cdpm_nlp.model.robot import Robot
 from cdpm_nlp.inverse.pose import BodyInverse
 from cdpm_nlp.inverse.pose_rates import pose_rates
-from cdpm_nlp.straight.pose import BodySagCostSolver
+from cdpm_nlp.straight.solver import SagCostSolver
 from cdpm_nlp.paths.run import (CONFIGURATIONS, PathRun, _check_branches, _empty, _Progress, _record, sag_column,
                               step_check)
 from cdpm_nlp.paths.seams import VALUE_REL, hermite, join, objective_values
@@ -52,8 +52,8 @@ def solve_body_path(robot: Robot, settings: InverseSettings | None, samples: Pat
     solver = BodyInverse(robot, settings, compiled=compiled)
     K, n, na = len(samples), robot.n, robot.n_angles
     free = bool(robot.rigid and (free_orientation or robot.orientation_from_equilibrium))
-    sag = BodySagCostSolver(robot, settings, compiled=compiled, free_orientation=free,
-                            orientation_bound=orientation_bound) if sag_cost else None
+    sag = SagCostSolver(robot, settings, compiled=compiled, free_orientation=free,
+                        orientation_bound=orientation_bound) if sag_cost else None
     cmd = None if angles is None or free else np.asarray(angles, dtype=float).reshape(K, na)
     omega = None if cmd is None else velocities(samples.t, cmd)
     arr = _empty(K, n, samples.position.shape[1], sag_cost)

@@ -22,7 +22,7 @@ class BodyTargetsRun(TargetsRun):
 
     angles: np.ndarray | None = None  # (k, n_angles)
     results: list | None = None  # BodyInverseResult per target
-    costs: list | None = None  # BodySagCost per target, with the sag cost
+    costs: list | None = None  # SagCost per target, with the sag cost
 
 
 def targets_run(robot, results, costs=None, *, objective: str = "sum", lambda_max: float = 1.1,
@@ -59,9 +59,9 @@ def solve_body_targets(robot, settings: InverseSettings | None, targets, *, obje
         check_interrupted()
     costs = None
     if sag_cost:
-        from cdpm_nlp.straight.pose import BodySagCostSolver
+        from cdpm_nlp.straight.solver import SagCostSolver
 
-        sag = BodySagCostSolver(robot, settings, free_orientation=free_orientation, orientation_bound=orientation_bound)
+        sag = SagCostSolver(robot, settings, free_orientation=free_orientation, orientation_bound=orientation_bound)
         costs, warm = [], None
         for p, a in targets:
             c, warm = sag.at(p, a, warm)

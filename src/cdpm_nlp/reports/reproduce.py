@@ -16,7 +16,7 @@ import numpy as np
 
 from cdpm_nlp.direct.paper import DirectSolver, lengths_from_trial
 from cdpm_nlp.inverse.scan import InverseSolver
-from cdpm_nlp.straight.paper import SagCostSolver
+from cdpm_nlp.straight.solver import SagCostSolver
 from cdpm_nlp.io import write_json, write_text
 from cdpm_nlp.model.robot import Robot
 from cdpm_nlp.model.scenario_types import Scenario

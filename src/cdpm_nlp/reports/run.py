@@ -14,13 +14,14 @@ from cdpm_nlp.model.rotations import wrapped_degrees
 from cdpm_nlp.model.scenario_types import Scenario
 from cdpm_nlp.reports.timings import TIMINGS, csv_cell, versions, write_timings
 from cdpm_nlp.reports.workspace import AXES, workspace_markdown, write_workspace_files
-from cdpm_nlp.straight.pose import BodySagCost, BodySagCostSolver
+from cdpm_nlp.straight.cost import SagCost
+from cdpm_nlp.straight.solver import SagCostSolver
 from cdpm_nlp.workspace.pose_sweep import sweep
 
 RUN_FILES = ("report.md", "run.json", "targets.csv", "sag_cost.csv", "configurations.png", TIMINGS)
 
 
-def sag_cost_csv(sc: Scenario, costs: list[BodySagCost]) -> str:
+def sag_cost_csv(sc: Scenario, costs: list[SagCost]) -> str:
     """One row per target: the straight-cable lengths, the pose they really give, the errors."""
     r = sc.robot
     names = ["theta_deg"] if r.dim == 2 else ["roll_deg", "pitch_deg", "yaw_deg"]
@@ -39,7 +40,7 @@ def sag_cost_csv(sc: Scenario, costs: list[BodySagCost]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _sag_markdown(sc: Scenario, costs: list[BodySagCost]) -> list[str]:
+def _sag_markdown(sc: Scenario, costs: list[SagCost]) -> list[str]:
     r = sc.robot
     lines = ["## What ignoring sag costs", "",
              "Where the lengths of a straight-cable model (the same robot with weightless elastic cables, tensions of "
@@ -98,7 +99,7 @@ def run_body_scenario(sc: Scenario, out: Path, *, jobs: int | None = None, works
     solver = BodyInverse(r, sc.inverse)
     say(f"{len(sc.targets)} targets...")
     results = [solver.solve(t.position, t.angles) for t in sc.targets]
-    sag, costs, warm = BodySagCostSolver(r, sc.inverse), [], None
+    sag, costs, warm = SagCostSolver(r, sc.inverse), [], None
     for t in sc.targets:
         c, warm = sag.at(t.position, t.angles, warm)
         costs.append(c)

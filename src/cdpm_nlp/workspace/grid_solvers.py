@@ -8,7 +8,7 @@ import threading
 from cdpm_nlp.compiled import jit
 from cdpm_nlp.inverse.scan import InverseSolver
 from cdpm_nlp.model.scenario_types import Scenario
-from cdpm_nlp.straight.paper import SagCostSolver
+from cdpm_nlp.straight.solver import SagCostSolver
 from cdpm_nlp.workspace.grid_point import SweepSettings
 from cdpm_nlp.workspace.track import Column
 
@@ -37,5 +37,5 @@ def column_for(scenario: Scenario, settings: SweepSettings, sides) -> Column:
 
 
 def sag_for(scenario: Scenario) -> SagCostSolver:
-    """The straight-cable solver of ``sagcost``, cached like ``solver_for``."""
+    """The straight-cable solver (``straight.solver``), cached like ``solver_for``."""
     return _cached("sag", (scenario.robot, scenario.inverse), lambda: SagCostSolver(scenario.robot, scenario.inverse))

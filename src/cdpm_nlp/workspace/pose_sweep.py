@@ -21,7 +21,7 @@ import numpy as np
 from cdpm_nlp.compiled.status import IKStatus
 from cdpm_nlp.inverse.pose import BodyInverse
 from cdpm_nlp.model.scenario_types import Scenario, WorkspaceGrid
-from cdpm_nlp.straight.pose import BodySagCostSolver
+from cdpm_nlp.straight.solver import SagCostSolver
 from cdpm_nlp.workspace import executors
 from cdpm_nlp.workspace.result import WorkspaceResult
 
@@ -30,10 +30,10 @@ def _line(task):
     """One grid line along y: [(status, Lambda*, lam, T_end, T_anchor, L0, length, sag error)] per point."""
     robot, settings, lambda_max, objective, angles, points, sag_cost = task
     solver = BodyInverse(robot, settings, compiled=True)
-    sag = BodySagCostSolver(robot, settings, compiled=True) if sag_cost else None
+    sag = SagCostSolver(robot, settings, compiled=True) if sag_cost else None
     out, warm_max, warm_obj = [], None, None
     errs = [math.nan] * len(points)
-    if sag is not None:  # the line's straight-cable comparison at once (``BodySagCostSolver.along``)
+    if sag is not None:  # the line's straight-cable comparison at once (``SagCostSolver.along``)
         errs = [c.error for c in sag.along(points, None if angles is None else [angles] * len(points))]
     for p, err in zip(points, errs):
         nan = np.full(robot.n, np.nan)
