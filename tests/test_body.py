@@ -356,7 +356,7 @@ def test_warm_newton_path_gives_the_cold_answer(kind, objective):
 
 
 def test_sag_cost_is_zero_for_weightless_cables_and_the_straight_lengths_are_the_min_norm_ones():
-    """Straight-cable lengths (body_sagcost): with weightless cables the straight model is the
+    """Straight-cable lengths (straight.solver): with weightless cables the straight model is the
     robot, so its lengths put the platform on the target; with heavy cables they are
     l_i / (1 + T_i/EA_i) with the least-norm tensions T = pinv(A) w (bounds inactive), and the
     platform really settles where the DK of those lengths says, away from the target."""

@@ -21,7 +21,7 @@ class SweepSettings:
     lambda_max: float
     objective: str
     boundary_tol: float = 1e-9  # m, precision of the boundary points along grid lines
-    sag_cost: bool = False  # also where straight-cable lengths put the end-effector (sagcost.py)
+    sag_cost: bool = False  # also where straight-cable lengths put the end-effector (straight.solver)
 
     def beyond(self, lam):
         """Does a required sag Lambda* [-] exceed Lambda_max (to rounding, 1e-9 relative)? The

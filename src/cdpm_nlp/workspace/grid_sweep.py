@@ -70,7 +70,7 @@ def sweep(scenario: Scenario, grid: WorkspaceGrid | None = None, *, lambda_max: 
           while_waiting=None) -> WorkspaceResult:
     """Solve every grid target; ``jobs`` local processes (default: all cores) or a Dask scheduler
     (address or distributed.Client) with ``executor='dask'``. ``sag_cost``: also the position error
-    of straight-cable lengths at every target (``sagcost``; about doubles the sweep's time).
+    of straight-cable lengths at every target (``straight.solver``; about doubles the sweep's time).
     ``while_waiting()``: run once in this process while worker processes sweep (e.g. loading the
     plotting library; it runs after they are started, so they do not inherit its work half done)."""
     grid = grid or scenario.workspace

@@ -81,7 +81,7 @@ def sweep(sc: Scenario, grid: WorkspaceGrid | None = None, *, lambda_max: float 
     """Solve every point of the constant-orientation grid (the scenario's unless given) on ``jobs``
     local processes (default: all cores) or a Dask scheduler (address or distributed.Client) with
     ``executor='dask'``; with ``sag_cost`` also where straight-cable lengths put the platform
-    (``body_sagcost``)."""
+    (``straight.solver``)."""
     grid = grid or sc.workspace
     r = sc.robot
     lam_max = sc.inverse.lambda_max if lambda_max is None else float(lambda_max)
