@@ -43,9 +43,9 @@ def solve_body_targets(robot, settings: InverseSettings | None, targets, *, obje
         check_interrupted()
     costs = None
     if sag_cost:
-        from cdpm_nlp.straight.pose import BodySagCostSolver
+        from cdpm_nlp.straight.solver import SagCostSolver
 
-        sag = BodySagCostSolver(robot, settings, free_orientation=free_orientation, orientation_bound=orientation_bound)
+        sag = SagCostSolver(robot, settings, free_orientation=free_orientation, orientation_bound=orientation_bound)
         costs, warm = [], None
         for p, a in targets:
             c, warm = sag.at(p, a, warm)
