@@ -134,7 +134,8 @@ def test_run_and_workspace_of_a_spatial_scenario(tmp_path, capsys):
     assert code == 0
     names = {p.name for p in (tmp_path / "run").iterdir()}
     assert {"report.md", "run.json", "targets.csv", "workspace.csv", "configurations.png", "sag_cost.csv",
-            "workspace_slices.png", "workspace_reachable.png", "workspace_sag_error.png"} <= names
+            "workspace_reachability.png", "workspace_required_lambda.png", "workspace_sag_error.png",
+            "workspace_tension_end.png", "workspace_tension_anchor.png", "workspace_length.png"} <= names
     d = json.loads((tmp_path / "run" / "run.json").read_text())
     assert [t["status"] for t in d["targets"]] == ["reached", "unreachable"]
     # what ignoring sag costs: per target (above the anchors no straight-cable answer either) and per grid point

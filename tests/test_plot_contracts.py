@@ -12,7 +12,6 @@ from cdpm_nlp import plots
 from cdpm_nlp.model.scenario_types import WorkspaceGrid
 from cdpm_nlp.workspace.result import WorkspaceResult
 from cdpm_nlp.plots import _layout
-from cdpm_nlp.plots import pose as bplots
 from cdpm_nlp.model.scenario import load_scenario
 
 from .conftest import cli
@@ -20,10 +19,9 @@ from .conftest import cli
 
 @pytest.fixture
 def pages(monkeypatch):
-    """The figures drawn (``_Page`` and body figures) instead of their files."""
+    """The figures drawn instead of their files."""
     figs = []
     monkeypatch.setattr(_layout._Page, "save", lambda self, path: figs.append(self.fig) or path)
-    monkeypatch.setattr(bplots, "_save", lambda fig, path: figs.append(fig) or path)
     return figs
 
 
@@ -47,7 +45,7 @@ def test_pose_numbers_are_rounded_to_a_micrometre():
 def test_ik_plot_title_has_no_solver_digits(tmp_path, capsys, monkeypatch):
     """A rigid platform on its symmetry axis: theta comes out as ~1e-15 deg and x as 2 +- 1e-16."""
     titles = []
-    monkeypatch.setattr(bplots, "solution_figure", lambda robot, cables, pos, path, title: titles.append(title))
+    monkeypatch.setattr(plots, "solution_figure", lambda robot, cables, pos, path, title: titles.append(title))
     code, _, _ = cli(["ik", "scenarios/planar_rigid4.yaml", "--target", "2", "1.5", "--free-orientation", "--plot",
                       tmp_path / "p.png"], capsys)
     assert code == 0 and titles == ["planar-rigid4: IK at x = 2, y = 1.5 m, theta = 0 deg, objective sum"]
@@ -67,37 +65,24 @@ def _body_result(grid: WorkspaceGrid, n: int, sag_mm=None) -> WorkspaceResult:
 SPATIAL = WorkspaceGrid(((-4.5, 4.5, 4), (-3.0, 3.0, 3), (1.0, 3.0, 3)), (0.0, 0.0, 0.0))
 
 
-def test_slices_have_a_legend_of_the_verdicts(pages, tmp_path):
+def test_spatial_reachability_slices_have_a_legend_of_the_verdicts(pages, tmp_path):
     robot = load_scenario("scenarios/cogiro8.yaml").robot
-    bplots.workspace_slices(robot, _body_result(SPATIAL, robot.n), tmp_path / "s.png")
+    plots.reachability_map(robot, _body_result(SPATIAL, robot.n), tmp_path / "s.png")
     labels = [t.get_text() for lg in pages[-1].legends for t in lg.get_texts()]
-    assert any(s.startswith("reached") for s in labels) and any(s.startswith("unreachable") for s in labels)
-    assert any(s.startswith("failed") for s in labels)
+    assert any(s.startswith("reached") for s in labels) and any(s.startswith("needs Λₘₐₓ > 1.1") for s in labels)
+    assert any(s.startswith("solver failed (1)") for s in labels)
+    titles = [t.get_text() for t in pages[-1].texts]
+    assert {"z = 1 m", "z = 2 m", "z = 3 m"} <= set(titles)  # one panel per z-slice
 
 
-def test_reachable_3d_has_a_visible_z_label(pages, tmp_path):
-    """The z label was set but drawn under the colour scale."""
-    robot = load_scenario("scenarios/cogiro8.yaml").robot
-    bplots.workspace_reachable(robot, _body_result(SPATIAL, robot.n), tmp_path / "r.png")
-    fig = pages[-1]
-    fig.canvas.draw()
-    r = fig.canvas.get_renderer()
-    ax, cbar = fig.axes[0], fig.axes[-1]
-    assert ax.get_zlabel() == "z [m]"
-    z = ax.zaxis.label.get_window_extent(r)
-    assert fig.bbox.x0 <= z.x0 and z.x1 <= fig.bbox.x1 and fig.bbox.y0 <= z.y0 and z.y1 <= fig.bbox.y1
-    assert not z.overlaps(cbar.get_window_extent(r))
-
-
-def test_body_sag_error_scale_is_ticked_near_the_smallest_error(pages, tmp_path):
+def test_spatial_sag_error_scale_is_ticked_near_the_smallest_error(pages, tmp_path):
     """Errors from 0.02 to 5 mm: the lowest tick within a factor 2.5 of the least error (a linear
     scale ticked 1, 2, 3, 4, 5 mm left the lower fifth unmarked)."""
     robot = load_scenario("scenarios/cogiro8.yaml").robot
-    bplots.sag_error_slices(robot, _body_result(SPATIAL, robot.n, sag_mm=(0.02, 5.0)), tmp_path / "e.png")
-    cbar = pages[-1].axes[-1]
-    lo, hi = sorted(cbar.get_ylim())
-    ticks = [t for t in cbar.get_yticks() if lo <= t <= hi]
-    assert min(ticks) <= 2.5 * 0.02 and max(ticks) >= 5.0 / 2.5
+    plots.sag_error_map(robot, _body_result(SPATIAL, robot.n, sag_mm=(0.02, 5.0)), tmp_path / "e.png")
+    # the colour scale's tick labels [m] (the axes' are 0 or at least 0.5 m, the anchors' numbers 1..8)
+    values = [v for v in (_number(t.get_text()) for t in pages[-1].texts) if v is not None and 0 < v < 0.01]
+    assert min(values) <= 2.5 * 0.02e-3 and max(values) >= 5.0e-3 / 2.5
 
 
 def test_planar_sag_error_scale_has_ticks_below_a_centimetre(csb, pages, tmp_path):
@@ -163,7 +148,7 @@ def test_csb_ik_tension_labels_sit_off_the_cables(csb, pages, tmp_path):
     from cdpm_nlp import InverseSolver
 
     r = InverseSolver(csb.robot, csb.inverse).solve((0.5, -1.2125))
-    plots.solution_figure(csb.robot, r.raw, r.position, tmp_path / "p.png", "CSB")
+    plots.solution_figure(csb.robot, r.cables, r.position, tmp_path / "p.png", "CSB")
     assert len(_labels_clear(pages[-1])) == 4
 
 
@@ -172,8 +157,9 @@ def test_rigid_solution_labels_name_both_ends(pages, tmp_path):
 
     sc = load_scenario("scenarios/planar_rigid4.yaml")
     res = BodyInverse(sc.robot, sc.inverse).solve([2.0, 1.5], np.zeros(1))
-    bplots.solution_figure(sc.robot, res.cables, res.position, tmp_path / "p.png", "rigid")
+    plots.solution_figure(sc.robot, res.cables, res.position, tmp_path / "p.png", "rigid")
     texts = _labels_clear(pages[-1])
     c = res.cables[0]
     assert texts[0] == f"1: {c.tension_anchor:.4g} / {c.tension_end:.4g} N"
-    assert any("tension at the anchor / at the platform" in t.get_text() for t in pages[-1].texts)
+    legend = [t.get_text() for lg in pages[-1].legends for t in lg.get_texts()]
+    assert any("tension at the anchor / at the platform" in t for t in legend)

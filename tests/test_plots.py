@@ -128,7 +128,7 @@ def _dk_solution(robot, target):
 
     d = DirectSolver(robot).solve(lengths_from_trial(robot, target, 1.01), trial=target)
     assert d.solved
-    return d.arrays()
+    return d.cables
 
 
 def test_configuration_figure_without_targets(csa, tmp_path):

@@ -50,9 +50,9 @@ def _retire_stale(out: Path, command: str) -> None:
     from cdpm_nlp.reports import run as run_report
     from cdpm_nlp.reports.reproduce import RUN_FILES
     from cdpm_nlp.reports.timings import TIMINGS
-    from cdpm_nlp.reports.workspace import BOUNDARY, MAPS, SLICES
+    from cdpm_nlp.reports.workspace import BOUNDARY, MAPS, RETIRED
 
-    ws = ("workspace.csv", BOUNDARY, "workspace.json", *MAPS.values(), *SLICES.values())
+    ws = ("workspace.csv", BOUNDARY, "workspace.json", *MAPS.values(), *RETIRED)
     names = {"workspace": (*ws, "report.md", TIMINGS),
              "run": (*RUN_FILES, *run_report.RUN_FILES, *ws),
              "path": (*path_report.PATH_FILES, TIMINGS)}[command]

@@ -98,6 +98,6 @@ def write_solution_files(args, robot, res, title: str) -> None:
     if args.csv is not None:
         write_text(args.csv, cables_csv(robot, res.cables, res.position))
     if args.plot is not None:
-        from cdpm_nlp.plots import solution
+        from cdpm_nlp.plots import solution_figure
 
-        solution(robot, res.cables, res.position, Path(args.plot), title)
+        solution_figure(robot, res.cables, res.position, Path(args.plot), title)

@@ -1,43 +1,27 @@
-"""Figures (the only package that imports matplotlib): workspace maps (``plots.maps``),
-configuration and path figures (``plots.figures``), spatial and rigid-platform figures (``plots.pose``), on the
-layout of ``plots._layout``.
+"""Figures (the only package that imports matplotlib), one function per figure for every robot
+kind (planar or spatial, point mass or rigid platform):
 
-Made to be quick, since every workspace report writes five of them:
+- ``plots.robot``: the robot itself: one solution with its tensions (``solution_figure``), the
+  configurations of a scenario's targets, DK vs IK (``configuration_figure``, paper Figs. 2/4),
+  a path over the robot (``path_robot_figure``); cable profiles and platform outlines;
+- ``plots.workspace``: maps of a workspace sweep (``reachability_map``, ``required_lambda_map``,
+  ``sag_error_map``, ``cable_maps``; paper Figs. 3/5/6): a planar grid in one panel, a spatial
+  grid in z-slices;
+- ``plots.series``: a path's lengths, rates, tensions and aspect ratios over time;
+- ``plots.calibration``: a calibration's residuals.
 
-- importing this module is cheap: matplotlib (about 0.3-0.5 s to import) is loaded on the first
-  figure, or ahead of time with :func:`preload`;
-- each figure is a ``matplotlib.figure.Figure`` on its own Agg canvas (no pyplot, no global
-  figure state), laid out at fixed positions computed here in inches, and drawn once: no
-  ``bbox_inches="tight"`` or ``tight_layout`` (each a full extra layout pass);
-- the maps draw their own ticks, tick labels, axis labels and colorbars as plain figure text and
-  one line collection per figure: matplotlib's axis machinery costs about 20 ms per axes and
-  draw, most of a figure's time;
-- heat maps are ``imshow`` images (nearest); text is plain Unicode (no mathtext parser); the
-  PNG is RGB at a fast zlib level.
-
-Every function accepts empty input (no targets, a single row or column of the grid, no finite
-value) and then draws what exists with a note instead of failing.
+Made to be quick (every workspace report writes six figures): matplotlib is imported on the first
+figure (or with :func:`preload`); each figure is a ``matplotlib.figure.Figure`` on its own Agg
+canvas laid out at fixed positions in inches (``plots._layout``), drawn once; the maps draw their
+ticks, labels and colour scales as plain figure text. Every function accepts empty input (no
+targets, a single row or column, no finite value) and then draws what exists with a note.
 """
 from __future__ import annotations
 
 from cdpm_nlp.plots._layout import _CAPTURE, _tick_labels, pose_label, pose_number, preload  # noqa: F401 (_tick_labels: tests)
-from cdpm_nlp.plots.figures import (configuration_figure, path_lambda_figure, path_lengths_figure, path_rates_figure,
-                      path_robot_figure, path_tensions_figure, solution_figure)
-from cdpm_nlp.plots.maps import cable_maps, reachability_map, required_lambda_map, sag_error_map
-from cdpm_nlp.plots.pose import sag_error_slices, workspace_reachable, workspace_slices
-
-
-def solution(robot, cables, position, path, title: str):
-    """The figure of one solution (DK or IK) of any robot kind: the planar point mass in the
-    paper's style (``figures.solution_figure``), the others with their platform (``pose``)."""
-    import numpy as np
-
-    if not robot.planar_point:
-        from cdpm_nlp.plots.pose import solution_figure as pose_figure
-
-        return pose_figure(robot, cables, position, path, title)
-    raw = tuple(np.array([getattr(c, k) for c in cables]) for k in ("H", "V", "L0"))
-    return solution_figure(robot, raw, position, path, title)
+from cdpm_nlp.plots.robot import configuration_figure, path_robot_figure, solution_figure
+from cdpm_nlp.plots.series import path_lambda_figure, path_lengths_figure, path_rates_figure, path_tensions_figure
+from cdpm_nlp.plots.workspace import cable_maps, reachability_map, required_lambda_map, sag_error_map
 
 
 def render(name: str, *args) -> bytes:
@@ -53,5 +37,4 @@ def render(name: str, *args) -> bytes:
 
 __all__ = ["cable_maps", "configuration_figure", "path_lambda_figure", "path_lengths_figure", "path_rates_figure",
            "path_robot_figure", "path_tensions_figure", "pose_label", "pose_number", "preload", "reachability_map",
-           "render", "required_lambda_map", "sag_error_map", "sag_error_slices", "solution", "solution_figure",
-           "workspace_reachable", "workspace_slices"]
+           "render", "required_lambda_map", "sag_error_map", "solution_figure"]

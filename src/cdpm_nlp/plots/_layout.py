@@ -12,7 +12,6 @@ from pathlib import Path
 import numpy as np
 
 from cdpm_nlp.io import atomic_write
-from cdpm_nlp.model.robot import Robot
 
 
 DPI = 100  # pixels per inch of the PNG files
@@ -105,10 +104,11 @@ class _Page:
         self.frames: list = []
         self.marks: list = []
 
-    def axes(self, box, ticks: bool = False):
-        """Axes in ``box``; without matplotlib's ticks unless ``ticks``."""
+    def axes(self, box, ticks: bool = False, projection: str | None = None):
+        """Axes in ``box``; without matplotlib's ticks unless ``ticks``; ``projection='3d'``: a 3-D view."""
         l, b, w, h = box
-        ax = self.fig.add_axes((l / self.w, b / self.h, w / self.w, h / self.h))
+        kw = {} if projection is None else {"projection": projection}
+        ax = self.fig.add_axes((l / self.w, b / self.h, w / self.w, h / self.h), **kw)
         if not ticks:
             ax.xaxis.set_visible(False)
             ax.yaxis.set_visible(False)
@@ -152,7 +152,7 @@ _CAPTURE = _Capture()
 
 
 def _note(ax, text: str) -> None:
-    ax.text(0.5, 0.3, text, transform=ax.transAxes, ha="center", va="center", fontsize=9, color="0.3",
+    (ax.text2D if ax.name == "3d" else ax.text)(0.5, 0.3, text, transform=ax.transAxes, ha="center", va="center", fontsize=9, color="0.3",
             bbox=dict(boxstyle="round", fc="white", ec="0.7"), zorder=10)
 
 
@@ -262,10 +262,23 @@ def _cb_values(norm, h: float):
     return v, _tick_labels(v)
 
 
-def _cb_room(norm, h: float, tick_fs: float, fs: float) -> float:
-    """Room [in] right of a colorbar for its tick labels and label."""
+def _cb_label(label: str, h: float, fs: float) -> str:
+    """A colour scale's label, broken in two lines at the space nearest its middle when longer than
+    the scale's height ``h`` [in] (``_text_w`` counts a letter as wide as a digit: about 15% more
+    than a label of words measures)."""
+    if 0.85 * _text_w(label, fs) <= h or " " not in label:
+        return label
+    mid = len(label) / 2
+    k = min((i for i, c in enumerate(label) if c == " "), key=lambda i: abs(i - mid))
+    return label[:k] + "\n" + label[k + 1:]
+
+
+def _cb_room(norm, h: float, tick_fs: float, fs: float, label: str = "") -> float:
+    """Room [in] right of a colorbar for its tick labels and label (``label``: counts its lines)."""
     _, labels = _cb_values(norm, h)
-    return TICK_LEN + TICK_PAD + max((_text_w(s, tick_fs) for s in labels), default=0.0) + 0.08 + 1.2 * fs / 72
+    lines = _cb_label(label, h, fs).count("\n") + 1
+    return (TICK_LEN + TICK_PAD + max((_text_w(s, tick_fs) for s in labels), default=0.0) + 0.08
+            + 1.2 * fs / 72 * lines)
 
 
 def _colorbar(page, box, cmap: str, norm, label: str, tick_fs: float, fs: float, mark: float | None = None) -> None:
@@ -289,8 +302,8 @@ def _colorbar(page, box, cmap: str, norm, label: str, tick_fs: float, fs: float,
         y = b + float(norm(mark)) * h
         page.marks.append([(l, y), (l + w, y)])
     tw = max((_text_w(s, tick_fs) for s in labels), default=0.0)
-    page.text(l + w + TICK_LEN + TICK_PAD + tw + 0.08, b + h / 2, label, rotation=90, ha="left", va="center",
-              fontsize=fs)
+    page.text(l + w + TICK_LEN + TICK_PAD + tw + 0.08, b + h / 2, _cb_label(label, h, fs), rotation=90, ha="left",
+              va="center", multialignment="center", fontsize=fs)
 
 
 # ---------------------------------------------------------------------------------------------- geometry
@@ -363,17 +376,3 @@ def _legend(page, entries, fontsize=7.5) -> None:
 
 ANCHOR_KW = dict(marker="s", color="k", ms=6, ls="none")
 BOUNDARY_KW = dict(color="tab:orange", lw=1.8)
-
-
-# ---------------------------------------------------------------------------------------------- figures
-def _robot_axes(ax, robot: Robot) -> None:
-    """Anchors numbered from 1, metre axes at equal scale, a light grid: the frame of every
-    configuration drawing."""
-    a = robot.anchors
-    ax.plot(a[:, 0], a[:, 1], "s", color="k", ms=6)
-    for i in range(robot.n):
-        ax.annotate(f"{i + 1}", a[i], textcoords="offset points", xytext=(4, 5), fontsize=9)
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.grid(alpha=0.3)

@@ -159,9 +159,8 @@ def spans(t: np.ndarray, stretches: list[dict]) -> list[tuple[float, float, str]
     return out
 
 
-def write_path_figures(sc: Scenario, run: PathRun, out: Path, robot_figure=None) -> list[Path]:
-    """The four time figures and the path over the robot (``robot_figure(sc, run, path, title)``;
-    default: the planar point mass's)."""
+def write_path_figures(sc: Scenario, run: PathRun, out: Path) -> list[Path]:
+    """The four time figures and the path over the robot with the cables at a few samples."""
     from cdpm_nlp import plots
 
     out = Path(out)
@@ -173,13 +172,24 @@ def write_path_figures(sc: Scenario, run: PathRun, out: Path, robot_figure=None)
              plots.path_tensions_figure(run.t, run.tension_end, run.tension_anchor, sh, out / FIGURES["tensions"],
                                         title),
              plots.path_lambda_figure(run.t, run.lam, run.lambda_max, sh, out / FIGURES["lambda"], title)]
-    if robot_figure is not None:
-        return files + [robot_figure(sc, run, out / FIGURES["robot"], title)]
-    pick = _configurations(run)
-    configs = [(float(run.t[k]), (run.H[k], run.V[k], run.L0[k])) for k in pick]
+    configs = _shown(sc.robot, run)
     files.append(plots.path_robot_figure(sc.robot, run.position, run.reached, configs, out / FIGURES["robot"],
                                          f"{title}: the path over the robot, cables at {len(configs)} samples"))
     return files
+
+
+def _shown(robot, run: PathRun) -> list[tuple[float, tuple]]:
+    """(t [s], (h, V, L0)) of the samples whose cables the path figure draws: a planar point mass's
+    from the run's arrays (``_configurations``), a body run's from the answers it kept (``shown``)."""
+    from cdpm_nlp.plots.robot import cable_arrays
+
+    if robot.planar_point:
+        return [(float(run.t[k]), (run.H[k], run.V[k], run.L0[k])) for k in _configurations(run)]
+    out = []
+    for res in run.shown or []:
+        k = int(np.argmin(np.linalg.norm(run.position - np.asarray(res.target, dtype=float), axis=1)))
+        out.append((float(run.t[k]), cable_arrays(robot, res.cables)))
+    return out
 
 
 def _configurations(run: PathRun) -> np.ndarray:
@@ -289,15 +299,14 @@ def path_markdown(sc: Scenario, run: PathRun, m: dict | None = None) -> str:
     return "\n".join(lines)
 
 
-def write_path_report(sc: Scenario, run: PathRun, out: Path, *, csv=path_csv, metadata=path_metadata,
-                      robot_figure=None) -> list[Path]:
+def write_path_report(sc: Scenario, run: PathRun, out: Path, *, csv=path_csv, metadata=path_metadata) -> list[Path]:
     """The `path` command's folder: path.csv, path.json, the five figures, report.md, timings.json
-    (``csv``, ``metadata`` and ``robot_figure``: the body robots' versions, see ``reports.path``)."""
+    (``csv`` and ``metadata``: the body robots' versions, see ``reports.path``)."""
     out = Path(out)
     meta = metadata(sc, run)
     text = csv(run) if csv is not path_csv else path_csv(run, sc.robot)
     files = [write_text(out / "path.csv", text), write_json(out / "path.json", meta)]
-    files += write_path_figures(sc, run, out, robot_figure)
+    files += write_path_figures(sc, run, out)
     files.append(write_text(out / "report.md", path_markdown(sc, run, meta)))
     files.append(write_timings(out, {"path": path_timings(run)}))
     return files
@@ -343,14 +352,6 @@ def body_path_metadata(sc, run) -> dict:
     return m
 
 
-def _robot_figure(sc, run, path: Path, title: str) -> Path:
-    from cdpm_nlp.plots import pose as bplots
-
-    return bplots.path_figure(sc.robot, run.position, run.reached, run.shown or [], path,
-                              f"{title}: the path over the robot, cables at {len(run.shown or [])} samples")
-
-
 def write_body_path_report(sc, run, out: Path) -> list[Path]:
-    return write_path_report(sc, run, out, csv=lambda r: body_path_csv(sc.robot, r), metadata=body_path_metadata,
-                             robot_figure=_robot_figure)
+    return write_path_report(sc, run, out, csv=lambda r: body_path_csv(sc.robot, r), metadata=body_path_metadata)
 

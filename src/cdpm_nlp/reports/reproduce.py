@@ -152,8 +152,8 @@ def run_scenario(sc: Scenario, out: Path, *, jobs: int | None = None, workspace:
         ik_draw = fixed_res if fixed_res is not None and fixed_res.reached else r_sum
         note = "" if r_sum.reached else f"IK {r_sum.status.value}" + (
             " for every Λ_max" if r_sum.required_lambda is None else f" (needs Λ_max ≥ {r_sum.required_lambda:.3g})")
-        cases.append({"label": labels[k], "target": t, "dk": d.arrays() if d.solved else None,
-                      "ik": ik_draw.raw if ik_draw.reached else None, "note": note})
+        cases.append({"label": labels[k], "target": t, "dk": d.cables if d.solved else None,
+                      "ik": ik_draw.cables if ik_draw.reached else None, "note": note})
         rec = {"case": labels[k], "target": list(t), "dk": d.to_dict(), "ik_sum": _reproducible(r_sum.to_dict()),
                "ik_max": _reproducible(r_max.to_dict()),
                "ik_fixed": _reproducible(fixed_res.to_dict()) if fixed_res else None,

@@ -91,7 +91,7 @@ def run_body_scenario(sc: Scenario, out: Path, *, jobs: int | None = None, works
                       say=lambda _m: None) -> tuple[list[str], bool]:
     """Targets (IK, configuration figure, table) and the workspace; returns (summary lines, no
     target or grid point failed)."""
-    from cdpm_nlp.plots import pose as bplots
+    from cdpm_nlp.plots import configuration_figure
 
     out = Path(out)
     r = sc.robot
@@ -118,7 +118,11 @@ def run_body_scenario(sc: Scenario, out: Path, *, jobs: int | None = None, works
         md += ["![configurations](configurations.png)", ""]
         for k, res in enumerate(results, 1):
             md += _target_markdown(sc, k, res)
-        files.append(bplots.configurations(r, results, out / "configurations.png", sc.name))
+        cases = [{"label": k, "target": res.target, "ik": res.cables if res.reached else None,
+                  "note": f"max Λ {res.aspect_ratios.max():.5f}" if res.reached else f"IK {res.status.value}"}
+                 for k, res in enumerate(results, 1)]
+        files.append(configuration_figure(r, cases, out / "configurations.png",
+                                          f"{sc.name}: IK at Λ_max = {sc.inverse.lambda_max:g} (red); chords dashed"))
     else:
         md += ["No targets in the scenario.", ""]
     from cdpm_nlp.paths.pose_targets import targets_run

@@ -2,8 +2,8 @@
 workspace.csv (one row per grid point), workspace.json (settings, counts, the reachable measure,
 versions), the figures and report.md, written atomically and reproducible bit for bit (wall times
 go to timings.json, ``reports.timings``). A planar point mass's sweep adds its boundary
-Lambda* = Lambda_max refined along the grid lines (workspace_boundary.csv, the area inside it) and
-draws maps (``plots.maps``); the others draw slices of the grid (``plots.pose``)."""
+Lambda* = Lambda_max refined along the grid lines (workspace_boundary.csv, the area inside it).
+Every kind draws the same maps (``plots.workspace``; a spatial grid's in z-slices)."""
 from __future__ import annotations
 
 import math
@@ -26,7 +26,7 @@ MAPS = {
     "length": "workspace_length.png",
     "sag_error": "workspace_sag_error.png",
 }
-SLICES = {"slices": "workspace_slices.png", "reachable": "workspace_reachable.png", "sag_error": MAPS["sag_error"]}
+RETIRED = ("workspace_slices.png", "workspace_reachable.png")  # figures of earlier versions (body robots)
 BOUNDARY = "workspace_boundary.csv"
 REACHED_MEANS = ("IPOPT Solve_Succeeded or a Newton point certified by first- and second-order conditions, then an "
                  "independent re-evaluation of the equations within tolerance (forces and, for a rigid platform, moments)")
@@ -45,9 +45,7 @@ def _refined(res: WorkspaceResult) -> bool:
 
 def workspace_files(sc: Scenario) -> tuple[str, ...]:
     """The data and figure files of a workspace report (report.md and timings.json aside)."""
-    if sc.robot.planar_point:
-        return ("workspace.csv", BOUNDARY, "workspace.json", *MAPS.values())
-    return ("workspace.csv", "workspace.json", *SLICES.values())
+    return ("workspace.csv", *((BOUNDARY,) if sc.robot.planar_point else ()), "workspace.json", *MAPS.values())
 
 
 def workspace_csv(res: WorkspaceResult, robot=None) -> str:
@@ -111,22 +109,18 @@ def workspace_timings(res: WorkspaceResult) -> dict:
 def figure_calls(sc: Scenario, res: WorkspaceResult, out: Path) -> list[tuple[Path, str, tuple, tuple]]:
     """(file, ``plots`` function, arguments before its path, arguments after it) of the figures."""
     r, lm, obj = sc.robot, res.lambda_max, res.objective
-    if not r.planar_point:
-        calls = [(out / SLICES["slices"], "workspace_slices", (r, res), ()),
-                 (out / SLICES["reachable"], "workspace_reachable", (r, res), ())]
-        if res.sag_error is not None:
-            calls.append((out / SLICES["sag_error"], "sag_error_slices", (r, res), ()))
-        return calls
+    end = "platform" if r.rigid else "end-effector"
+    paper = "; paper Figs. 3/5" if r.planar_point else ""
     calls = [(out / MAPS["reachability"], "reachability_map", (r, res), ()),
              (out / MAPS["required_lambda"], "required_lambda_map", (r, res), ())]
     if res.sag_error is not None:
         calls.append((out / MAPS["sag_error"], "sag_error_map", (r, res), ()))
-    calls += [(out / MAPS["tension_end"], "cable_maps", (r, res, "tension_end", "tension at the end-effector N_i [N]"),
-               (f"{sc.name}: axial force N_i at the end-effector (objective {obj}, Λ_max = {lm:g}; paper Figs. 3/5)",)),
+    calls += [(out / MAPS["tension_end"], "cable_maps", (r, res, "tension_end", f"tension at the {end} N_i [N]"),
+               (f"{sc.name}: axial force N_i at the {end} (objective {obj}, Λ_max = {lm:g}{paper})",)),
               (out / MAPS["tension_anchor"], "cable_maps", (r, res, "tension_anchor", "tension at the anchor [N]"),
                (f"{sc.name}: tension at the anchor (the largest along a suspended heavy cable)",)),
               (out / MAPS["length"], "cable_maps", (r, res, "length", "stretched length L_i [m]"),
-               (f"{sc.name}: stretched cable lengths L_i (paper Figs. 3/5)",))]
+               (f"{sc.name}: stretched cable lengths L_i" + (" (paper Figs. 3/5)" if paper else ""),))]
     return calls
 
 
@@ -150,7 +144,7 @@ def write_workspace_files(sc: Scenario, res: WorkspaceResult, out: Path, jobs: i
         files.append(write_text(out / BOUNDARY, "x_m,y_m\n" + "".join(f"{x!r},{y!r}\n" for x, y in sorted(res.boundary))))
     files.append(write_json(out / "workspace.json", workspace_metadata(sc, res)))
     calls = figure_calls(sc, res, out)
-    if jobs > 1 and len(calls) > 1 and sc.robot.planar_point:  # the maps draw to bytes in workers
+    if jobs > 1 and len(calls) > 1:  # the maps draw to bytes in workers
         for call, png in zip(calls, pmap(_render, calls, jobs)):
             files.append(atomic_write(call[0], lambda tmp, b=png: tmp.write_bytes(b)))
     else:
@@ -202,10 +196,8 @@ def workspace_markdown(sc: Scenario, res: WorkspaceResult, level: int = 1) -> st
                      + (f"{np.median(e):.3g} / {np.max(e):.3g} m |" if e.size else "— (no straight-cable answer) |"))
     lines.append("")
     names = {"reachability": "reachability", "required_lambda": "required lambda", "tension_end": "tension at the platform",
-             "tension_anchor": "tension at the anchor", "length": "stretched lengths", "slices": "workspace slices",
-             "reachable": "reachable set", "sag_error": "what ignoring sag costs"}
-    figures = MAPS if sc.robot.planar_point else SLICES
-    lines += [f"![{names[k]}]({v})\n" for k, v in figures.items() if k != "sag_error" or res.sag_error is not None]
+             "tension_anchor": "tension at the anchor", "length": "stretched lengths", "sag_error": "what ignoring sag costs"}
+    lines += [f"![{names[k]}]({v})\n" for k, v in MAPS.items() if k != "sag_error" or res.sag_error is not None]
     data = ", ".join(f"`{f}`" for f in workspace_files(sc) if f.endswith((".csv", ".json")))
     lines.append(f"Data: {data} (one row per target in `workspace.csv`). Run times are printed, and kept in "
                  f"`{TIMINGS}` (not committed).\n")
