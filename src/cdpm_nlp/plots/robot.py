@@ -239,7 +239,9 @@ def path_robot_figure(robot: Robot, positions, reached, configurations, path: Pa
         at = _draw(ax, robot, profs, col, lw=1.0, ms=4, point=None if robot.rigid else profs[0][-1])
         if d == 3:
             ax.text(*at, f" t = {tk:.3g} s", fontsize=7, color=col)
-        else:
+        else:  # below the end-effector, or right of and below a platform's outline
+            ends = _ends(profs)
+            at = (ends[:, 0].max(), ends[:, 1].min()) if robot.rigid else at
             ax.annotate(f"t = {tk:.3g} s", at, textcoords="offset points", xytext=(5, -10), fontsize=7, color=col)
     if p.shape[0]:
         good = np.where(ok[:, None], p, np.nan)
