@@ -11,7 +11,7 @@ import numpy as np
 
 from cdpm_nlp.model.robot import Robot
 from cdpm_nlp.plots._labels import place_labels
-from cdpm_nlp.plots._layout import ANCHOR_KW, _Page, _gc_paused, _legend_handles, _note, _plain
+from cdpm_nlp.plots._layout import ANCHOR_KW, _Page, _gc_paused, _legend_handles, _mpl, _note, _plain
 from cdpm_nlp.statics.verify import end_offsets, spatial_end_offsets
 
 CHORD_KW = dict(ls="--", color="0.6", lw=0.9)
@@ -81,7 +81,7 @@ def _frame(ax, robot: Robot) -> None:
         for i in range(robot.n):
             ax.text(*a[i], f" {i + 1}", fontsize=8)
         for axis, name in zip((ax.xaxis, ax.yaxis, ax.zaxis), "xyz"):
-            axis.set_major_locator(_max_n(5))  # tick labels apart in the foreshortened view
+            axis.set_major_locator(_mpl()["MaxNLocator"](nbins=5))  # tick labels apart in the foreshortened view
             axis.set_label_text(f"{name} [m]", fontsize=8)
         ax.tick_params(labelsize=7)
         return
@@ -91,12 +91,6 @@ def _frame(ax, robot: Robot) -> None:
     ax.set_ylabel("y [m]")
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)
-
-
-def _max_n(n: int):
-    from matplotlib.ticker import MaxNLocator
-
-    return MaxNLocator(nbins=n)
 
 
 def _draw(ax, robot: Robot, profs, color, lw: float = 1.6, ms: float = 5, point=None) -> np.ndarray:
