@@ -191,9 +191,8 @@ def spans(t: np.ndarray, stretches: list[dict]) -> list[tuple[float, float, str]
     return out
 
 
-def write_path_figures(sc: Scenario, run: PathRun, out: Path, robot_figure=None) -> list[Path]:
-    """The four time figures and the path over the robot (``robot_figure(sc, run, path, title)``;
-    default: the planar point mass's)."""
+def write_path_figures(sc: Scenario, run: PathRun, out: Path) -> list[Path]:
+    """The four time figures and the path over the robot with the cables at a few samples."""
     from cdpm_nlp import plots
 
     out = Path(out)
@@ -205,13 +204,24 @@ def write_path_figures(sc: Scenario, run: PathRun, out: Path, robot_figure=None)
              plots.path_tensions_figure(run.t, run.tension_end, run.tension_anchor, sh, out / FIGURES["tensions"],
                                         title),
              plots.path_lambda_figure(run.t, run.lam, run.lambda_max, sh, out / FIGURES["lambda"], title)]
-    if robot_figure is not None:
-        return files + [robot_figure(sc, run, out / FIGURES["robot"], title)]
-    pick = _configurations(run)
-    configs = [(float(run.t[k]), (run.H[k], run.V[k], run.L0[k])) for k in pick]
+    configs = _shown(sc.robot, run)
     files.append(plots.path_robot_figure(sc.robot, run.position, run.reached, configs, out / FIGURES["robot"],
                                          f"{title}: the path over the robot, cables at {len(configs)} samples"))
     return files
+
+
+def _shown(robot, run: PathRun) -> list[tuple[float, tuple]]:
+    """(t [s], (h, V, L0)) of the samples whose cables the path figure draws: a planar point mass's
+    from the run's arrays (``_configurations``), a body run's from the answers it kept (``shown``)."""
+    from cdpm_nlp.plots.robot import cable_arrays
+
+    if robot.planar_point:
+        return [(float(run.t[k]), (run.H[k], run.V[k], run.L0[k])) for k in _configurations(run)]
+    out = []
+    for res in run.shown or []:
+        k = int(np.argmin(np.linalg.norm(run.position - np.asarray(res.target, dtype=float), axis=1)))
+        out.append((float(run.t[k]), cable_arrays(robot, res.cables)))
+    return out
 
 
 def _configurations(run: PathRun) -> np.ndarray:
@@ -325,14 +335,9 @@ def write_path_report(sc: Scenario, run: PathRun, out: Path) -> list[Path]:
     out = Path(out)
     meta = path_metadata(sc, run)
     files = [write_text(out / "path.csv", path_csv(run, sc.robot)), write_json(out / "path.json", meta)]
-    files += write_path_figures(sc, run, out, None if sc.robot.planar_point else _robot_figure)
+    files += write_path_figures(sc, run, out)
     files.append(write_text(out / "report.md", path_markdown(sc, run, meta)))
     files.append(write_timings(out, {"path": path_timings(run)}))
     return files
 
 
-def _robot_figure(sc, run, path: Path, title: str) -> Path:
-    from cdpm_nlp.plots import pose as bplots
-
-    return bplots.path_figure(sc.robot, run.position, run.reached, run.shown or [], path,
-                              f"{title}: the path over the robot, cables at {len(run.shown or [])} samples")
