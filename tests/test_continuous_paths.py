@@ -226,3 +226,22 @@ def test_csb_circle_at_100_hz(csb_sc):
     _check_common(run)
     assert run.jumps == []
     _check_planar_optimal(csb_sc, run, _python_samples(run, 80) + [361, 362, 363, 364])
+
+
+def test_local_only_paths_make_no_rival_scan(csb_sc, monkeypatch):
+    """``global_search: never`` (local solves only): the path follows its branch without polishing
+    rival branches, and every sample it reports is still verified and reached."""
+    from dataclasses import replace
+
+    from cdpm_nlp.paths.rivals import Rivals
+
+    calls = []
+    monkeypatch.setattr(Rivals, "_polished", lambda self, *a: calls.append(a) or [])
+    samples = _circle(50.0, 4.0, (1.0, -1.2), 0.3)
+    default = solve_path(csb_sc, samples, sag_cost=False)
+    assert calls, "the default path scans rival branches where a sample is risky (else this test proves nothing)"
+    calls.clear()
+    local = solve_path(replace(csb_sc, inverse=replace(csb_sc.inverse, global_search="never")), samples,
+                       sag_cost=False)
+    assert not calls
+    assert local.counts.get("reached") == len(samples.t) == default.counts.get("reached")

@@ -7,6 +7,7 @@ on an anchor's vertical or has crossed one since the last scan (where branches o
 born and end), at a step that is not smooth (the tracked branch may have ended) and every
 RESCAN_EVERY samples; a better rival found at a scan is walked back over the samples since the
 previous scan (``paths.follow``), so that the place where it overtakes is found to the sample.
+With ``global_search: never`` (local solves only) no scan is made: the path follows its branch.
 """
 from __future__ import annotations
 
@@ -33,6 +34,7 @@ class Rivals:
         self.last: int | None = None  # the sample of the last scan in this risky stretch (None: none)
         self.sides = None
         self.scans = 0
+        self.off = solver.settings.global_search == "never"
 
     def value(self, target, raw) -> float:
         """The objective of a solution (H, V, L0) at ``target`` (``paths.seams.objective_values``)."""
@@ -49,7 +51,7 @@ class Rivals:
     def due(self, k: int, target, risky: bool) -> bool:
         """Is a scan due at sample k (``risky``: its answer is)? Recording a sample without one
         (``passed``) ends the stretch where it is not risky."""
-        if not risky:
+        if not risky or self.off:
             return False
         sides = self._sides(target)
         return self.last is None or k - self.last >= RESCAN_EVERY or bool(np.any(sides != self.sides)) or \
@@ -77,6 +79,8 @@ class Rivals:
         to walk it back: the last scan of this stretch, or k where it starts here)."""
         floor = k if self.last is None else self.last
         self.scanned(k, target)
+        if self.off:
+            return None, floor
         v = self.value(target, res.raw)
         found = [r for r in self._polished(target, res, v)]
         top = min(found, key=lambda r: self.value(target, r.raw), default=None)
