@@ -2,7 +2,9 @@
 10 s path at 100 Hz (about 1,000 samples): a circle of radius 0.3 m around (1.0, -1.2) on CSB at
 0.19 m/s, as ``cdpm-nlp path`` solves it (each sample warm-started from the previous one, exact
 rates, branch check, straight-cable comparison), and without the straight-cable comparison
-(``--no-sag-cost``), and by the Python chain alone (``CDPM_NLP_TRACK=0``: without the exported C
+(``--no-sag-cost``), the same with local solves only (``inverse.global_search: never``: no rival
+branches scanned, the path follows its branch; like for like with releases before the one-off
+optimum was held along paths), and by the Python chain alone (``CDPM_NLP_TRACK=0``: without the exported C
 step in the loop, ``ctrack``). The first pass loads (on a fresh cache: builds) the C step's
 library. For context, the IK alone along the same samples, and with the global scan of the
 solution family switched off (``inverse.global_search: never``). Also the time to write
@@ -37,17 +39,19 @@ def bench_paths(sc, passes: int, context: bool = True) -> dict:
     ik = InverseSolver(sc.robot, sc.inverse)
     ik.solve(samples.position[0], required=False)  # functions loaded, caches warm
     variants = {"path_command": dict(sag_cost=True), "no_sag_cost": dict(sag_cost=False),
-                "python_chain": dict(sag_cost=True, track="0")}
+                "python_chain": dict(sag_cost=True, track="0"), "no_sag_cost_local": dict(sag_cost=False, local=True)}
+    local = replace(sc.inverse, global_search="never")
     for key, kw in variants.items():
         walls, runs = [], []
         track = kw.pop("track", "1")
+        settings, solver = (local, InverseSolver(sc.robot, local)) if kw.pop("local", False) else (sc.inverse, ik)
         saved = os.environ.get("CDPM_NLP_TRACK")
         os.environ["CDPM_NLP_TRACK"] = track  # "0": every sample by the Python chain (no C step)
         try:
             for _ in range(passes):
                 with Timer():
                     a = time.perf_counter()
-                    run = solve_path(sc.robot, sc.inverse, samples, spec=spec, rate_hz=PATH["rate_hz"], solver=ik,
+                    run = solve_path(sc.robot, settings, samples, spec=spec, rate_hz=PATH["rate_hz"], solver=solver,
                                      **kw)
                     walls.append(time.perf_counter() - a)
                 runs.append(run)

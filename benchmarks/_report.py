@@ -163,7 +163,8 @@ def report(res: dict, sweep_key: str) -> str:
                   "path_solve.solve_path on one core: warm chain, exact rates, branch check)"]
         rows = []
         for key, label in (("path_command", "as cdpm-nlp path (with sag cost)"), ("no_sag_cost", "--no-sag-cost"),
-                           ("python_chain", "Python chain alone (CDPM_NLP_TRACK=0)")):
+                           ("python_chain", "Python chain alone (CDPM_NLP_TRACK=0)"),
+                           ("no_sag_cost_local", "--no-sag-cost, local solves only (global_search: never)")):
             if key not in pa:
                 continue
             d = pa[key]
