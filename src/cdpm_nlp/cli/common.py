@@ -48,13 +48,13 @@ def _retire_stale(out: Path, command: str) -> None:
     from cdpm_nlp.io import retire
     from cdpm_nlp.reports import path as path_report
     from cdpm_nlp.reports import run as run_report
-    from cdpm_nlp.reports.reproduce import RUN_FILES
+    from cdpm_nlp.reports.reproduce import REFERENCE_FILES
     from cdpm_nlp.reports.timings import TIMINGS
     from cdpm_nlp.reports.workspace import BOUNDARY, MAPS, RETIRED
 
     ws = ("workspace.csv", BOUNDARY, "workspace.json", *MAPS.values(), *RETIRED)
     names = {"workspace": (*ws, "report.md", TIMINGS),
-             "run": (*RUN_FILES, *run_report.RUN_FILES, *ws),
+             "run": (*run_report.RUN_FILES, *REFERENCE_FILES, *ws),
              "path": (*path_report.PATH_FILES, TIMINGS)}[command]
     retire(out, dict.fromkeys(names))
 

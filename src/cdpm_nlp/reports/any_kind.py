@@ -1,14 +1,9 @@
-"""The reports of every robot kind behind one interface: the commands call these, and each picks the
-kind's writer (the workspace of every kind, ``workspace``; ``run``: the planar point mass's paper
-reproduction, ``reproduce``, the others' targets report, ``run``). The paths and targets of every
-kind have one writer each, in ``reports.path``."""
+"""The reports of every robot kind behind one interface, called by the commands: the workspace
+(``reports.workspace``) and ``run`` (``reports.run``, with the paper's reproduction where there are
+published values). The paths and targets of every kind have one writer each, in ``reports.path``."""
 from __future__ import annotations
 
 from pathlib import Path
-
-
-def _planar(sc) -> bool:
-    return sc.robot.planar_point
 
 
 def workspace_files(sc) -> tuple[str, ...]:
@@ -28,22 +23,14 @@ def write_workspace_report(sc, res, out: Path) -> list[Path]:
 
 def run_files(sc) -> tuple[str, ...]:
     """The files ``run`` writes."""
+    from cdpm_nlp.reports.run import run_files as own
     from cdpm_nlp.reports.workspace import workspace_files as ws
 
-    if _planar(sc):
-        from cdpm_nlp.reports.reproduce import RUN_FILES
-    else:
-        from cdpm_nlp.reports.run import RUN_FILES
-    return (*RUN_FILES, *ws(sc))
+    return (*own(sc), *ws(sc))
 
 
 def run_scenario(sc, out: Path, *, jobs: int | None, workspace: bool, progress: bool, say) -> tuple[list[str], bool]:
     """The scenario's whole report (targets, tables, figures, workspace): (summary lines, no failure)."""
-    if _planar(sc):
-        from cdpm_nlp.reports.reproduce import run_scenario as planar
+    from cdpm_nlp.reports.run import run_scenario as run
 
-        s = planar(sc, out, jobs=jobs, workspace=workspace, progress=progress, say=say)
-        return [*s.lines, f"wrote {len(s.files)} files to {out}/"], s.ok
-    from cdpm_nlp.reports.run import run_body_scenario
-
-    return run_body_scenario(sc, out, jobs=jobs, workspace=workspace, say=say)
+    return run(sc, out, jobs=jobs, workspace=workspace, progress=progress, say=say)
