@@ -74,7 +74,7 @@ def test_run_the_readme_example(tmp_path, capsys, workspace):
     assert (out / "report.md").exists() and (out / "configurations.png").exists()
     assert (out / "workspace.csv").exists() == workspace
     records = json.loads((out / "run.json").read_text())["targets"]
-    assert records[1]["ik_sum"]["fixed"] == {"3": 1.004}
+    assert records[1]["fixed"] == {"3": 1.004}
 
 
 @pytest.mark.parametrize("workspace", [False, True], ids=["no-workspace", "tiny-workspace"])
@@ -163,14 +163,14 @@ def test_single_point_grid_axis_reports_no_area_not_nan(tmp_path, capsys):
 @pytest.mark.parametrize("command", ["workspace", "run"])
 @pytest.mark.parametrize("where", ["existing file", "below a file"])
 def test_bad_out_fails_before_solving_and_writes_nothing(tmp_path, capsys, monkeypatch, command, where):
-    import cdpm_nlp.reports.reproduce
+    import cdpm_nlp.reports.run
     import cdpm_nlp.workspace.grid_sweep
 
     def no_solving(*a, **k):
         raise AssertionError("solved before checking --out")
 
     monkeypatch.setattr(cdpm_nlp.workspace.grid_sweep, "sweep", no_solving)
-    monkeypatch.setattr(cdpm_nlp.reports.reproduce, "run_scenario", no_solving)
+    monkeypatch.setattr(cdpm_nlp.reports.run, "run_scenario", no_solving)
     blocker = tmp_path / "README.md"
     blocker.write_text("keep me\n")
     out = blocker if where == "existing file" else blocker / "sub"

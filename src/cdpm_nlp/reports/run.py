@@ -157,7 +157,7 @@ def run_scenario(sc: Scenario, out: Path, *, jobs: int | None = None, workspace:
         pending.append(lambda: configuration_figure(r, cases, out / "configurations.png", title))
         md += _sag_markdown(sc, costs, labels)
     else:
-        md += ["No targets in the scenario.", ""]
+        md += ["The scenario lists no `targets`: no configurations to draw.", ""]
     run = targets_run(r, results, costs, objective=sc.inverse.objective, lambda_max=sc.inverse.lambda_max)
     pending.append(lambda: write_text(out / "targets.csv", targets_csv(run, r)))
     pending.append(lambda: write_text(out / "sag_cost.csv", sag_cost_csv(sc, costs, labels)))
