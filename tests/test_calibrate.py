@@ -271,7 +271,7 @@ def test_export_header_gives_the_winch_zeros(tmp_path):
     import shutil
     import subprocess
 
-    from cdpm_nlp.export.paper import export_c
+    from cdpm_nlp.export.build import export_c
     from cdpm_nlp.model.scenario import parse_scenario
 
     text = (SCENARIOS / "csb.yaml").read_text()

@@ -1,8 +1,8 @@
-"""C export (export.py, `cdpm-nlp export`): the generated C, compiled with cc -O2, follows a path
-with the Python warm chain's answers (L0 within 1e-9 m), says when the active set changes or the
-target leaves the exported domain, and needs only the C standard library and libm. The parts
-mirrored from the Python solver (parameters and bounds per target, the KKT pieces) are compared
-directly, without a compiler."""
+"""C export of a planar point mass (export.build with export.scan, `cdpm-nlp export`): the generated
+C, compiled with cc -O2, follows a path with the Python warm chain's answers (L0 within 1e-9 m),
+says when the active set changes or the target leaves the exported domain, and needs only the C
+standard library and libm. The parts mirrored from the Python solver (parameters and bounds per
+target, the KKT pieces) are compared directly, without a compiler."""
 import math
 import os
 import shutil
@@ -13,7 +13,9 @@ import numpy as np
 import pytest
 
 from cdpm_nlp import Cable, InverseSettings, InverseSolver, Robot
-from cdpm_nlp.export import paper as export
+from cdpm_nlp.export import build as export
+from cdpm_nlp.export import scan
+from cdpm_nlp.export.source import state_fields
 from cdpm_nlp.cli.main import main
 from cdpm_nlp.inverse.scan_nlp import ProblemData
 from cdpm_nlp.model.scenario_types import Scenario
@@ -32,7 +34,7 @@ DRIVER = r"""
 #include <string.h>
 #include "@P@.h"
 /* reads "x y" lines ("init": back to the start state; "load" and the state's fields in
- * export.STATE_FIELDS order: that state); per target line: status iterations L0[N] t_end[N]
+ * export.source.state_fields order: that state); per target line: status iterations L0[N] t_end[N]
  * t_anchor[N] state.target state.L0[N] */
 static void rd(double *v, int n) { int i; for (i = 0; i < n; ++i) if (scanf("%lf", &v[i]) != 1) exit(3); }
 static void rdc(signed char *v, int n) { int i; double d; for (i = 0; i < n; ++i) { rd(&d, 1); v[i] = (signed char)d; } }
@@ -97,7 +99,7 @@ class Compiled:
             if t is None:
                 return "init"
             if isinstance(t, dict):
-                return "load " + " ".join(repr(float(v)) for k in export.STATE_FIELDS for v in np.ravel(t[k]))
+                return "load " + " ".join(repr(float(v)) for k in state_fields(scan) for v in np.ravel(t[k]))
             return f"{float(t[0])!r} {float(t[1])!r}"
 
         text = "\n".join(line(t) for t in targets) + "\n"
@@ -149,8 +151,8 @@ def csb_sum(csb, tmp_path_factory):
 @pytest.mark.parametrize("objective", ["sum", "max", "tension"])
 def test_parameters_and_bounds_are_those_of_problem_data(csb, objective):
     sc = csb
-    b = export.bake(sc.robot, sc.inverse, objective, 1.1, ((2, 1.0079),), (0.8, -1.2))
-    prep = export.prep_function(b, "prep")
+    b = scan.bake(sc.robot, sc.inverse, objective, 1.1, ((2, 1.0079),), (0.8, -1.2))
+    prep = scan.prep_function(b, "prep")
     pd = ProblemData(sc.robot, sc.inverse)
     for t in [(0.8, -1.2), (0.6, -0.3), (1.2, -2.1), (0.9, -1.0)]:
         prob = pd.data(np.array(t), 1.1, objective, ((2, 1.0079),))
@@ -166,10 +168,10 @@ def test_parameters_and_bounds_are_those_of_problem_data(csb, objective):
 
 def test_parameters_with_default_caps_inside_the_hull():
     sc = _frame()
-    b = export.bake(sc.robot, sc.inverse, "sum", 1.1, (), (0.8, -1.1))
+    b = scan.bake(sc.robot, sc.inverse, "sum", 1.1, (), (0.8, -1.1))
     assert b.hull and b.check_hull and np.all(np.isfinite(b.tmax))
     prob = ProblemData(sc.robot, sc.inverse).data(np.array([0.9, -1.2]), 1.1, "sum", ())
-    p, lbx, ubx, _ = (np.asarray(v).ravel() for v in export.prep_function(b, "prep")((0.9, -1.2)))
+    p, lbx, ubx, _ = (np.asarray(v).ravel() for v in scan.prep_function(b, "prep")((0.9, -1.2)))
     np.testing.assert_allclose(p, prob["p"], rtol=1e-15, atol=0)
     np.testing.assert_allclose(lbx, prob["lbx"], rtol=1e-15, atol=0)
     np.testing.assert_allclose(ubx, prob["ubx"], rtol=1e-15, atol=0)
@@ -181,8 +183,8 @@ def test_kkt_pieces_are_those_of_the_newton_method(csb, objective):
     """The exported function (rows that can be active, common subexpressions merged) gives the
     gradient, constraints, Jacobian and Hessian of the Python Newton method's KKT function."""
     ik = InverseSolver(csb.robot, csb.inverse)
-    b = export.bake(csb.robot, csb.inverse, objective, 1.1, (), (0.8, -1.2))
-    ev = export.eval_function(b, "ev")
+    b = scan.bake(csb.robot, csb.inverse, objective, 1.1, (), (0.8, -1.2))
+    ev = scan.eval_function(b, "ev")
     prob = ik.local.problem.data(np.array([0.8, -1.2]), 1.1, objective, ())
     rng = np.random.default_rng(3)
     rows = b.rows
@@ -207,8 +209,8 @@ def test_kkt_matrix_is_block_arrowhead_in_the_exported_order(csb, objective):
     another cable's block."""
     from cdpm_nlp.export.linalg import check_arrowhead
 
-    b = export.bake(csb.robot, csb.inverse, objective, 1.1, (), (0.8, -1.2))
-    ev = export.eval_function(b, "ev")
+    b = scan.bake(csb.robot, csb.inverse, objective, 1.1, (), (0.8, -1.2))
+    ev = scan.eval_function(b, "ev")
     order, block = b.block()
     check_arrowhead(ev, order, block, b.nx, b.n)
     wrong = list(block)

@@ -1,7 +1,7 @@
-"""C export of body robots (export_body.py, `cdpm-nlp export` on spatial and rigid-platform
-scenarios): the generated C, compiled with cc -O2, follows a path of poses and agrees with the
-Python warm chain within 1e-9 m on L0; its parameters are those of BodyProblemData; bad input is
-a one-line usage error."""
+"""C export of body robots (export.build with export.pose, `cdpm-nlp export` on spatial and
+rigid-platform scenarios): the generated C, compiled with cc -O2, follows a path of poses and
+agrees with the Python warm chain within 1e-9 m on L0; its parameters are those of BodyProblemData;
+bad input is a one-line usage error."""
 from __future__ import annotations
 
 import math
@@ -12,8 +12,8 @@ import subprocess
 import numpy as np
 import pytest
 
-from cdpm_nlp.export import paper as export
-from cdpm_nlp.export import pose as export_body
+from cdpm_nlp.export import build as export
+from cdpm_nlp.export import pose
 from cdpm_nlp.inverse.pose import BodyInverse
 from cdpm_nlp.inverse.pose_nlp import BodyProblemData
 from cdpm_nlp.model.scenario import load_scenario
@@ -97,7 +97,7 @@ def test_c_step_agrees_with_the_python_warm_chain(name, objective, start, tmp_pa
     tensions within 1e-9 relative, on a spatial rigid, a spatial point-mass and a planar rigid robot."""
     sc = load_scenario(f"scenarios/{name}.yaml")
     r = sc.robot
-    ex = export_body.build_export(sc, objective=objective, start=start)
+    ex = export.build_export(sc, objective=objective, start=start)
     exe = _compile(ex, tmp_path)
     poses = _path(sc, ex.start)
     rows = _run(exe, poses, r.n)
@@ -119,7 +119,7 @@ def test_c_step_agrees_with_the_python_warm_chain(name, objective, start, tmp_pa
 @needs_cc
 def test_a_pose_that_is_not_finite_is_status_3_and_keeps_the_state(tmp_path):
     sc = load_scenario("scenarios/crane4.yaml")
-    ex = export_body.build_export(sc, objective="tension")
+    ex = export.build_export(sc, objective="tension")
     exe = _compile(ex, tmp_path)
     q = np.array(ex.start)
     bad = q.copy()
@@ -141,8 +141,8 @@ def test_parameters_are_those_of_body_problem_data(name):
     rng = np.random.default_rng(2)
     t0 = np.array(sc.targets[0].position)
     a0 = np.zeros(r.n_angles)
-    b = export_body.bake(r, sc.inverse, "tension", 1.1, (), t0, a0)
-    prep = export_body.prep_function(b, "prep")
+    b = pose.bake(r, sc.inverse, "tension", 1.1, (), t0, a0)
+    prep = pose.prep_function(b, "prep")
     pd = BodyProblemData(r, sc.inverse)
     for _ in range(5):
         t = t0 + rng.uniform(-0.3, 0.3, r.dim)
@@ -161,7 +161,7 @@ def test_parameters_are_those_of_body_problem_data(name):
 
 def test_generated_c_needs_only_the_standard_library():
     sc = load_scenario("scenarios/cogiro8.yaml")
-    ex = export_body.build_export(sc)
+    ex = export.build_export(sc)
     c, h = ex.files[f"{ex.prefix}.c"], ex.files[f"{ex.prefix}.h"]
     assert set(export.includes(c)) <= set(export.ALLOWED_INCLUDES) | {f"{ex.prefix}.h"}
     assert export.includes(h) == []
@@ -192,5 +192,5 @@ def test_a_degenerate_start_is_refused_with_the_reason():
     """planar_rigid4's first target is its axis of symmetry: two mirror cables hit Lambda_max together
     (more active rows than free variables), which a Newton step on a fixed active set cannot follow."""
     sc = load_scenario("scenarios/planar_rigid4.yaml")
-    with pytest.raises(export_body.UsageError, match="degenerate"):
-        export_body.build_export(sc, objective="tension")
+    with pytest.raises(export.UsageError, match="degenerate"):
+        export.build_export(sc, objective="tension")

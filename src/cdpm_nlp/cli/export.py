@@ -6,33 +6,23 @@ from pathlib import Path
 
 from cdpm_nlp.cli.args import EXIT_OK
 from cdpm_nlp.cli.common import _announce_compiling, _check_out, _say
-from cdpm_nlp.errors import UsageError
 
 
 def cmd_export(args) -> int:
-    from cdpm_nlp.export.paper import DEFAULT_ITERATIONS, export_c, files_of
+    from cdpm_nlp.export.build import DEFAULT_ITERATIONS, check_start, export_c, files_of
     from cdpm_nlp.model.scenario import load_scenario
 
     sc = load_scenario(args.scenario)
     r = sc.robot
-    if r.planar_point:
-        if args.orientation is not None:
-            raise UsageError("--orientation: a point-mass end-effector has no orientation")
-        if args.start is not None and len(args.start) != 2:
-            raise UsageError(f"--start: expected 2 coordinates X Y, got {len(args.start)}")
-    else:
-        from cdpm_nlp.export.pose import start_pose
-
-        start_pose(sc, args.start, args.orientation)  # bad input fails before any work
+    check_start(sc, args.start, args.orientation)  # bad input fails before any work
     out = Path(args.out)
     _check_out(out, files_of(sc.name))
     say = _say(args)
     _announce_compiling(args)
     say("solving the start target, generating C...")
     kw = dict(objective=args.objective, start=args.start, lambda_max=args.lambda_max,
+              orientation=args.orientation,
               iterations=DEFAULT_ITERATIONS if args.iterations is None else args.iterations)
-    if not r.planar_point:
-        kw["orientation"] = args.orientation
     ex, paths = export_c(sc, out, **kw)
     if not args.quiet:
         b = ex.baked

@@ -1,4 +1,5 @@
-"""C code for a controller (``cdpm-nlp export``): the generic certified Newton step and
-its linear algebra (``core``, ``linalg``), the robot-specific parts (``paper``/``paper_text`` for the
-planar point mass, ``pose``/``pose_text`` for the others), and the exported step called from Python
-(``ctrack``)."""
+"""C code for a controller (``cdpm-nlp export``): one pipeline for every robot kind (``build``:
+``export_c``, ``build_export``, ``state_of``), the files it writes (``source``: the .c file; ``text``:
+the header and README), the generic certified Newton step and its linear algebra (``core``,
+``linalg``), the two strategies that supply what differs (``scan`` + ``scan_bake`` for the planar
+point mass, ``pose`` for every other kind), and the exported step called from Python (``ctrack``)."""

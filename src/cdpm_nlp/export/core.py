@@ -1,8 +1,8 @@
 """The generic part of the exported C (``cdpm-nlp export``), shared by every robot kind: Newton's
 method on an active set with ``compiled.newton.solve``'s certification, on the linear algebra of
-``export.linalg`` (the KKT matrix factorised by cable blocks, the second-order check). The robot-specific
-part (the state, the domain, the predictor, the outputs) is in ``export.paper`` (planar point mass) and
-``export.pose`` (spatial robots and rigid platforms).
+``export.linalg`` (the KKT matrix factorised by cable blocks, the second-order check). The strategy-specific
+part (the state, the domain, the predictor, the outputs) is in ``export.scan`` (planar point mass) and
+``export.pose`` (every other kind), put together by ``export.source``.
 
 Placeholders: @P@ (the prefix), @M@ (its upper case), @EVAL_ARG@, @EVAL_RES@, @EVAL_IW@,
 @EVAL_W@ (the work sizes of <prefix>_nlp_eval), @STOP_P@, @STOP_D@, @TOL_P@, @TOL_D@ (the
@@ -10,7 +10,7 @@ convergence and certification tolerances); macros XN (cables), XNX, XNG, XNR, XN
 constant arrays of ``TABLES`` (@P@_row, @P@_lbg, @P@_ubg, @P@_fixvar, @P@_order, @P@_block, the start
 state and @P@_init) come first.
 
-Also the Python pieces both exports share: the tolerances, the default iteration count, the
+Also the Python pieces every export shares: the tolerances, the default iteration count, the
 scenario name as a C identifier, C literals and the ``Export`` record.
 """
 import math
@@ -56,7 +56,7 @@ class Export:
 
     files: dict[str, str]
     prefix: str
-    baked: Any  # export.paper_bake.Baked, or export.pose.BodyBaked for a body robot
+    baked: Any  # the strategy's: export.scan_bake.Baked, export.pose.BodyBaked
     start: tuple[float, ...]
     state: dict
     iterations: int

@@ -1,10 +1,11 @@
 """Paths through the exported C step: the certified Newton step that ``cdpm-nlp export`` writes for
-a controller (``export.paper``), compiled for the robot and problem of a path and called from Python.
+a controller (``export.build`` with the planar point mass's strategy ``export.scan``), compiled for the
+robot and problem of a path and called from Python.
 
 The C step is the Python warm chain's Newton fast path (the same secant predictor, KKT system,
 convergence test and certification as ``compiled.newton.solve``) without Python's per-sample overhead: a
 stretch of samples costs one call (``<prefix>_track``). It is valid on one domain of the problem,
-the sides of the anchors' verticals and the anchors' hull (``export.paper_bake.bake``); a library is built per
+the sides of the anchors' verticals and the anchors' hull (``export.scan_bake.bake``); a library is built per
 domain a path meets (``compiled.jit.shared_library``: about a second at -Og on first use, then loaded from
 the cache). A sample the C step does not certify (status 1-3: the active set changed, no
 certificate, another domain) is solved by the Python chain from the last certified state, and the
@@ -28,7 +29,9 @@ from pathlib import Path
 
 import numpy as np
 
-from cdpm_nlp.export import paper as export
+from cdpm_nlp.export import scan as export
+from cdpm_nlp.export.core import DEFAULT_ITERATIONS
+from cdpm_nlp.export.source import generate, state_fields
 from cdpm_nlp.compiled import jit
 from cdpm_nlp.compiled import newton
 from cdpm_nlp.errors import UsageError
@@ -68,7 +71,7 @@ def enabled() -> bool:
 
 
 def _state_type(n: int, nx: int, ng: int) -> type:
-    """The generated ``<prefix>_state`` struct (``export.paper_text.header_text``)."""
+    """The generated ``<prefix>_state`` struct (``export.text.header_text`` with ``export.scan.STATE``)."""
     d, c = ctypes.c_double, ctypes.c_byte
 
     class State(ctypes.Structure):
@@ -100,10 +103,8 @@ def _sources(b: export.Baked, iterations: int) -> dict[str, str]:
     zero = {"target": np.zeros(2), "H": np.zeros(n), "V": np.zeros(n), "L0": np.zeros(n), "lam_g": np.zeros(ng),
             "x_at": np.zeros(nx, int), "g_at": np.zeros(ng, int), "has_prev": 0, "prev_target": np.zeros(2),
             "prev_H": np.zeros(n), "prev_V": np.zeros(n), "prev_L0": np.zeros(n), "prev_lam_g": np.zeros(ng)}
-    body = export.c_source(b, PREFIX, zero, iterations)
-    tail = TRACK_C.replace("@P@", PREFIX)
-    return {f"{PREFIX}.c": body + tail,
-            f"{PREFIX}.h": export.header_text(b, PREFIX, "ctrack", iterations, (0.0, 0.0))}
+    files = generate(export, b, PREFIX, "ctrack", zero, iterations, (0.0, 0.0))
+    return {f"{PREFIX}.c": files[f"{PREFIX}.c"] + TRACK_C.replace("@P@", PREFIX), f"{PREFIX}.h": files[f"{PREFIX}.h"]}
 
 
 class Library:
@@ -138,7 +139,7 @@ class Library:
 _LIBS: dict[str, Library | None] = {}
 
 
-def library(b: export.Baked, iterations: int = export.DEFAULT_ITERATIONS) -> Library | None:
+def library(b: export.Baked, iterations: int = DEFAULT_ITERATIONS) -> Library | None:
     """The compiled step of an export's constants with at most ``iterations`` Newton iterations
     (memoised per process), or None."""
     key = _key(b, iterations)
@@ -153,7 +154,7 @@ def library(b: export.Baked, iterations: int = export.DEFAULT_ITERATIONS) -> Lib
 
 
 class _Reached:
-    """What ``export.paper.state_of`` reads of a result: a reached one with this warm start."""
+    """What ``export.scan.state_of`` reads of a result: a reached one with this warm start."""
 
     reached = True
 
@@ -166,7 +167,7 @@ class Tracker:
     from 0, Lambda) pairs) of an ``InverseSolver``. Not thread-safe (it holds the state)."""
 
     def __init__(self, solver, objective: str, lambda_max: float, fixed, sides=None,
-                 iterations: int = export.DEFAULT_ITERATIONS) -> None:
+                 iterations: int = DEFAULT_ITERATIONS) -> None:
         self.solver, self.objective, self.lambda_max, self.fixed = solver, objective, lambda_max, tuple(fixed)
         self.iterations = iterations  # Newton iterations per step at most (the controller's: the default)
         self.robot = solver.robot
@@ -210,7 +211,7 @@ class Tracker:
         if lib is None:
             return False
         state = np.zeros(1, dtype=lib.dtype)
-        for name in export.STATE_FIELDS:
+        for name in state_fields(export):
             state[name][0] = st[name]
         self.lib, self.state = lib, state
         return True
@@ -271,7 +272,7 @@ class Tracker:
                           dp, dlbar, dLr)
 
     def warm(self) -> WarmStart:
-        """The current state as the Python chain's warm start (``export.paper.state_of`` inverted)."""
+        """The current state as the Python chain's warm start (``export.scan.state_of`` inverted)."""
         s, b = self.state[0], self.lib.baked
         raw = (s["H"].copy(), s["V"].copy(), s["L0"].copy())
         x_at, g_at = s["x_at"].astype(int), s["g_at"].astype(int)

@@ -1,14 +1,11 @@
-"""Standalone C for the controller of a body robot (spatial robots and rigid platforms, ``cdpm-nlp
-export``): the certified Newton step of ``inverse.pose_nlp``'s NLP on a fixed active set.
-
-The same design as the planar point mass's export (``export.paper``; the generic C is
-``export.core.CORE``): CasADi's code generation of the NLP's parameters as functions of the pose
-(mirroring ``BodyProblemData.data``) and of its KKT pieces, then a hand-written step: the secant
-predictor through the last two solutions, at most K Newton iterations on the state's active set
-(an LU factorisation by cable blocks: cable i's unknowns (h_i, V_i, L0_i) and rows couple only
-with the border, the balance rows and the epigraph variable), and ``compiled.newton.solve``'s
-certification (KKT residual, every bound and row, multiplier signs, the reduced Hessian positive
-definite).
+"""The export strategy of every robot but the planar point mass (spatial robots and rigid
+platforms: ``inverse.pose_nlp``'s NLP in per-cable h, V and L0): the constants of the code
+(``BodyBaked``), its two CasADi functions (the NLP's parameters as functions of the pose, mirroring
+``BodyProblemData.data``, and its KKT pieces), the start solve, the state's layout, and the step's
+own C: the secant predictor through the last two solutions and the accepted solution
+(``export.source`` puts them around the generic Newton step, whose LU factorisation goes by cable
+blocks: cable i's unknowns (h_i, V_i, L0_i) and rows couple only with the border, the balance rows
+and the epigraph variable).
 
 Compiled in: the robot, the objective, the sag bound, the prescribed cables, and for a spatial
 robot the basis in which the horizontal force balance is stated (that of the start pose; the
@@ -25,19 +22,18 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from cdpm_nlp.model.robot import Robot
+from cdpm_nlp.errors import UsageError
+from cdpm_nlp.export.core import _arr, kkt_eval_function
+from cdpm_nlp.export.text import Words, position_text
 from cdpm_nlp.inverse.pose import BodyInverse
 from cdpm_nlp.inverse.pose_nlp import BodyProblemData, build, check_fixed, horizontal_basis
+from cdpm_nlp.model.robot import Robot
 from cdpm_nlp.statics.pose_equations import rotation_sx
-from cdpm_nlp.errors import UsageError
-from cdpm_nlp.export.pose_text import header_text, readme_text
-from cdpm_nlp.export.core import (CORE, DEFAULT_ITERATIONS, TABLES, Export, _arr, _num, generated_code, kkt_eval_function,
-                                  slug, source_head, work_subs)
-from cdpm_nlp.export.linalg import check_arrowhead
-from cdpm_nlp.model.settings import OBJECTIVES
 
-STATE_FIELDS = ("pose", "u", "L0", "lam_g", "x_at", "g_at", "has_prev", "prev_pose", "prev_u", "prev_L0",
-                "prev_lam_g")
+# the state's own fields: (name, C size, comment) (``export.source.state_fields``)
+STATE = (("pose", "{M}_NQ", "the pose of this solution (@POSE_DOC@)"),
+         ("u", "{M}_N * {M}_DIM", "per cable: its @H_DOC@; then V [N]"),
+         ("L0", "{M}_N", "unstretched cable lengths [m]"))
 
 
 @dataclass(frozen=True)
@@ -84,7 +80,7 @@ class BodyBaked:
 
     def block(self) -> tuple[list[int], list[int]]:
         """(order, block) of the KKT unknowns grouped by cable, then the border (as
-        ``export.paper_bake.Baked.block``)."""
+        ``export.scan_bake.Baked.block``)."""
         n, d, rows = self.n, self.robot.dim, self.rows
         nb = self.ng - 4 * n - n * d - (n if self.objective == "max" else 0)  # balance rows
 
@@ -170,50 +166,55 @@ def state_of(result) -> dict:
             "prev_lam_g": np.zeros_like(lam)}
 
 
-def c_state_initializer(state: dict) -> str:
-    def one(v, ints):
-        if np.ndim(v) == 0:
-            return str(int(v)) if ints else _num(float(v))
-        return "{" + ", ".join(str(int(x)) if ints else _num(float(x)) for x in np.ravel(v)) + "}"
-
-    return "{" + ", ".join([one(state[k], k in ("x_at", "g_at", "has_prev")) for k in STATE_FIELDS]
-                           + ["0.0", "0", "0"]) + "}"
+def step_doubles(b: BodyBaked) -> int:
+    """The doubles of the step's own arrays beyond p, lbx, ubx, x, lam (``source.stack_bytes``)."""
+    return b.n * b.robot.dim + 2 * b.n + 2
 
 
-# --------------------------------------------------------------------------- the C source
-_DRIVER = r"""
-/* ------------------------------------------------------------------------------------------------
- * The Newton step of a body robot (the hand-written part of the export; cdpm_nlp.export_body).
- * ------------------------------------------------------------------------------------------------ */
-#define XN @M@_N
-#define XD @M@_DIM
-#define XNQ @M@_NQ
-#define XNX @M@_NX
-#define XNG @M@_NG
-#define XNR @NR@                /* the rows that can be active (a finite bound) */
-#define XNP @NP@
-#define XNK (XNX + XNR)        /* KKT unknowns at most */
+def words(b: BodyBaked, pose) -> Words:
+    r = b.robot
+    pose_doc = ("position x, y, z [m]" if r.dim == 3 else "position x, y [m]") + (
+        (", then roll, pitch, yaw [rad] (R = Rz(yaw) Ry(pitch) Rx(roll))" if r.dim == 3 else ", then theta [rad]")
+        if r.rigid else "")
+    h = "horizontal tension of each cable [N]: " + (
+        "(hx, hy), the cable's pull on its anchor is -(hx, hy) horizontally" if r.dim == 3
+        else "H, > 0 when the cable runs toward +x from its anchor")
+    state = tuple((f"{k}[{n}]", c.replace("@POSE_DOC@", pose_doc).replace("@H_DOC@", h)) for k, n, c in STATE)
+    basis = ", and so is the basis of the horizontal force balance (that of the start pose)" if r.dim == 3 else ""
+    return Words(
+        what="pose", n_in="{M}_NQ", kind=f"{'spatial' if r.dim == 3 else 'planar'} "
+                                         f"{'rigid platform' if r.rigid else 'point mass'}",
+        start=position_text(r.dim, r.rigid, pose), input_doc=pose_doc, fixed=tuple(b.fixed),
+        macros=(("DIM", str(r.dim), "dimension: 2 planar (gravity -y), 3 spatial (gravity -z)"),
+                ("NQ", str(b.nq), "pose entries")),
+        nx_doc="NLP variables: per cable h and V (over the weight carried), then L0 (over the largest chord)",
+        nlp="inverse.pose_nlp", outside="the pose is not finite", outside_short="pose not finite", state=state,
+        predictor="secant", fallback="BodyInverse.solve(position, angles, warm=previous)", end="platform",
+        input_note=f" (position [m] then {'angles [rad]' if r.rigid else 'no angles: a point mass'})",
+        domain=f"Domain: the robot, objective, sag bound and prescribed cables are fixed in the code{basis}. The "
+               "Python tool also certifies unreachability and runs a multistart where a local answer is not "
+               "found; this code follows the local optimum it starts from.")
 
+
+def step_subs(b: BodyBaked) -> dict[str, str]:
+    """The step's own C (``export.source.FRAME``'s strategy placeholders) and its constants."""
+    return {"@MACROS@": "#define XD @M@_DIM\n#define XNQ @M@_NQ\n", "@CONSTANTS@": CONSTANTS, "@HELPERS@": "\n",
+            "@LOCALS@": LOCALS, "@GUARD@": GUARD, "@PREDICT@": PREDICT, "@ACCEPT@": ACCEPT, "@IN@": "pose",
+            "@NIN@": "XNQ", "@OUTSIDE@": "pose not finite", "@W@": _arr(b.robot.weight_per_length),
+            "@FIXVAR@": _arr([0] * b.nx, str)}
+
+
+CONSTANTS = r"""
 static const double @P@_w[XN] = @W@;
-""" + TABLES + r"""
-const char *@P@_status_text(int status) {
-  switch (status) {
-    case 0: return "certified";
-    case 1: return "the active set changed: solve this pose with the Python tool";
-    case 2: return "not certified (no convergence, singular, non-finite or not a strict minimum): solve this pose with the Python tool";
-    case 3: return "pose not finite";
-    default: return "unknown status";
-  }
-}
+"""
 
-""" + CORE + r"""
-int @P@_step(const double pose[XNQ], @P@_state *state, double L0_out[XN], double t_end[XN], double t_anchor[XN]) {
-  double p[XNP], lbx[XNX], ubx[XNX], sc[2 + XN], u[XN * XD], L0[XN], x[XNX], lam[XNR], v, Lr, Fr, s = 0.0;
-  int i, j, k, status;
-  for (i = 0; i < XNQ; ++i) if (!isfinite(pose[i])) { state->status = 3; return 3; }
-  @P@_prep(pose, p, lbx, ubx, sc);
-  Lr = sc[0]; Fr = sc[1];
-  /* the secant through the last two solutions when the pose moves straight on */
+LOCALS = r"""  double p[XNP], lbx[XNX], ubx[XNX], sc[2 + XN], u[XN * XD], L0[XN], x[XNX], lam[XNR], v, Lr, Fr, s = 0.0;
+"""
+
+GUARD = r"""  for (i = 0; i < XNQ; ++i) if (!isfinite(pose[i])) { state->status = 3; return 3; }
+"""
+
+PREDICT = r"""  /* the secant through the last two solutions when the pose moves straight on */
   if (state->has_prev) {
     double n1 = 0.0, n2 = 0.0, dot = 0.0;
     for (i = 0; i < XNQ; ++i) {
@@ -233,11 +234,9 @@ int @P@_step(const double pose[XNQ], @P@_state *state, double L0_out[XN], double
     for (i = 0; i < XN; ++i) v = fmax(v, L0[i] / sc[2 + i]);
     x[XNX - 1] = v;
   }
-  @P@_predict_lam(state->lam_g, state->prev_lam_g, s, lam);
-  status = @P@_newton(p, lbx, ubx, state->x_at, state->g_at, x, lam, &state->residual, &state->iterations);
-  state->status = status;
-  if (status == 0) { /* the new solution; the old one becomes the previous */
-    for (i = 0; i < XN; ++i) {
+"""
+
+ACCEPT = r"""    for (i = 0; i < XN; ++i) {
       double h2 = 0.0, V = x[i * XD + XD - 1] * Fr, L = x[XN * XD + i] * Lr;
       for (j = 0; j < XD - 1; ++j) h2 += (x[i * XD + j] * Fr) * (x[i * XD + j] * Fr);
       if (L0_out) L0_out[i] = L;
@@ -249,37 +248,9 @@ int @P@_step(const double pose[XNQ], @P@_state *state, double L0_out[XN], double
     for (i = 0; i < XNQ; ++i) { state->prev_pose[i] = state->pose[i]; state->pose[i] = pose[i]; }
     for (i = 0; i < XN * XD; ++i) { state->prev_u[i] = state->u[i]; state->u[i] = x[i] * Fr; }
     for (i = 0; i < XN; ++i) { state->prev_L0[i] = state->L0[i]; state->L0[i] = L0[i]; }
-    for (j = 0; j < XNG; ++j) { state->prev_lam_g[j] = state->lam_g[j]; state->lam_g[j] = 0.0; }
-    for (k = 0; k < XNR; ++k) state->lam_g[@P@_row[k]] = lam[k];
-  }
-  return status;
-}
 """
 
-
-def c_source(b: BodyBaked, pre: str, start_state: dict, iterations: int, functions) -> str:
-    prep, ev = functions
-    cg = ca.CodeGenerator(f"{pre}_nlp.c", {"with_header": False})
-    cg.add(prep)
-    cg.add(ev)
-    rows = b.rows
-    order, block = b.block()
-    check_arrowhead(ev, order, block, b.nx, b.robot.n)
-    subs = {
-        "@P@": pre, "@M@": pre.upper(), "@NP@": str(int(prep.size1_out(0))), "@NR@": str(rows.size),
-        "@W@": _arr(b.robot.weight_per_length), "@ROWS@": _arr(rows, str), "@LBG@": _arr(b.lbg[rows]),
-        "@UBG@": _arr(b.ubg[rows]), "@FIXVAR@": _arr([0] * b.nx, str), "@ORDER@": _arr(order, str),
-        "@BLOCK@": _arr(block, str), "@START@": c_state_initializer(start_state), **work_subs(prep, ev),
-    }
-    driver = _DRIVER
-    for k, v in subs.items():
-        driver = driver.replace(k, v)
-    if "@" in driver:
-        raise RuntimeError("export.pose: unsubstituted placeholder")  # pragma: no cover
-    return source_head(pre) + generated_code(cg) + driver
-
-
-def start_pose(scenario, start=None, orientation=None) -> tuple[np.ndarray, np.ndarray]:
+def start_of(scenario, start=None, orientation=None) -> tuple[np.ndarray, np.ndarray]:
     """The export's start (position [m], angles [rad]) from ``start`` [m] and ``orientation`` [deg]
     (default: the scenario's first target, its orientation, else zero); UsageError on bad input."""
     r = scenario.robot
@@ -304,43 +275,14 @@ def start_pose(scenario, start=None, orientation=None) -> tuple[np.ndarray, np.n
     return pos, (np.zeros(r.n_angles) if ang is None else np.asarray(ang, dtype=float))
 
 
-def build_export(scenario, objective: str | None = None, iterations: int = DEFAULT_ITERATIONS, start=None,
-                 orientation=None, lambda_max: float | None = None) -> Export:
-    """The C export of a body scenario (nothing written): the start solution by the Python solver
-    (``start`` [m], ``orientation`` [deg]; default: the scenario's first target), then the code."""
+def solve_start(scenario, objective: str, lambda_max: float, start) -> tuple[BodyBaked, object]:
+    """(the export's constants, the Python solver's result) at the start pose ``start`` = (position
+    [m], angles [rad]); UsageError for a robot whose orientation is not an input."""
     r, settings = scenario.robot, scenario.inverse
-    obj = settings.objective if objective is None else objective
-    if obj not in OBJECTIVES:
-        raise UsageError(f"--objective: must be one of {', '.join(OBJECTIVES)}, got {obj!r}")
-    if isinstance(iterations, bool) or not isinstance(iterations, int) or iterations < 1:
-        raise UsageError(f"--iterations: must be an integer >= 1, got {iterations!r}")
     if r.orientation_from_equilibrium:
         raise UsageError(f"export: the orientation of '{scenario.name}' follows from equilibrium (fewer cables than "
                          "degrees of freedom); the export needs a robot whose orientation is an input")
-    lm = settings.lambda_max if lambda_max is None else float(lambda_max)
-    if not lm > 0:
-        raise UsageError(f"--lambda-max: must be > 0, got {lm!r}")
-    pos, ang = start_pose(scenario, start, orientation)
+    pos, ang = start
     fx = check_fixed(settings.fixed, r)
-    res = BodyInverse(r, settings).solve(pos, ang if r.rigid else None, objective=obj, lambda_max=lm)
-    if not res.reached or not res.optimal or res.duals is None or res.duals[3] is None:
-        why = res.reason or ("not certified optimal" if res.reached else res.status.value)
-        where = ", ".join(f"{v:g}" for v in pos)
-        raise UsageError(f"--start: the pose ({where}) is not reached with a certified active set ({why}); "
-                         "choose another start inside the workspace")
-    b = bake(r, settings, obj, lm, fx, pos, ang)
-    state = state_of(res)
-    if state["lam_g"].size != b.ng or state["x_at"].size != b.nx:
-        raise UsageError("--start: the solution at the start has no certified active set of this problem")
-    active = int(np.sum((b.lbg == b.ubg) | (state["g_at"] != 0)))
-    if active > int(np.sum(state["x_at"] == 0)):
-        raise UsageError(f"--start: the optimum at the start is degenerate ({active} active constraints for "
-                         f"{int(np.sum(state['x_at'] == 0))} free variables), which the Newton step cannot follow; "
-                         "choose another start or objective")
-    pre = f"cdpm_{slug(scenario.name)}"
-    prep, ev = prep_function(b, f"{pre}_nlp_prep"), eval_function(b, f"{pre}_nlp_eval")
-    pose = state["pose"]
-    files = {f"{pre}.c": c_source(b, pre, state, iterations, (prep, ev)),
-             f"{pre}.h": header_text(b, pre, scenario.name, iterations, pose),
-             "README.txt": readme_text(b, pre, scenario.name, iterations, pose)}
-    return Export(files, pre, b, tuple(float(v) for v in pose), state, iterations)
+    res = BodyInverse(r, settings).solve(pos, ang if r.rigid else None, objective=objective, lambda_max=lambda_max)
+    return bake(r, settings, objective, lambda_max, fx, pos, ang), res

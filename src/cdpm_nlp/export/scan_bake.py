@@ -1,4 +1,4 @@
-"""What a planar point mass's C export (``export.paper``) fixes: the robot, the problem's settings
+"""What a planar point mass's C export (``export.scan``) fixes: the robot, the problem's settings
 and the discrete features of the NLP at the start target (``Baked``, ``bake``), and the two CasADi
 functions generated from them (the NLP's data at a target, its KKT pieces)."""
 from __future__ import annotations
