@@ -87,7 +87,8 @@ def build_export(scenario, objective: str | None = None, iterations: int = DEFAU
     where = ", ".join(f"{v:g}" for v in np.concatenate([np.ravel(v) for v in st]))
     if not res.reached:
         why = res.reason or res.status.value
-        raise UsageError(f"--start: ({where}) is not reached ({why}); choose another start inside the workspace")
+        raise UsageError(f"--start: the {s.INPUT} ({where}) is not reached ({why}); choose another start inside "
+                         "the workspace")
     if not res.optimal:
         raise UsageError(f"--start: the solution at ({where}) is not certified optimal; choose another start")
     try:

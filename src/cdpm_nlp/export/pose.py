@@ -30,6 +30,8 @@ from cdpm_nlp.inverse.pose_nlp import BodyProblemData, build, check_fixed, horiz
 from cdpm_nlp.model.robot import Robot
 from cdpm_nlp.statics.pose_equations import rotation_sx
 
+INPUT = "pose"  # what the step takes
+
 # the state's own fields: (name, C size, comment) (``export.source.state_fields``)
 STATE = (("pose", "{M}_NQ", "the pose of this solution (@POSE_DOC@)"),
          ("u", "{M}_N * {M}_DIM", "per cable: its @H_DOC@; then V [N]"),
@@ -182,7 +184,7 @@ def words(b: BodyBaked, pose) -> Words:
     state = tuple((f"{k}[{n}]", c.replace("@POSE_DOC@", pose_doc).replace("@H_DOC@", h)) for k, n, c in STATE)
     basis = ", and so is the basis of the horizontal force balance (that of the start pose)" if r.dim == 3 else ""
     return Words(
-        what="pose", n_in="{M}_NQ", kind=f"{'spatial' if r.dim == 3 else 'planar'} "
+        what=INPUT, n_in="{M}_NQ", kind=f"{'spatial' if r.dim == 3 else 'planar'} "
                                          f"{'rigid platform' if r.rigid else 'point mass'}",
         start=position_text(r.dim, r.rigid, pose), input_doc=pose_doc, fixed=tuple(b.fixed),
         macros=(("DIM", str(r.dim), "dimension: 2 planar (gravity -y), 3 spatial (gravity -z)"),
@@ -199,7 +201,7 @@ def words(b: BodyBaked, pose) -> Words:
 def step_subs(b: BodyBaked) -> dict[str, str]:
     """The step's own C (``export.source.FRAME``'s strategy placeholders) and its constants."""
     return {"@MACROS@": "#define XD @M@_DIM\n#define XNQ @M@_NQ\n", "@CONSTANTS@": CONSTANTS, "@HELPERS@": "\n",
-            "@LOCALS@": LOCALS, "@GUARD@": GUARD, "@PREDICT@": PREDICT, "@ACCEPT@": ACCEPT, "@IN@": "pose",
+            "@LOCALS@": LOCALS, "@GUARD@": GUARD, "@PREDICT@": PREDICT, "@ACCEPT@": ACCEPT, "@IN@": INPUT,
             "@NIN@": "XNQ", "@OUTSIDE@": "pose not finite", "@W@": _arr(b.robot.weight_per_length),
             "@FIXVAR@": _arr([0] * b.nx, str)}
 

@@ -26,6 +26,8 @@ from cdpm_nlp.model.settings import normalize_fixed
 __all__ = ["Baked", "bake", "eval_function", "prep_function", "STATE", "state_of", "start_of", "solve_start",
            "step_subs", "step_doubles", "words"]
 
+INPUT = "target"  # what the step takes
+
 # the state's own fields: (name, C size, comment) (``export.source.state_fields``)
 STATE = (("target", "2", "the target of this solution [m]"),
          ("H", "{M}_N", "horizontal force of each cable [N] (> 0 when it runs to +x from its anchor)"),
@@ -99,7 +101,7 @@ def step_doubles(b: Baked) -> int:
 
 def words(b: Baked, start) -> Words:
     return Words(
-        what="target", n_in="2", kind="planar point mass", start=position_text(2, False, start),
+        what=INPUT, n_in="2", kind="planar point mass", start=position_text(2, False, start),
         input_doc="position x, y [m]", fixed=tuple((i + 1, lam) for i, lam in b.fixed), macros=(),
         nx_doc="NLP variables: H, V (over the weight carried), L0 (over the largest chord)", nlp="inverse.scan_nlp",
         outside="outside the exported domain: an anchor's vertical reached or crossed, the anchors' hull entered or "
@@ -120,7 +122,7 @@ def step_subs(b: Baked) -> dict[str, str]:
     for i, _ in b.fixed:
         fixvar[2 * b.n + i] = 1
     return {"@MACROS@": "", "@CONSTANTS@": CONSTANTS, "@HELPERS@": HELPERS, "@LOCALS@": LOCALS, "@GUARD@": GUARD,
-            "@PREDICT@": PREDICT, "@ACCEPT@": ACCEPT, "@IN@": "target", "@NIN@": "2",
+            "@PREDICT@": PREDICT, "@ACCEPT@": ACCEPT, "@IN@": INPUT, "@NIN@": "2",
             "@OUTSIDE@": "target outside the exported domain (an anchor's vertical reached or crossed, the anchors' "
                          "hull entered or left, or non-finite)",
             "@AX@": _arr(b.anchors[:, 0]), "@AY@": _arr(b.anchors[:, 1]), "@W@": _arr(b.w),

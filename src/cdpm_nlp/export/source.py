@@ -2,10 +2,12 @@
 the strategy's two functions, then the hand-written step: ``FRAME`` around the strategy's pieces and
 the generic Newton method of ``export.core``), the header and the README (``export.text``).
 
-A strategy (``export.scan``, ``export.pose``) supplies: ``STATE`` (the state's own fields),
-``prep_function`` and ``eval_function`` (the NLP's data at the step's input, its KKT pieces),
-``step_subs`` (the C of its domain check, predictor and accepted solution, its constant arrays),
-``step_doubles`` (the stack its step's own arrays take) and ``words`` (what its texts say).
+A strategy (``export.scan``, ``export.pose``) supplies: ``INPUT`` (what its step takes) and
+``STATE`` (the state's own fields), ``start_of`` and ``solve_start`` (the start input, the Python
+solve there: for ``export.build``), ``state_of``, ``prep_function`` and ``eval_function`` (the NLP's
+data at the step's input, its KKT pieces), ``step_subs`` (the C of its domain check, predictor and
+accepted solution, its constant arrays), ``step_doubles`` (the stack its step's own arrays take)
+and ``words`` (what its texts say).
 
 The state struct is the strategy's fields, then lam_g, x_at, g_at, has_prev, the previous solution
 (``prev_`` and each of those fields, prev_lam_g) and the last step's residual, iterations, status.
