@@ -18,7 +18,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from cdpm_nlp.export import paper as export
+from cdpm_nlp.export import build as export
 
 GOAL_US = 20.0  # per sample, CSB (the issue's goal)
 CIRCLE = dict(centre=(0.9, -1.3), radius=0.15)
@@ -89,14 +89,11 @@ def bench_export(sc, runs: int = 3) -> dict:
 
 
 def bench_export_body(sc, runs: int = 3) -> dict:
-    """The same on a body robot (``export_body``; CoGiRo in ``make bench``)."""
-    from cdpm_nlp.export import pose as export_body
-
+    """The same on a spatial robot or a rigid platform (CoGiRo in ``make bench``)."""
     cx, cy, cz = BODY_CIRCLE["centre"]
     r = BODY_CIRCLE["radius"]
-    return _bench(sc, lambda: export_body.build_export(sc, objective="sum", start=(cx + r, cy, cz),
-                                                       orientation=[0.0] * sc.robot.n_angles if sc.robot.rigid
-                                                       else None),
+    return _bench(sc, lambda: export.build_export(sc, objective="sum", start=(cx + r, cy, cz),
+                                                  orientation=[0.0] * sc.robot.n_angles if sc.robot.rigid else None),
                   "@M@_NQ", "s.pose", BODY_CIRCLE, BODY_GOAL_US, runs)
 
 
