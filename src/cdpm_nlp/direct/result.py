@@ -17,7 +17,7 @@ import numpy as np
 from cdpm_nlp.compiled.fastcall import Packed
 from cdpm_nlp.model.robot import Robot
 from cdpm_nlp.model.rotations import rotation, wrapped_degrees
-from cdpm_nlp.statics.verify import Verification, forces_on_platform
+from cdpm_nlp.statics.verify import Verification
 
 
 def number(x) -> float | None:
@@ -83,16 +83,20 @@ def cable_states(robot: Robot, position, angles, h, V, L0, states=None) -> tuple
     """The cable states at pose (position [m], angles [rad]; None for a point mass) with the cable
     unknowns h, V [N], L0 [m]. ``states``: (tension at the anchor, at the end, stretched length)
     where the caller has them."""
-    h = np.asarray(h, dtype=float).reshape(robot.n, robot.dim - 1)
+    n, dim = robot.n, robot.dim
+    h = np.asarray(h, dtype=float).reshape(n, dim - 1)
     V, L0 = np.asarray(V, dtype=float).ravel(), np.asarray(L0, dtype=float).ravel()
-    P = robot.attachment_world(position, angles)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        chord = np.linalg.norm(P - robot.anchors, axis=1)
-        lam = np.where(chord > 0, L0 / chord, np.inf)
-    f = forces_on_platform(robot, h, V, L0)
-    Hmag = np.linalg.norm(h, axis=1)
+    # (a hot path: a planar point mass's describe runs at every reached sample of a path)
+    P = robot.attachment_world(position, angles) if robot.rigid else robot.attachments + np.asarray(position, float)
+    D = P - robot.anchors
+    chord = np.sqrt((D * D).sum(axis=1))
+    lam = np.divide(L0, chord, out=np.full(n, np.inf), where=chord > 0)
+    f = np.empty((n, dim))
+    f[:, :-1] = -h
+    f[:, -1] = V - robot.weight_per_length * L0
+    Hmag = np.abs(h[:, 0]) if dim == 2 else np.sqrt((h * h).sum(axis=1))
     if states is None:
-        states = _states(robot.n)(Hmag, V, L0, robot.weight_per_length, robot.EA)[:3]
+        states = _states(n)(Hmag, V, L0, robot.weight_per_length, robot.EA)[:3]
     ta, te, length = (np.asarray(s, dtype=float).ravel() for s in states)
     Hs = (h[:, 0] if robot.dim == 2 else Hmag).tolist()
     hs, Ps, fs = h.tolist(), P.tolist(), f.tolist()  # Python floats in one pass each (a hot path)

@@ -148,8 +148,9 @@ def cable_ends(robot: Robot, h, V, L0) -> np.ndarray:
     horizontal tensions (n,) in the plane (signed, > 0 toward +x from the anchor), (n, 2) in space."""
     h = np.asarray(h, dtype=float).reshape(robot.n, robot.dim - 1)
     w, EA = robot.weight_per_length, robot.EA
-    if robot.dim == 2:
-        off = end_offsets(h[:, 0], V, L0, w, EA)
+    if robot.dim == 2:  # (end_offsets without its broadcasting: a hot path)
+        with np.errstate(all="ignore"):
+            off = _offsets(h[:, 0], np.asarray(V, dtype=float).ravel(), np.asarray(L0, dtype=float).ravel(), w, EA)
     else:
         off = spatial_end_offsets(h[:, 0], h[:, 1], V, L0, w, EA)
     return robot.anchors + off
