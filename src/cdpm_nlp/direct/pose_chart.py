@@ -25,6 +25,7 @@ import casadi as ca
 import numpy as np
 
 from cdpm_nlp.compiled.fastcall import Packed
+from cdpm_nlp.direct.pose_cables import LEVELS, newton_loop, unrolled
 from cdpm_nlp.model.robot import Robot
 from cdpm_nlp.statics.pose_equations import Statics, cross
 
@@ -106,10 +107,12 @@ class _ChartStatics(Statics):
 
 
 @lru_cache(maxsize=None)
-def chart_function(dim: int, n: int, rigid: bool, compiled: bool, _thread: int) -> tuple[Packed, Packed, Packed]:
-    """Three functions of (x, p), x = (p / Lr, w, u / Fr), p = (the DK's parameters, L0 / Lr,
+def chart_function(dim: int, n: int, rigid: bool, compiled: bool, _thread: int) -> tuple[Packed, ...]:
+    """Four functions of (x, p), x = (p / Lr, w, u / Fr), p = (the DK's parameters, L0 / Lr,
     vec(R0)), evaluated at w = 0: (g, dg/dx) of the square system in the chart; (C, dC/du) of the
-    compatibility alone (the cables at a held pose); g alone. One set per thread (buffers)."""
+    compatibility alone (the cables at a held pose); g alone; and of (x, p, tol) the cables' first
+    Newton iterations at the held pose with (g, dg/dx) at their end (``pose_cables.unrolled``:
+    (u, [iterations, stuck, converged, halvings tried when stuck, max |C|], g, dg/dx)). One set per thread (buffers)."""
     s = _ChartStatics(dim, n, rigid)
     x = ca.vertcat(s.q, s.u)
     p = ca.vertcat(s.params, s.L0, ca.vec(s.R0))
@@ -121,9 +124,14 @@ def chart_function(dim: int, n: int, rigid: bool, compiled: bool, _thread: int) 
     Q = ca.vertcat(F, s.net_moment() + cross(ca.mtimes(s.rotation(), s.com), F, dim)) if rigid else F
     g = ca.vertcat(C, Q)
     tag = f"{dim}_{n}_{int(rigid)}"
+    Cu = ca.jacobian(C, s.u)
+    tol = ca.SX.sym("tol")
+    uk, stat = unrolled(ca.Function("cables", [x, p], [C, Cu]), s.q, s.u, p, tol, n, dim)
+    gk, Jk = ca.Function("square", [x, p], [g, ca.jacobian(g, x)])(ca.vertcat(s.q, uk), p)
     return (Packed.build(f"body_dk_chart_{tag}", [x, p], [g, ca.jacobian(g, x)], compile=compiled),
-            Packed.build(f"body_dk_chart_cables_{tag}", [x, p], [C, ca.jacobian(C, s.u)], compile=compiled),
-            Packed.build(f"body_dk_chart_g_{tag}", [x, p], [g], compile=compiled))
+            Packed.build(f"body_dk_chart_cables_{tag}", [x, p], [C, Cu], compile=compiled),
+            Packed.build(f"body_dk_chart_g_{tag}", [x, p], [g], compile=compiled),
+            Packed.build(f"body_dk_chart_settle_{tag}", [x, p, tol], [uk, stat, gk, Jk], compile=compiled))
 
 
 class ChartNewton:
@@ -131,7 +139,7 @@ class ChartNewton:
 
     def __init__(self, robot: Robot, base: np.ndarray, Lr: float, compiled: bool = False) -> None:
         r = self.robot = robot
-        self.fun, self.cable_fun, self.g_fun = chart_function(r.dim, r.n, r.rigid, compiled, threading.get_ident())
+        self.fun, self.cable_fun, self.g_fun, self.settle_fun = chart_function(r.dim, r.n, r.rigid, compiled, threading.get_ident())
         self.base = base  # the DK's parameters and L0 / Lr (``direct.pose``)
         self.nc, self.dof = r.n * r.dim, r.dof
         self.weights = np.ones(self.nc + r.dof)
@@ -155,39 +163,38 @@ class ChartNewton:
         self.evaluations += 1
         return self.weights * self.g_fun(*self._args(z, R, u))[0]
 
-    def cables(self, z, R, u, tol: float = 1e-13, max_iter: int = 40, halvings: int = 30):
-        """Newton on compatibility alone, the pose held (each cable's shape is unique for its ends;
-        the cables are independent, so each has its own step length, halved until its own
-        residual falls): the forces u (scaled), or None."""
+    def settle(self, z, R, u, tol: float = 1e-13, max_iter: int = 40, halvings: int = 30):
+        """The cables at the held pose (``direct.pose_cables``: Newton's method on compatibility
+        alone from the forces u, scaled, each cable's step halved until its own residual falls):
+        (u, weighted g, weighted J) there, or None where they do not settle within ``max_iter``
+        iterations (the ``halvings`` per iteration)."""
+        k, u1 = 0, u
+        while halvings >= max(LEVELS):
+            x, p = self._args(z, R, u)
+            u1, st, g, J = self.settle_fun(x, p, tol)
+            self.evaluations += 1
+            k += int(st[0])
+            if st[2]:  # converged after k iterations: the loop's check before its (k+1)-th
+                if k >= max_iter:
+                    return None
+                w = self.weights
+                return u1, w * g, J * w[:, None]
+            if k >= max_iter:
+                return None
+            if st[3] == halvings:  # no step length found: the loop's own end
+                return (u1, *self.evaluate(z, R, u1)) if st[4] <= 1e3 * tol else None
+            if st[1]:  # more halvings asked for: the loop continues from there
+                break
+            u = u1
         n, dim = self.robot.n, self.robot.dim
-        C, Cu = self.cable_fun(*self._args(z, R, u))
-        self.evaluations += 1
-        nrm = np.linalg.norm(C.reshape(n, dim), axis=1)
-        for _ in range(max_iter):
-            if not np.all(np.isfinite(nrm)):
-                return None
-            if float(np.max(np.abs(C))) <= tol:
-                return u
-            try:
-                d = np.linalg.solve(Cu, C).reshape(n, dim)
-            except np.linalg.LinAlgError:
-                return None
-            a = np.ones(n)
-            todo = nrm > tol
-            u0 = u.reshape(n, dim)
-            for _ in range(halvings):
-                u1 = (u0 - a[:, None] * d).ravel()
-                C1, Cu1 = self.cable_fun(*self._args(z, R, u1))
-                self.evaluations += 1
-                n1 = np.linalg.norm(C1.reshape(n, dim), axis=1)
-                bad = todo & ~(np.isfinite(n1) & (n1 <= (1 - 1e-4 * a) * nrm))
-                if not bad.any():
-                    break
-                a[bad] *= 0.5
-            else:
-                return u if float(np.max(np.abs(C))) <= 1e3 * tol else None
-            u, C, Cu, nrm = u1, C1, Cu1, n1
-        return None
+        u, evals = newton_loop(self.cable_fun, lambda v: self._args(z, R, v), u1, n, dim, tol, max_iter - k, halvings)
+        self.evaluations += evals
+        return None if u is None else (u, *self.evaluate(z, R, u))
+
+    def cables(self, z, R, u, tol: float = 1e-13, max_iter: int = 40, halvings: int = 30):
+        """The forces u (scaled) of the cables settled at the held pose (``settle``), or None."""
+        out = self.settle(z, R, u, tol, max_iter, halvings)
+        return None if out is None else out[0]
 
     def reduced(self, J: np.ndarray):
         """(dQ/dq with the forces following the pose, du/dq) from the Jacobian."""
@@ -195,10 +202,10 @@ class ChartNewton:
         du = -np.linalg.solve(J[:nc, dof:], J[:nc, :dof])
         return J[nc:, :dof] + J[nc:, dof:] @ du, du
 
-    def correct(self, state, c: np.ndarray, tol: float, max_iter: int, descent: bool = False):
+    def correct(self, state, c: np.ndarray, tol: float, max_iter: int, descent: bool = False, settled=None):
         """Damped Newton on the generalised forces Q(q) - c = 0 over the pose, the cables solved
-        at each pose (``cables``): (state, g, J,
-        iterations) with the largest weighted residual below ``tol``, or None.
+        at each pose (``settle``): (state, g, J, iterations) with the largest weighted residual
+        below ``tol``, or None. ``settled``: ``settle``'s answer at ``state``, where known.
 
         Steps are accepted where the weighted |Q - c| falls, or with ``descent`` (c = 0) where the
         potential energy U falls: the step is then the Newton step of U with the stiffness's
@@ -207,17 +214,19 @@ class ChartNewton:
         r = self.robot
         z, R, u = state
         wq = self.weights[self.nc:]
+        # the cables solved to rounding at every pose (Newton's method: one or two more steps; a
+        # looser solve floors |Q| at the force error it leaves, amplified by EA)
         ctol = 1e-13
-        u = self.cables(z, R, u, ctol)
-        if u is None:
+        s = self.settle(z, R, u, ctol) if settled is None else settled
+        if s is None:
             return None
-        g, J = self.evaluate(z, R, u)
+        u, g, J = s
         res = g[self.nc:] - c
         nrm = float(np.linalg.norm(res))
         reach = 1.0  # twice the last accepted step fraction: where the next trial starts
         for it in range(max_iter + 1):
             big = float(np.max(np.abs(res)))
-            if big <= tol and ctol <= 1e-13:
+            if big <= tol:
                 return (z, R, u), g, J, it
             if it == max_iter:
                 return None
@@ -243,56 +252,45 @@ class ChartNewton:
                 a = min(a, MAX_TURN / dw)
             a *= reach
             a0 = a
-            # the cables solved to rounding at every trial (Newton's method: one or two more
-            # steps; a looser solve floors |Q| at the force error it leaves, amplified by EA)
-            ctol1 = 1e-13
             for _ in range(30):
                 z1 = z - a * d[:r.dim]
                 R1 = cayley(-a * d[r.dim:], r.dim) @ R if r.rigid else R
                 # a trial whose cables do not settle quickly lies too far: a shorter step
-                u1 = self.cables(z1, R1, u - a * (du @ d), ctol1, 10, 8)
-                if u1 is not None:
-                    res1 = self.residual(z1, R1, u1)[self.nc:] - c
+                s1 = self.settle(z1, R1, u - a * (du @ d), ctol, 10, 8)
+                if s1 is not None:
+                    res1 = s1[1][self.nc:] - c
                     n1 = float(np.linalg.norm(res1))
                     if descent:
                         dU = 0.5 * a * float((res / wq + res1 / wq) @ d)
                         ok = math.isfinite(dU) and dU <= 1e-4 * a * slope
                     else:
                         ok = math.isfinite(n1) and n1 <= (1 - 1e-4 * a) * nrm
-                    if ok or (n1 <= 1e-3 * tol and ctol1 <= 1e-13):
+                    if ok or n1 <= 1e-3 * tol:
                         break
                 a *= 0.5
             else:
-                if big <= 1e3 * tol and ctol <= 1e-13:  # no descent at the rounding floor: converged
+                if big <= 1e3 * tol:  # no descent at the rounding floor: converged
                     return (z, R, u), g, J, it
-                if ctol > 1e-13:  # rounding of the cables' solution: tighten it and try again
-                    ctol1, z1, R1, u1, a = 1e-13, z, R, self.cables(z, R, u, 1e-13), 0.0
-                    if u1 is None:
-                        return None
-                    res1 = self.residual(z1, R1, u1)[self.nc:] - c
-                    n1 = float(np.linalg.norm(res1))
-                else:
-                    return None
-            reach = min(1.0, max(2 * reach * a / a0, 1e-3)) if a > 0 else reach
-            z, R, u, res, nrm, ctol = z1, R1, u1, res1, n1, ctol1
-            g, J = self.evaluate(z, R, u)
+                return None
+            reach = min(1.0, max(2 * reach * a / a0, 1e-3))
+            z, R, (u, g, J), res, nrm = z1, R1, s1, res1, n1
         return None
 
-    def _close(self, state) -> tuple[bool, tuple]:
+    def _close(self, state) -> tuple[bool, tuple, tuple | None]:
         """Whether the Newton step at the start is short (1e-3 of the span, 1 deg): an equilibrium,
-        stable or not, lies right there, and Newton's method on |Q| converges to it; and the
-        start with its cables solved."""
+        stable or not, lies right there, and Newton's method on |Q| converges to it; the start
+        with its cables solved; and ``settle``'s answer there (or None)."""
         r = self.robot
-        u = self.cables(*state)
-        if u is None:
-            return False, state
+        s = self.settle(*state)
+        if s is None:
+            return False, state, None
+        u, g, J = s
         state = (state[0], state[1], u)
-        g, J = self.evaluate(*state)
         try:
             d = np.linalg.solve(self.reduced(J)[0], g[self.nc:])
         except np.linalg.LinAlgError:
-            return False, state
-        return bool(np.linalg.norm(d[:r.dim]) <= 1e-3 and np.linalg.norm(d[r.dim:]) <= math.radians(1.0)), state
+            return False, state, s
+        return bool(np.linalg.norm(d[:r.dim]) <= 1e-3 and np.linalg.norm(d[r.dim:]) <= math.radians(1.0)), state, s
 
     def solve(self, z, R, u, max_iter: int = 60, homotopy: bool = True, nearest: bool = False):
         """The equilibrium connected to the start (z, R, u): descent of the potential energy (a
@@ -303,10 +301,10 @@ class ChartNewton:
         start = (np.asarray(z, dtype=float), np.asarray(R, dtype=float), np.asarray(u, dtype=float))
         zero = np.zeros(self.dof)
         out = None
-        close, start = self._close(start)
+        close, start, settled = self._close(start)
         nearest = nearest or close
         for descent in ((False, True) if nearest else (True, False)):
-            out = self.correct(start, zero, TOL, max_iter if descent else 25, descent=descent)
+            out = self.correct(start, zero, TOL, max_iter if descent else 25, descent=descent, settled=settled)
             if out is not None:
                 break
         if out is not None or not homotopy:
