@@ -202,8 +202,10 @@ class BodyDirect:
         (z, R, u), _, J, it = out
         ang = angles_of(R) if r.rigid else np.zeros(0)
         x = np.concatenate([z, ang, u])
-        # the stiffness in the angles' own chart, except at pitch +-90 deg, where that chart is singular
-        K = chart.stiffness(J, Lr, Fr) if r.rigid and r.dim == 3 and abs(math.cos(ang[1])) < 1e-6 else None
+        # the stiffness in the angles' own chart, except at pitch +-90 deg, where that chart is singular;
+        # a point mass has no angles: the chart's Jacobian at the solution is the square system's
+        chart_k = not r.rigid or (r.dim == 3 and abs(math.cos(ang[1])) < 1e-6)
+        K = chart.stiffness(J, Lr, Fr) if chart_k else None
         res = self._result(x, p, L0, Lr, Fr, SolverStatus.CONVERGED, it, "newton", describe, K)
         return res if res.solved else None
 

@@ -20,12 +20,12 @@ import numpy as np
 # the step lengths tried per cable in each iteration of the unrolled function: 1, 1/2, ...
 # 2^-(m-1) for m = LEVELS[k] in its k-th iteration (the first iteration at a trial pose is where
 # the cables' step is cut most; later ones nearly always take the full step)
-LEVELS = (8, 2, 2, 2, 2)
+LEVELS = (8, 2, 2, 2, 2)  # the first the most (``ChartNewton.settle`` relies on it)
 ARMIJO = 1e-4
 
 
 def unrolled(cf: ca.Function, q, u, p, tol, n: int, dim: int, levels: tuple[int, ...] = LEVELS):
-    """Symbolic (u_k, [k, stuck, converged, m, max |C| (inf where NaN)]) after at most
+    """Symbolic (u_k, [k, stuck, converged, m, max |C| (inf where NaN)], C, dC/du there) after at most
     ``len(levels)`` iterations of ``newton_loop`` with ``levels[k]`` halvings from u, the pose q held; ``cf(vertcat(q, u), p) -> (C,
     dC/du)``. An iteration is taken while max |C| > tol (non-finite: not converged): each cable
     with |C_i| > tol takes the first step length a of 1, 1/2, ... with |C_i(u - a d)| <=
@@ -74,7 +74,7 @@ def unrolled(cf: ca.Function, q, u, p, tol, n: int, dim: int, levels: tuple[int,
         k = k + move
     s = ca.sum1(C)
     big = ca.if_else(s == s, ca.mmax(ca.fabs(C)), ca.inf)
-    return u, ca.vertcat(k, stuck, ca.logic_and(ca.logic_not(stuck), conv), spent, big)
+    return u, ca.vertcat(k, stuck, ca.logic_and(ca.logic_not(stuck), conv), spent, big), C, Cu
 
 
 def newton_loop(cable_fun, args, u: np.ndarray, n: int, dim: int, tol: float, max_iter: int,

@@ -126,8 +126,11 @@ def chart_function(dim: int, n: int, rigid: bool, compiled: bool, _thread: int) 
     tag = f"{dim}_{n}_{int(rigid)}"
     Cu = ca.jacobian(C, s.u)
     tol = ca.SX.sym("tol")
-    uk, stat = unrolled(ca.Function("cables", [x, p], [C, Cu]), s.q, s.u, p, tol, n, dim)
-    gk, Jk = ca.Function("square", [x, p], [g, ca.jacobian(g, x)])(ca.vertcat(s.q, uk), p)
+    uk, stat, Ck, Cuk = unrolled(ca.Function("cables", [x, p], [C, Cu]), s.q, s.u, p, tol, n, dim)
+    # the square system there from the cables' last C, dC/du and the cheap rest (C - offsets is
+    # the attachment points, Q linear in u)
+    Cqk, Qk, QJk = ca.Function("rest", [x, p], [ca.jacobian(C, s.q), Q, ca.jacobian(Q, x)])(ca.vertcat(s.q, uk), p)
+    gk, Jk = ca.vertcat(Ck, Qk), ca.vertcat(ca.horzcat(Cqk, Cuk), QJk)
     return (Packed.build(f"body_dk_chart_{tag}", [x, p], [g, ca.jacobian(g, x)], compile=compiled),
             Packed.build(f"body_dk_chart_cables_{tag}", [x, p], [C, Cu], compile=compiled),
             Packed.build(f"body_dk_chart_g_{tag}", [x, p], [g], compile=compiled),
@@ -169,7 +172,7 @@ class ChartNewton:
         (u, weighted g, weighted J) there, or None where they do not settle within ``max_iter``
         iterations (the ``halvings`` per iteration)."""
         k, u1 = 0, u
-        while halvings >= max(LEVELS):
+        while halvings >= LEVELS[0]:
             x, p = self._args(z, R, u)
             u1, st, g, J = self.settle_fun(x, p, tol)
             self.evaluations += 1
@@ -183,9 +186,9 @@ class ChartNewton:
                 return None
             if st[3] == halvings:  # no step length found: the loop's own end
                 return (u1, *self.evaluate(z, R, u1)) if st[4] <= 1e3 * tol else None
-            if st[1]:  # more halvings asked for: the loop continues from there
+            if st[3] >= LEVELS[0]:  # more halvings asked for: the loop continues from there
                 break
-            u = u1
+            u = u1  # (stuck in a later iteration: the next call's first one tries more lengths)
         n, dim = self.robot.n, self.robot.dim
         u, evals = newton_loop(self.cable_fun, lambda v: self._args(z, R, v), u1, n, dim, tol, max_iter - k, halvings)
         self.evaluations += evals
