@@ -111,8 +111,9 @@ def chart_function(dim: int, n: int, rigid: bool, compiled: bool, _thread: int) 
     """Four functions of (x, p), x = (p / Lr, w, u / Fr), p = (the DK's parameters, L0 / Lr,
     vec(R0)), evaluated at w = 0: (g, dg/dx) of the square system in the chart; (C, dC/du) of the
     compatibility alone (the cables at a held pose); g alone; and of (x, p, tol) the cables' first
-    Newton iterations at the held pose with (g, dg/dx) at their end (``pose_cables.unrolled``:
-    (u, [iterations, stuck, converged, halvings tried when stuck, max |C|], g, dg/dx)). One set per thread (buffers)."""
+    Newton iterations at the held pose with the square system at their end (``pose_cables.unrolled``:
+    (u, [iterations, stuck, converged, halvings tried when stuck, max |C|], g, dg/dx, dQ/dq with
+    the forces following the pose, du/dq)). One set per thread (buffers)."""
     s = _ChartStatics(dim, n, rigid)
     x = ca.vertcat(s.q, s.u)
     p = ca.vertcat(s.params, s.L0, ca.vec(s.R0))
@@ -131,10 +132,15 @@ def chart_function(dim: int, n: int, rigid: bool, compiled: bool, _thread: int) 
     # the attachment points, Q linear in u)
     Cqk, Qk, QJk = ca.Function("rest", [x, p], [ca.jacobian(C, s.q), Q, ca.jacobian(Q, x)])(ca.vertcat(s.q, uk), p)
     gk, Jk = ca.vertcat(Ck, Qk), ca.vertcat(ca.horzcat(Cqk, Cuk), QJk)
+    # the forces following the pose there, du/dq = -Cu^-1 Cq (block diagonal Cu), and dQ/dq with them
+    nq = s.q.shape[0]
+    duk = -ca.vertcat(*[ca.solve(Cuk[i * dim:(i + 1) * dim, i * dim:(i + 1) * dim], Cqk[i * dim:(i + 1) * dim, :])
+                        for i in range(n)])
+    Kqk = QJk[:, :nq] + ca.mtimes(QJk[:, nq:], duk)
     return (Packed.build(f"body_dk_chart_{tag}", [x, p], [g, ca.jacobian(g, x)], compile=compiled),
             Packed.build(f"body_dk_chart_cables_{tag}", [x, p], [C, Cu], compile=compiled),
             Packed.build(f"body_dk_chart_g_{tag}", [x, p], [g], compile=compiled),
-            Packed.build(f"body_dk_chart_settle_{tag}", [x, p, tol], [uk, stat, gk, Jk], compile=compiled))
+            Packed.build(f"body_dk_chart_settle_{tag}", [x, p, tol], [uk, stat, gk, Jk, Kqk, duk], compile=compiled))
 
 
 class ChartNewton:
@@ -169,30 +175,39 @@ class ChartNewton:
     def settle(self, z, R, u, tol: float = 1e-13, max_iter: int = 40, halvings: int = 30):
         """The cables at the held pose (``direct.pose_cables``: Newton's method on compatibility
         alone from the forces u, scaled, each cable's step halved until its own residual falls):
-        (u, weighted g, weighted J) there, or None where they do not settle within ``max_iter``
-        iterations (the ``halvings`` per iteration)."""
+        (u, weighted g, weighted J, weighted dQ/dq with the forces following the pose, du/dq) there
+        (``reduced``), or None where they do not settle within ``max_iter`` iterations (the
+        ``halvings`` per iteration)."""
         k, u1 = 0, u
         while halvings >= LEVELS[0]:
             x, p = self._args(z, R, u)
-            u1, st, g, J = self.settle_fun(x, p, tol)
+            u1, st, g, J, Kq, du = self.settle_fun(x, p, tol)
             self.evaluations += 1
             k += int(st[0])
             if st[2]:  # converged after k iterations: the loop's check before its (k+1)-th
                 if k >= max_iter:
                     return None
-                w = self.weights
-                return u1, w * g, J * w[:, None]
+                w, wq = self.weights, self.weights[self.nc:]
+                return u1, w * g, J * w[:, None], Kq * wq[:, None], du
             if k >= max_iter:
                 return None
             if st[3] == halvings:  # no step length found: the loop's own end
-                return (u1, *self.evaluate(z, R, u1)) if st[4] <= 1e3 * tol else None
+                return self._at(z, R, u1) if st[4] <= 1e3 * tol else None
             if st[3] >= LEVELS[0]:  # more halvings asked for: the loop continues from there
                 break
             u = u1  # (stuck in a later iteration: the next call's first one tries more lengths)
         n, dim = self.robot.n, self.robot.dim
         u, evals = newton_loop(self.cable_fun, lambda v: self._args(z, R, v), u1, n, dim, tol, max_iter - k, halvings)
         self.evaluations += evals
-        return None if u is None else (u, *self.evaluate(z, R, u))
+        return None if u is None else self._at(z, R, u)
+
+    def _at(self, z, R, u):
+        """``settle``'s answer at forces u already settled (NaN derivatives where dC/du is singular)."""
+        g, J = self.evaluate(z, R, u)
+        try:
+            return (u, g, J, *self.reduced(J))
+        except np.linalg.LinAlgError:
+            return u, g, J, np.full((self.dof, self.dof), np.nan), np.full((self.nc, self.dof), np.nan)
 
     def cables(self, z, R, u, tol: float = 1e-13, max_iter: int = 40, halvings: int = 30):
         """The forces u (scaled) of the cables settled at the held pose (``settle``), or None."""
@@ -223,7 +238,7 @@ class ChartNewton:
         s = self.settle(z, R, u, ctol) if settled is None else settled
         if s is None:
             return None
-        u, g, J = s
+        u, g, J, Kq, du = s
         res = g[self.nc:] - c
         nrm = float(np.linalg.norm(res))
         reach = 1.0  # twice the last accepted step fraction: where the next trial starts
@@ -234,7 +249,6 @@ class ChartNewton:
             if it == max_iter:
                 return None
             try:
-                Kq, du = self.reduced(J)
                 if descent:
                     K = -Kq / wq[:, None]
                     lam, V = np.linalg.eigh(0.5 * (K + K.T))
@@ -276,7 +290,7 @@ class ChartNewton:
                     return (z, R, u), g, J, it
                 return None
             reach = min(1.0, max(2 * reach * a / a0, 1e-3))
-            z, R, (u, g, J), res, nrm = z1, R1, s1, res1, n1
+            z, R, (u, g, J, Kq, du), res, nrm = z1, R1, s1, res1, n1
         return None
 
     def _close(self, state) -> tuple[bool, tuple, tuple | None]:
@@ -287,10 +301,9 @@ class ChartNewton:
         s = self.settle(*state)
         if s is None:
             return False, state, None
-        u, g, J = s
-        state = (state[0], state[1], u)
+        state = (state[0], state[1], s[0])
         try:
-            d = np.linalg.solve(self.reduced(J)[0], g[self.nc:])
+            d = np.linalg.solve(s[3], s[1][self.nc:])
         except np.linalg.LinAlgError:
             return False, state, s
         return bool(np.linalg.norm(d[:r.dim]) <= 1e-3 and np.linalg.norm(d[r.dim:]) <= math.radians(1.0)), state, s
