@@ -156,9 +156,12 @@ class ChartNewton:
             self.weights[self.nc + r.dim:] = Lr / max(r.size, 1e-12 * Lr)
         self.move = MAX_MOVE
         self.evaluations = 0
+        self._w0, self._R, self._p = np.zeros(r.n_angles), None, None
 
     def _args(self, z, R, u):
-        return np.concatenate([z, np.zeros(self.robot.n_angles), u]), np.concatenate([self.base, R.ravel(order="F")])
+        if R is not self._R:  # (the rotation changes only between trial poses of a rigid platform)
+            self._R, self._p = R, np.concatenate([self.base, R.ravel(order="F")])
+        return np.concatenate([z, self._w0, u]), self._p
 
     def evaluate(self, z: np.ndarray, R: np.ndarray, u: np.ndarray):
         """(weighted g, weighted J) at position z (scaled), rotation R, forces u (scaled)."""
@@ -229,9 +232,9 @@ class ChartNewton:
         potential energy U falls: the step is then the Newton step of U with the stiffness's
         eigenvalues taken in absolute value (a descent direction of U anywhere), and U's change
         along it is the trapezoid rule of -Q . s (Q = -grad U): it ends at a stable equilibrium."""
-        r = self.robot
+        dim, rigid, nc = self.robot.dim, self.robot.rigid, self.nc
         z, R, u = state
-        wq = self.weights[self.nc:]
+        wq = self.weights[nc:]
         # the cables solved to rounding at every pose (Newton's method: one or two more steps; a
         # looser solve floors |Q| at the force error it leaves, amplified by EA)
         ctol = 1e-13
@@ -239,11 +242,11 @@ class ChartNewton:
         if s is None:
             return None
         u, g, J, Kq, du = s
-        res = g[self.nc:] - c
-        nrm = float(np.linalg.norm(res))
+        res = g[nc:] - c
+        nrm = math.sqrt(float(res @ res))
         reach = 1.0  # twice the last accepted step fraction: where the next trial starts
         for it in range(max_iter + 1):
-            big = float(np.max(np.abs(res)))
+            big = float(np.abs(res).max())
             if big <= tol:
                 return (z, R, u), g, J, it
             if it == max_iter:
@@ -252,33 +255,37 @@ class ChartNewton:
                 if descent:
                     K = -Kq / wq[:, None]
                     lam, V = np.linalg.eigh(0.5 * (K + K.T))
-                    lam = np.maximum(np.abs(lam), 1e-10 * max(1e-300, float(np.max(np.abs(lam)))))
-                    d = -(V @ ((V.T @ (res / wq)) / lam))
-                    slope = float((res / wq) @ d)  # dU/da at a = 0 along q - a d: < 0
+                    lam = np.abs(lam)
+                    lam = np.maximum(lam, 1e-10 * max(1e-300, float(lam.max())))
+                    rw = res / wq
+                    d = -(V @ ((rw @ V) / lam))
+                    slope = float(rw @ d)  # dU/da at a = 0 along q - a d: < 0
                 else:
                     d = np.linalg.solve(Kq, res)
             except np.linalg.LinAlgError:
                 return None
-            if not np.all(np.isfinite(d)):
+            if not np.isfinite(d).all():
                 return None
             a = 1.0
-            dz, dw = float(np.linalg.norm(d[:r.dim])), float(np.linalg.norm(d[r.dim:]))
+            dp, dr = d[:dim], d[dim:]
+            dz, dw = math.sqrt(float(dp @ dp)), math.sqrt(float(dr @ dr))
             if dz > self.move:
                 a = self.move / dz
             if dw > MAX_TURN:
                 a = min(a, MAX_TURN / dw)
             a *= reach
             a0 = a
+            dud = du @ d
             for _ in range(30):
-                z1 = z - a * d[:r.dim]
-                R1 = cayley(-a * d[r.dim:], r.dim) @ R if r.rigid else R
+                z1 = z - a * dp
+                R1 = cayley(-a * dr, dim) @ R if rigid else R
                 # a trial whose cables do not settle quickly lies too far: a shorter step
-                s1 = self.settle(z1, R1, u - a * (du @ d), ctol, 10, 8)
+                s1 = self.settle(z1, R1, u - a * dud, ctol, 10, 8)
                 if s1 is not None:
-                    res1 = s1[1][self.nc:] - c
-                    n1 = float(np.linalg.norm(res1))
+                    res1 = s1[1][nc:] - c
+                    n1 = math.sqrt(float(res1 @ res1))
                     if descent:
-                        dU = 0.5 * a * float((res / wq + res1 / wq) @ d)
+                        dU = 0.5 * a * float((rw + res1 / wq) @ d)
                         ok = math.isfinite(dU) and dU <= 1e-4 * a * slope
                     else:
                         ok = math.isfinite(n1) and n1 <= (1 - 1e-4 * a) * nrm
