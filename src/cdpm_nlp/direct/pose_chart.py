@@ -25,7 +25,7 @@ import casadi as ca
 import numpy as np
 
 from cdpm_nlp.compiled.fastcall import Packed
-from cdpm_nlp.direct.pose_cables import LEVELS, newton_loop, unrolled
+from cdpm_nlp.direct.pose_cables import LEVELS, newton_loop, packed_mx, unrolled
 from cdpm_nlp.model.robot import Robot
 from cdpm_nlp.statics.pose_equations import Statics, cross
 
@@ -126,21 +126,25 @@ def chart_function(dim: int, n: int, rigid: bool, compiled: bool, _thread: int) 
     g = ca.vertcat(C, Q)
     tag = f"{dim}_{n}_{int(rigid)}"
     Cu = ca.jacobian(C, s.u)
-    tol = ca.SX.sym("tol")
-    uk, stat, Ck, Cuk = unrolled(ca.Function("cables", [x, p], [C, Cu]), s.q, s.u, p, tol, n, dim)
-    # the square system there from the cables' last C, dC/du and the cheap rest (C - offsets is
-    # the attachment points, Q linear in u)
-    Cqk, Qk, QJk = ca.Function("rest", [x, p], [ca.jacobian(C, s.q), Q, ca.jacobian(Q, x)])(ca.vertcat(s.q, uk), p)
-    gk, Jk = ca.vertcat(Ck, Qk), ca.vertcat(ca.horzcat(Cqk, Cuk), QJk)
-    # the forces following the pose there, du/dq = -Cu^-1 Cq (block diagonal Cu), and dQ/dq with them
+    # the unrolled cables' solve: MX calls of SX functions of the cables (``pose_cables``)
+    xm, pm, tm = ca.MX.sym("x", x.shape[0]), ca.MX.sym("p", p.shape[0]), ca.MX.sym("tol")
     nq = s.q.shape[0]
-    duk = -ca.vertcat(*[ca.solve(Cuk[i * dim:(i + 1) * dim, i * dim:(i + 1) * dim], Cqk[i * dim:(i + 1) * dim, :])
-                        for i in range(n)])
-    Kqk = QJk[:, :nq] + ca.mtimes(QJk[:, nq:], duk)
+    uk, stat, Ck, Cuk = unrolled(ca.Function("cables", [x, p], [C, Cu]), xm[:nq], xm[nq:], pm, tm, n, dim)
+    # the square system there from the cables' last C, dC/du and the cheap rest (C - offsets is
+    # the attachment points, Q linear in u); the forces following the pose, du/dq = -Cu^-1 Cq
+    # (Cu block diagonal), and dQ/dq with them
+    Cq, QJ = ca.jacobian(C, s.q), ca.jacobian(Q, x)
+    Cus = ca.SX.sym("Cu", Cu.sparsity())
+    blk = [slice(i * dim, (i + 1) * dim) for i in range(n)]
+    du = -ca.vertcat(*[ca.solve(Cus[b, b], Cq[b, :]) for b in blk])
+    rest = ca.Function("rest", [x, p, Cus], [Q, ca.vertcat(ca.horzcat(Cq, Cus), QJ), du,
+                                              QJ[:, :nq] + ca.mtimes(QJ[:, nq:], du)])
+    Qk, Jk, duk, Kqk = rest(ca.vertcat(xm[:nq], uk), pm, Cuk)
+    settle = packed_mx(f"body_dk_chart_settle_{tag}", [xm, pm, tm], [uk, stat, ca.vertcat(Ck, Qk), Jk, Kqk, duk])
     return (Packed.build(f"body_dk_chart_{tag}", [x, p], [g, ca.jacobian(g, x)], compile=compiled),
             Packed.build(f"body_dk_chart_cables_{tag}", [x, p], [C, Cu], compile=compiled),
             Packed.build(f"body_dk_chart_g_{tag}", [x, p], [g], compile=compiled),
-            Packed.build(f"body_dk_chart_settle_{tag}", [x, p, tol], [uk, stat, gk, Jk, Kqk, duk], compile=compiled))
+            Packed(*settle, compile=compiled))
 
 
 class ChartNewton:
