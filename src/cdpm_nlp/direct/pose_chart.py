@@ -144,7 +144,8 @@ def chart_function(dim: int, n: int, rigid: bool, compiled: bool, _thread: int) 
     return (Packed.build(f"body_dk_chart_{tag}", [x, p], [g, ca.jacobian(g, x)], compile=compiled),
             Packed.build(f"body_dk_chart_cables_{tag}", [x, p], [C, Cu], compile=compiled),
             Packed.build(f"body_dk_chart_g_{tag}", [x, p], [g], compile=compiled),
-            Packed(*settle, compile=compiled))
+            # (on the virtual machine expanded to SX: one flat instruction list, fewer calls)
+            Packed(settle[0] if compiled else settle[0].expand(), settle[1], compile=compiled))
 
 
 class ChartNewton:
@@ -152,7 +153,8 @@ class ChartNewton:
 
     def __init__(self, robot: Robot, base: np.ndarray, Lr: float, compiled: bool = False) -> None:
         r = self.robot = robot
-        self.fun, self.cable_fun, self.g_fun, self.settle_fun = chart_function(r.dim, r.n, r.rigid, compiled, threading.get_ident())
+        self.fun, self.cable_fun, self.g_fun, self.settle_fun = chart_function(r.dim, r.n, r.rigid, compiled,
+                                                                               threading.get_ident())
         self.base = base  # the DK's parameters and L0 / Lr (``direct.pose``)
         self.nc, self.dof = r.n * r.dim, r.dof
         self.weights = np.ones(self.nc + r.dof)
