@@ -2,7 +2,7 @@
 ``ChartNewton.settle`` must give what the plain Newton loop ``newton_loop`` gives from the same
 start (it claims the same iterates), with the square system, dQ/dq and du/dq at that point equal to
 a fresh evaluation there. Checked on the spatial point mass crane4, CoGiRo (spatial, rigid) and the
-planar rigid platform, at poses moved off an equilibrium by up to a few percent of the span (the
+planar rigid platform (and crane4's compiled functions), at poses moved off an equilibrium by up to a few percent of the span (the
 trial poses of the DK), from straight-cable forces (hard starts) and first-order predictors.
 """
 from __future__ import annotations
@@ -22,8 +22,9 @@ from cdpm_nlp.statics.start import cable_guess
 ROOT = Path(__file__).resolve().parents[1]
 
 
-@pytest.mark.parametrize("name", ["crane4", "cogiro8", "planar_rigid4"])
-def test_settle_matches_the_newton_loop(name):
+@pytest.mark.parametrize("name, compiled", [("crane4", False), ("cogiro8", False), ("planar_rigid4", False),
+                                            ("crane4", True)])
+def test_settle_matches_the_newton_loop(name, compiled):
     sc = load_scenario(ROOT / "scenarios" / f"{name}.yaml")
     r = sc.robot
     t = sc.targets[0]
@@ -32,7 +33,7 @@ def test_settle_matches_the_newton_loop(name):
     assert ik.reached
     L0 = np.array([c.L0 for c in ik.cables])
     Lr, Fr = scales(r, L0)
-    chart = ChartNewton(r, np.concatenate([parameters(r, Lr, Fr), L0 / Lr]), Lr)
+    chart = ChartNewton(r, np.concatenate([parameters(r, Lr, Fr), L0 / Lr]), Lr, compiled)
     rng = np.random.default_rng(7)
     outcomes = set()
     for k in range(12):
