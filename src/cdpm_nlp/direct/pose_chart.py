@@ -14,6 +14,10 @@ platform size, so that they weigh like forces) falls (Armijo). Where that stalls
 from the start: g(x) - (1 - t) g(x0) = 0 followed from t = 0 (the start itself) to t = 1, in steps
 halved on failure: the equilibrium reached is the one connected to the start, not one a long step
 jumped to.
+
+The cables at each pose are solved by one call of a CasADi function (``direct.pose_cables``: the
+cables' Newton iterations unrolled, the loop's own iterates) that also returns the square system,
+its Jacobian and the reduced stiffness there: one call per trial pose where its cables settle.
 """
 from __future__ import annotations
 
