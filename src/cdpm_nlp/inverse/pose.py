@@ -21,7 +21,8 @@ from cdpm_nlp.compiled import newton
 from cdpm_nlp.model.robot import Robot
 from cdpm_nlp.direct.pose import BodyDirect
 from cdpm_nlp.inverse.pose_certificate import capped_cone_proof, certified_lambda_bound, fixed_cable_proof
-from cdpm_nlp.inverse.pose_proofs import any_orientation_proof, cone_of_chords
+from cdpm_nlp.inverse.pose_balance import early_proof
+from cdpm_nlp.inverse.pose_proofs import cone_of_chords
 from cdpm_nlp.inverse.pose_answer import BOUND_TOL, Answers, unreached
 from cdpm_nlp.inverse.pose_nlp import BodyProblemData, build, check_fixed
 from cdpm_nlp.inverse.pose_seeds import predicted
@@ -33,6 +34,7 @@ from cdpm_nlp.model.settings import OBJECTIVES, InverseSettings
 from cdpm_nlp.compiled.status import IKStatus, SolverStatus, check_interrupted, from_ipopt
 
 START_LAMBDAS = (1.001, 1.02, 1.1)
+LIFTS = (1.05, 1.3)  # the sag bounds (times Lambda_max) of the required Lambda's continuation
 
 
 def _proven(base: dict, why: str, proof: str, t0: float) -> InverseResult:
@@ -91,12 +93,9 @@ class BodyInverse:
         t0 = time.perf_counter()
         base = dict(target=tuple(float(v) for v in t), target_angles=a, lambda_max=lam_max, objective=obj,
                     fixed=fx, robot=r, free_orientation=free)
-        why = cone_of_chords(r, t)
-        if why is not None:
-            return _proven(base, why, "cone of chords (exact)", t0)
-        why = any_orientation_proof(r, t, self.data.tmax) if free else None
-        if why is not None:  # (a fixed orientation has its certificates below, after the solves)
-            return _proven(base, why, "cone of chords of every orientation (exact)", t0)
+        early = early_proof(r, t, a, free, self.data.tmax)  # (a given orientation's capped ones: after the solves)
+        if early is not None:
+            return _proven(base, *early, t0)
         seed = None if warm is None or not warm.reached else predicted(warm, previous, t, a)
         if local and seed is not None:
             cand = self._seeded(t, a, lam_max, obj, fx, free, orientation_bound, seed)
@@ -120,7 +119,7 @@ class BodyInverse:
         why = None if free else fixed_cable_proof(r, t, a, fx, self.data.tmin, self.data.tmax)
         if why is not None:
             return _proven(base, why, "prescribed cable's unique shape (exact)", t0)
-        req = self._best(t, a, math.inf, "max", fx, free, orientation_bound, seed)
+        req = self._required(t, a, lam_max, fx, free, orientation_bound, seed)
         if seed is None and st.global_search == "always":
             req = (self._across(t, a, math.inf, "max", fx, free, orientation_bound, req) or (None,))[0]
         if req is not None and float(np.max(req["lam"])) <= lam_max * (1 + BOUND_TOL) and self.answers.within(req, lam_max):
@@ -183,6 +182,18 @@ class BodyInverse:
         if cand is not None and (best is None or cand["f"] < best["f"]):
             return cand  # verified, though IPOPT did not report convergence
         return best
+
+    def _required(self, t, a, lam_max, fx, free, bound, seed):
+        """The verified min-max Lambda optimum without the sag bound (None: none found), by continuation
+        in the bound: first with the bound lifted to LIFTS times Lambda_max, where the NLP's box keeps
+        IPOPT near the straight cables (without it, its steps wander to long, sagging branches: a worse
+        local optimum or none, measured in ``benchmarks/audit_verdicts.py``); an optimum below the
+        lifted bound is one of the problem without it. Then without the bound."""
+        for k in (LIFTS if math.isfinite(lam_max) else ()):
+            got = self._best(t, a, k * lam_max, "max", fx, free, bound, seed)
+            if got is not None and float(np.max(got["lam"])) < k * lam_max * (1 - 1e-9):
+                return got
+        return self._best(t, a, math.inf, "max", fx, free, bound, seed)
 
     def _across(self, t, a, lam_max, obj, fx, free, bound, incumbent=None):
         """(candidate, optimal) within the sag bound found through the other objectives, or None:
