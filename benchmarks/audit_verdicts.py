@@ -11,9 +11,13 @@ The truth of each target comes from outside the IK solver:
 * unreachable: a linear program of the pulls (a small dense simplex in NumPy, no solver code of the
   tool). A sagging cable pulls its attachment horizontally toward its anchor with H > 0 and upward
   by at most H tan(chord elevation) (the profile is convex); a cable exactly vertical pulls straight
-  up (anchor above) or down (anchor below). No pulls of that kind (every non-vertical H >= 1, by
-  homogeneity the strict H > 0) that balance the weight, and for a rigid platform its moment about
-  the centre of mass, prove that no lengths reach the pose: then ``unreachable`` is the only right verdict.
+  up or (folded at a bottom point) down from an anchor above, down from one below. No pulls of that
+  kind (every non-vertical H >= 1, by homogeneity the strict H > 0) that balance the weight, and for
+  a rigid platform its moment about the centre of mass, prove that no lengths reach the pose: then
+  ``unreachable`` is the only right verdict.
+* required Lambda: the witness's largest Lambda, and the tool's own answer at a sag bound just below
+  the required Lambda it reported (a verified solution there, or a lower required Lambda, shows it
+  overstated), are the best known min-max Lambda; a required_lambda above it by 1e-6 counts.
 
 Targets: DK witnesses; the points on an anchor's vertical at the corners and edges of the anchors'
 footprint (and just beside them), where the LP decides; rigid platforms with a given orientation and,
@@ -156,8 +160,10 @@ def no_balance(robot: Robot, position, angles) -> float:
     for i in range(robot.n):
         if rho[i] <= 1e-12 * robot.span:
             up = np.zeros(d)
-            up[-1] = 1.0 if D[i, -1] > 0 else -1.0
-            cols.append(wrench(up, arm[i]))
+            up[-1] = 1.0
+            cols.append(wrench(-up, arm[i]))  # down: from an anchor below, or folded from one above
+            if D[i, -1] > 0:
+                cols.append(wrench(up, arm[i]))
             continue
         e = D[i, :-1] / rho[i]
         fH = np.concatenate([e, [D[i, -1] / rho[i]]])
@@ -279,11 +285,12 @@ def targets(robot: Robot, rng: np.random.Generator, count: int):
 
 # ---------------------------------------------------------------- the audit
 def audit(seed: int, robots: int, count: int, verbose: bool = False):
-    rows, t_solve, n_solve = [], 0.0, 0
+    rows, t_solve, n_solve, t_probe = [], 0.0, 0, [0.0]
     for k in range(robots):
         robot, kind, below = random_robot(seed, k)
         rng = np.random.default_rng([seed, k, 7])
         ik = InverseSolver(robot, InverseSettings(max_strain=1.0))
+        probe = InverseSolver(robot, InverseSettings(max_strain=1.0))
         for label, p, ang, free, lam_w, infeas in targets(robot, rng, count):
             if lam_w is not None:
                 lm = lam_w * (1 + rng.uniform(0.001, 0.03)) if rng.random() < 0.6 else lam_w * (1 - rng.uniform(0.001, 0.02))
@@ -306,11 +313,23 @@ def audit(seed: int, robots: int, count: int, verbose: bool = False):
                 if res.reached:
                     v = res.verification
                     assert v.ok(position_tol(robot)), "reached without verification"
+            # the best known min-max Lambda: the tool again, asked for a sag bound just below its required Lambda
+            known = None
+            need = [v for v in req.values() if v is not None]
+            if need:
+                t0 = time.perf_counter()
+                res = probe.solve(p, deg, free_orientation=free, lambda_max=min(need) * (1 - 1e-6), objective="max")
+                t_probe[0] += time.perf_counter() - t0
+                if res.reached:
+                    known = float(np.max(res.aspect_ratios))
+                elif res.required_lambda is not None:
+                    known = float(res.required_lambda)
             rows.append(dict(seed=seed, robot=k, kind=kind, below=below, label=label, position=list(map(float, p)),
-                             angles=list(map(float, ang)), free=free, lambda_max=lm, witness=lam_w, lp=infeas,
+                             angles=list(map(float, ang)), free=free, lambda_max=lm, witness=lam_w, lp=infeas, known=known,
                              verdicts=verdicts, required=req))
             if verbose:
-                print(k, kind, below, label, verdicts, lam_w, lm, infeas, req, flush=True)
+                print(k, kind, below, label, verdicts, lam_w, lm, infeas, req, known, flush=True)
+    print(f"probes (sag bound just below the required Lambda): {t_probe[0]:.0f} s")
     return rows, t_solve, n_solve
 
 
@@ -329,7 +348,8 @@ def judge(row) -> list[str]:
         if lp_proof and s == "reached":
             out.append(f"wrong-reached:{obj}")
         r = row["required"][obj]
-        if r is not None and row["witness"] is not None and r > row["witness"] * (1 + 1e-6):
+        best = min(v for v in (row["witness"], row.get("known"), np.inf) if v is not None)
+        if r is not None and r > best * (1 + 1e-6):
             out.append(f"overstated:{obj}")
     return out
 

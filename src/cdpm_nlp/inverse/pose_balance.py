@@ -3,7 +3,8 @@
 A cable that reaches its attachment point off its anchor's vertical pulls it horizontally toward
 the anchor with H > 0 strictly (H = 0 is a vertical cable), and upward by at most H times its chord's
 slope (its profile is convex: ``inverse.pose_proofs``); a cable exactly on the vertical pulls straight
-up (anchor above) or down (anchor below). The closed cone of these pulls (H >= 0) is what
+up or, folded (hanging from both ends at a bottom point), down when its anchor is above, and only
+down when its anchor is below. The closed cone of these pulls (H >= 0) is what
 ``cone_of_chords`` and ``capped_cone_proof`` test; on an edge of the anchors' footprint, or on a
 corner anchor's vertical, the closed cone balances the platform only with some cables at H = 0,
 which no lengths give. The strict system, every non-vertical H_i > 0 and a weight > 0, is by
@@ -73,8 +74,8 @@ def strict_balance_proof(robot: Robot, position, angles=None) -> str | None:
     g[dim - 1] = 1.0
     cols, b = [], g - Wh[:, ~vertical].sum(axis=1)
     for i in range(robot.n):
-        if vertical[i]:
-            cols.append(Wz[:, i] * np.sign(d[i, -1]))
+        if vertical[i]:  # its anchor above: up, or down (folded at a bottom point, H = 0); below: down
+            cols += [Wz[:, i], -Wz[:, i]] if d[i, -1] > 0 else [-Wz[:, i]]
         else:
             cols += [Wh[:, i], -Wz[:, i]]
     cols.append(-g)
@@ -86,7 +87,8 @@ def strict_balance_proof(robot: Robot, position, angles=None) -> str | None:
         return None
     y = y / ny
     # y is b less a combination of about |b| of the columns: its rounding is about 1e-16 |b| / |y|
-    if np.max(A.T @ y) > ROUNDING * max(1.0, float(np.linalg.norm(b)) / ny) or float(b @ y) <= MARGIN * max(1.0, float(np.linalg.norm(b))):
+    nb = max(1.0, float(np.linalg.norm(b)))
+    if np.max(A.T @ y) > ROUNDING * max(1.0, nb / ny) or float(b @ y) <= MARGIN * nb:
         return None
     what = "forces and moments" if robot.rigid else "forces"
     return (f"no cable pulls balance the platform's {what} at this pose with every cable off its anchor's vertical "
