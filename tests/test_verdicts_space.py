@@ -46,6 +46,10 @@ def test_point_mass_on_a_footprint_edge_is_proved_unreachable():
     assert got.status.value != "unreachable" or "Farkas" not in got.proof
     centre = ik.solve((0.3, 0.2, 1.0))
     assert centre.reached and centre.verification.ok(position_tol(robot))
+    near = ik.solve((0.7, -1.5, 1.0))
+    assert near.reached
+    warm = ik.solve(edge, warm=near)  # a warm solve (paths, sweeps) proves it after its seeded solve
+    assert warm.status.value == "unreachable" and "Farkas" in warm.proof
 
 
 @pytest.mark.parametrize("anchors", [[(-2.0, 3.0), (-1.0, 0.2), (2.0, 3.0), (1.5, 0.1)],

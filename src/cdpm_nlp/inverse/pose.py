@@ -21,7 +21,7 @@ from cdpm_nlp.compiled import newton
 from cdpm_nlp.model.robot import Robot
 from cdpm_nlp.direct.pose import BodyDirect
 from cdpm_nlp.inverse.pose_certificate import capped_cone_proof, certified_lambda_bound, fixed_cable_proof
-from cdpm_nlp.inverse.pose_balance import early_proof
+from cdpm_nlp.inverse.pose_balance import STRICT, early_proof, strict_balance_proof
 from cdpm_nlp.inverse.pose_proofs import cone_of_chords
 from cdpm_nlp.inverse.pose_answer import BOUND_TOL, Answers, unreached
 from cdpm_nlp.inverse.pose_newton import NewtonPath
@@ -93,10 +93,12 @@ class BodyInverse(NewtonPath):
         t0 = time.perf_counter()
         base = dict(target=tuple(float(v) for v in t), target_angles=a, lambda_max=lam_max, objective=obj,
                     fixed=fx, robot=r, free_orientation=free)
-        early = early_proof(r, t, a, free, self.data.tmax)  # (a given orientation's capped ones: after the solves)
+        seed = None if warm is None or not warm.reached else predicted(warm, previous, t, a)
+        # the strict balance (about 1 ms) first in a one-off solve, where it spares a failing multistart;
+        # after the seeded solve in a warm one (paths, sweeps); the capped certificates after the solves
+        early = early_proof(r, t, a, free, self.data.tmax, strict=seed is None)
         if early is not None:
             return _proven(base, *early, t0)
-        seed = None if warm is None or not warm.reached else predicted(warm, previous, t, a)
         if local and seed is not None:
             cand = self._seeded(t, a, lam_max, obj, fx, free, orientation_bound, seed)
             if cand is not None and cand["status"] is SolverStatus.CONVERGED:
@@ -113,6 +115,9 @@ class BodyInverse(NewtonPath):
         across = self._across(t, a, lam_max, obj, fx, free, orientation_bound)
         if across is not None:
             return self.answers.reached(across[0], base, t0, optimal=across[1])
+        why = None if free or seed is None else strict_balance_proof(r, t, a)
+        if why is not None:
+            return _proven(base, why, STRICT, t0)
         why = None if free else capped_cone_proof(r, t, a, self.data.tmax, self.data.tmin)
         if why is not None:
             return _proven(base, why, "capped cone of chords (exact certificate)", t0)

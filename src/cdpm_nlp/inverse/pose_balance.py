@@ -23,10 +23,12 @@ import numpy as np
 
 from cdpm_nlp.inverse.pose_proofs import any_orientation_proof, cone_of_chords
 from cdpm_nlp.model.robot import Robot
+from cdpm_nlp.statics.start import straight_tensions, structure_matrix
 from cdpm_nlp.statics.verify import wrench
 
 ROUNDING = 1e-12  # |A_j . y| below this (unit columns, unit y) is rounding: the pose itself is known no better
 MARGIN = 1e-9  # b . y must exceed this, relative to |b|
+STRICT = "strict balance of the horizontal pulls (Farkas certificate)"
 
 
 def nnls(A: np.ndarray, b: np.ndarray, iterations: int = 200) -> np.ndarray:
@@ -72,6 +74,11 @@ def strict_balance_proof(robot: Robot, position, angles=None) -> str | None:
     Wh, Wz = wrench(robot, ang, pull), wrench(robot, ang, ez)  # (dof x n)
     g = np.zeros(Wh.shape[0])
     g[dim - 1] = 1.0
+    # a quick exit: straight cables with positive tensions (least-norm above a floor) balance it strictly
+    S = structure_matrix(robot, position, ang)
+    ts = straight_tensions(robot, position, ang, 1e-6 * robot.weight)
+    if np.linalg.norm(S @ ts - robot.weight * g) <= 1e-9 * robot.weight:
+        return None
     cols, b = [], g - Wh[:, ~vertical].sum(axis=1)
     for i in range(robot.n):
         if vertical[i]:  # its anchor above: up, or down (folded at a bottom point, H = 0); below: down
@@ -96,15 +103,15 @@ def strict_balance_proof(robot: Robot, position, angles=None) -> str | None:
             "anchors' footprint, or on an anchor's vertical, only pulls with some H = 0 would; Farkas certificate)")
 
 
-def early_proof(robot: Robot, target, angles, free: bool, tmax) -> tuple[str, str] | None:
+def early_proof(robot: Robot, target, angles, free: bool, tmax, strict: bool = True) -> tuple[str, str] | None:
     """(reason, proof) of the exact certificates that need no solve, or None: the cone of chords (a
-    point mass), that of every orientation (a free one), the strict balance (a given one)."""
+    point mass), that of every orientation (a free one), the strict balance (a given one; ``strict``)."""
     why = cone_of_chords(robot, target)
     if why is not None:
         return why, "cone of chords (exact)"
     if free:
         why = any_orientation_proof(robot, target, tmax)
         return None if why is None else (why, "cone of chords of every orientation (exact)")
-    why = strict_balance_proof(robot, target, angles)
-    return None if why is None else (why, "strict balance of the horizontal pulls (Farkas certificate)")
+    why = strict_balance_proof(robot, target, angles) if strict else None
+    return None if why is None else (why, STRICT)
 
