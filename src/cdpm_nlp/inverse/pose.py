@@ -195,6 +195,8 @@ class BodyInverse(NewtonPath):
         local optimum or none, measured in ``benchmarks/audit_verdicts.py``); an optimum below the
         lifted bound is one of the problem without it. Then without the bound."""
         for k in (LIFTS if math.isfinite(lam_max) else ()):
+            if not free and capped_cone_proof(self.robot, t, a, self.data.tmax, self.data.tmin, k * lam_max):
+                continue  # certified: nothing within that bound either (a few ms, not a failing multistart)
             got = self._best(t, a, k * lam_max, "max", fx, free, bound, seed)
             if got is not None and float(np.max(got["lam"])) < k * lam_max * (1 - 1e-9):
                 return got
