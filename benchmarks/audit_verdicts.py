@@ -340,15 +340,15 @@ def judge(row) -> list[str]:
     if len(set(v.values())) > 1:
         out.append("objective-dependent")
     lp_proof = row["lp"] is not None and row["lp"] > 1e-7
+    best = min(x for x in (row["witness"], row.get("known"), np.inf) if x is not None)  # best known min-max Lambda
     for obj, s in v.items():
         if s.startswith("error"):
             out.append(f"error:{obj}")
-        if row["witness"] is not None and row["witness"] <= row["lambda_max"] * (1 - 1e-9) and s == "unreachable":
+        if best <= row["lambda_max"] * (1 - 1e-9) and s == "unreachable":
             out.append(f"wrong-unreachable:{obj}")
         if lp_proof and s == "reached":
             out.append(f"wrong-reached:{obj}")
         r = row["required"][obj]
-        best = min(v for v in (row["witness"], row.get("known"), np.inf) if v is not None)
         if r is not None and r > best * (1 + 1e-6):
             out.append(f"overstated:{obj}")
     return out
