@@ -2,8 +2,8 @@
 ``benchmarks/audit_verdicts.py``: targets on an edge of the anchors' footprint or on a corner
 anchor's vertical (above or below the platform), where only pulls with some cable at H = 0 would
 balance the platform (no lengths give them: 'unreachable', proved, not 'failed'); and a CoGiRo-like
-pose high under the anchors whose required Lambda the min-max solve without the sag bound missed
-(a DK witness shows the pose is held with every Lambda <= 1.0114)."""
+pose high under the anchors with a sag bound below 1, met only by pretensioned (stretched) cables,
+which no start reached (verdict 'failed', then 'unreachable': both wrong)."""
 import numpy as np
 import pytest
 
@@ -89,7 +89,7 @@ POSE = ((-0.865975035732682, -0.07078910899710761, 3.3826453866478867),
         (0.0769254286219547, -0.04596457223087419, -0.08230654736513905))  # the audit's target (the witness)
 
 
-def test_required_lambda_high_under_a_cogiro_like_robot_is_found_and_not_above_a_witness():
+def test_a_cogiro_like_pose_high_under_the_anchors_is_reached_below_lambda_one():
     robot = Robot(tuple(Cable((x, y, 3.6807333987595925), 2499675.0026575085, 0.025261842697235866, attachment=b)
                         for (x, y), b in COGIRO), 7.083676062554198, center_of_mass=(0.0, 0.0, Z / 4),
                   name="audit-cogiro-3")
@@ -100,9 +100,13 @@ def test_required_lambda_high_under_a_cogiro_like_robot_is_found_and_not_above_a
     assert dk.solved and check(robot, dk.position, dk.angles, h, V, L0).ok(position_tol(robot))
     lam_w = float(np.max(L0 / np.linalg.norm(robot.attachment_world(dk.position, dk.angles) - robot.anchors, axis=1)))
     assert min(c.tension_end for c in dk.cables) > 1e-3 * robot.weight
-    ik = InverseSolver(robot, InverseSettings(lambda_max=0.9952781434094355, max_strain=1.0))
-    assert np.allclose(dk.position, POSE[0], atol=1e-9) and np.allclose(dk.angles, POSE[1], atol=1e-9)
+    # below Lambda = 1 only stretched cables meet the bound: the pretensioned start reaches it (before it,
+    # every start had Lambda >= 1 and the verdict was 'unreachable, needs Lambda_max >= 0.999948')
+    lm = 0.9952781434094355
+    ik = InverseSolver(robot, InverseSettings(lambda_max=lm, max_strain=1.0))
     res = {o: ik.solve(POSE[0], np.degrees(POSE[1]), objective=o) for o in OBJECTIVES}
-    assert {r.status.value for r in res.values()} == {"unreachable"}, {o: r.reason for o, r in res.items()}
-    need = {r.required_lambda for r in res.values()}
-    assert len(need) == 1 and 0.9952781434094355 < need.pop() <= lam_w * (1 + 1e-6)
+    assert {r.status.value for r in res.values()} == {"reached"}, {o: r.reason for o, r in res.items()}
+    for r in res.values():
+        assert r.verification.ok(position_tol(robot)) and np.max(r.aspect_ratios) <= lm * (1 + 1e-9)
+        assert max(max(c.tension_end, c.tension_anchor) for c in r.cables) <= robot.EA[0] * (1 + 1e-9)
+    assert lam_w > lm  # the witness alone does not show it

@@ -136,12 +136,20 @@ class BodyInverse(NewtonPath):
             r, t, a, self.data.tmax, self.data.tmin, lam_max)
         return unreached(base, req, cert, bound, self.answers.hint(lam_max), t0)
 
-    def _starts(self, t, a, free: bool):
-        """(h, V, L0, angles) starting points: straight statics at a few aspect ratios, then the DK's."""
+    def _starts(self, t, a, free: bool, lam_max: float = math.inf):
+        """(h, V, L0, angles) starting points: straight statics at a few aspect ratios, then the DK's.
+        Below Lambda = 1 (a bound that only stretched cables meet) first a pretensioned start: every
+        cable at 0.999 Lambda_max, its tension at least the stretch that closes it, EA (1/Lambda - 1)."""
         r, st = self.robot, self.settings
         P = r.attachment_world(t, a)
         l = np.linalg.norm(P - r.anchors, axis=1)
-        tens = straight_tensions(r, t, a, max(st.min_tension_ratio, 1e-3) * r.weight)
+        floor = max(st.min_tension_ratio, 1e-3) * r.weight
+        if lam_max < 1.0:
+            lam = 0.999 * lam_max
+            pre = straight_tensions(r, t, a, max(floor, float(np.max(r.EA)) * (1.0 / lam - 1.0)))
+            h, V = cable_guess(r, t, a, pre, lam * l)
+            yield h, V, lam * l, a
+        tens = straight_tensions(r, t, a, floor)
         for lam in (st.lambda0, *START_LAMBDAS):
             h, V = cable_guess(r, t, a, tens, lam * l)
             yield h, V, lam * l, a
@@ -296,7 +304,7 @@ class BodyInverse(NewtonPath):
         prob = self.data.data(t, a, lam_max, obj, fx, free, bound)
         nlp = build(self.robot, obj, free, prob["hrank"])
         best, count, extra = None, 0, []
-        starts = self._starts(t, a, free)
+        starts = self._starts(t, a, free, lam_max)
         if obj == "max":
             s = self._best(t, a, lam_max, "sum", fx, free, bound)
             if s is not None:
