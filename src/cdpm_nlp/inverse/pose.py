@@ -21,18 +21,20 @@ from cdpm_nlp.compiled import newton
 from cdpm_nlp.model.robot import Robot
 from cdpm_nlp.direct.pose import BodyDirect
 from cdpm_nlp.inverse.pose_certificate import capped_cone_proof, certified_lambda_bound, fixed_cable_proof
-from cdpm_nlp.inverse.pose_proofs import any_orientation_proof, cone_of_chords
+from cdpm_nlp.inverse.pose_balance import STRICT, early_proof, strict_balance_proof
+from cdpm_nlp.inverse.pose_proofs import cone_of_chords
 from cdpm_nlp.inverse.pose_answer import BOUND_TOL, Answers, unreached
+from cdpm_nlp.inverse.pose_newton import NewtonPath
 from cdpm_nlp.inverse.pose_nlp import BodyProblemData, build, check_fixed
 from cdpm_nlp.inverse.pose_seeds import predicted
 from cdpm_nlp.inverse.result import InverseResult
 from cdpm_nlp.statics.start import cable_guess, straight_tensions, structure_matrix
 from cdpm_nlp.errors import UsageError
-from cdpm_nlp.compiled.fastcall import Packed
 from cdpm_nlp.model.settings import OBJECTIVES, InverseSettings
 from cdpm_nlp.compiled.status import IKStatus, SolverStatus, check_interrupted, from_ipopt
 
 START_LAMBDAS = (1.001, 1.02, 1.1)
+LIFTS = (1.05, 1.3)  # the sag bounds (times Lambda_max) of the required Lambda's continuation
 
 
 def _proven(base: dict, why: str, proof: str, t0: float) -> InverseResult:
@@ -41,7 +43,7 @@ def _proven(base: dict, why: str, proof: str, t0: float) -> InverseResult:
                              solve_time=time.perf_counter() - t0, method="proof")
 
 
-class BodyInverse:
+class BodyInverse(NewtonPath):
     """Inverse solver for one body robot and its settings; reuse it for many targets."""
 
     def __init__(self, robot: Robot, settings: InverseSettings | None = None, *, compiled: bool = False) -> None:
@@ -91,13 +93,12 @@ class BodyInverse:
         t0 = time.perf_counter()
         base = dict(target=tuple(float(v) for v in t), target_angles=a, lambda_max=lam_max, objective=obj,
                     fixed=fx, robot=r, free_orientation=free)
-        why = cone_of_chords(r, t)
-        if why is not None:
-            return _proven(base, why, "cone of chords (exact)", t0)
-        why = any_orientation_proof(r, t, self.data.tmax) if free else None
-        if why is not None:  # (a fixed orientation has its certificates below, after the solves)
-            return _proven(base, why, "cone of chords of every orientation (exact)", t0)
         seed = None if warm is None or not warm.reached else predicted(warm, previous, t, a)
+        # the strict balance (about 1 ms) first in a one-off solve, where it spares a failing multistart;
+        # after the seeded solve in a warm one (paths, sweeps); the capped certificates after the solves
+        early = early_proof(r, t, a, free, self.data.tmax, strict=seed is None)
+        if early is not None:
+            return _proven(base, *early, t0)
         if local and seed is not None:
             cand = self._seeded(t, a, lam_max, obj, fx, free, orientation_bound, seed)
             if cand is not None and cand["status"] is SolverStatus.CONVERGED:
@@ -114,13 +115,16 @@ class BodyInverse:
         across = self._across(t, a, lam_max, obj, fx, free, orientation_bound)
         if across is not None:
             return self.answers.reached(across[0], base, t0, optimal=across[1])
+        why = None if free or seed is None else strict_balance_proof(r, t, a)
+        if why is not None:
+            return _proven(base, why, STRICT, t0)
         why = None if free else capped_cone_proof(r, t, a, self.data.tmax, self.data.tmin)
         if why is not None:
             return _proven(base, why, "capped cone of chords (exact certificate)", t0)
         why = None if free else fixed_cable_proof(r, t, a, fx, self.data.tmin, self.data.tmax)
         if why is not None:
             return _proven(base, why, "prescribed cable's unique shape (exact)", t0)
-        req = self._best(t, a, math.inf, "max", fx, free, orientation_bound, seed)
+        req = self._required(t, a, lam_max, fx, free, orientation_bound, seed)
         if seed is None and st.global_search == "always":
             req = (self._across(t, a, math.inf, "max", fx, free, orientation_bound, req) or (None,))[0]
         if req is not None and float(np.max(req["lam"])) <= lam_max * (1 + BOUND_TOL) and self.answers.within(req, lam_max):
@@ -132,12 +136,20 @@ class BodyInverse:
             r, t, a, self.data.tmax, self.data.tmin, lam_max)
         return unreached(base, req, cert, bound, self.answers.hint(lam_max), t0)
 
-    def _starts(self, t, a, free: bool):
-        """(h, V, L0, angles) starting points: straight statics at a few aspect ratios, then the DK's."""
+    def _starts(self, t, a, free: bool, lam_max: float = math.inf):
+        """(h, V, L0, angles) starting points: straight statics at a few aspect ratios, then the DK's.
+        Below Lambda = 1 (a bound that only stretched cables meet) first a pretensioned start: every
+        cable at 0.999 Lambda_max, its tension at least the stretch that closes it, EA (1/Lambda - 1)."""
         r, st = self.robot, self.settings
         P = r.attachment_world(t, a)
         l = np.linalg.norm(P - r.anchors, axis=1)
-        tens = straight_tensions(r, t, a, max(st.min_tension_ratio, 1e-3) * r.weight)
+        floor = max(st.min_tension_ratio, 1e-3) * r.weight
+        if lam_max < 1.0:
+            lam = 0.999 * lam_max
+            pre = straight_tensions(r, t, a, max(floor, float(np.max(r.EA)) * (1.0 / lam - 1.0)))
+            h, V = cable_guess(r, t, a, pre, lam * l)
+            yield h, V, lam * l, a
+        tens = straight_tensions(r, t, a, floor)
         for lam in (st.lambda0, *START_LAMBDAS):
             h, V = cable_guess(r, t, a, tens, lam * l)
             yield h, V, lam * l, a
@@ -183,6 +195,20 @@ class BodyInverse:
         if cand is not None and (best is None or cand["f"] < best["f"]):
             return cand  # verified, though IPOPT did not report convergence
         return best
+
+    def _required(self, t, a, lam_max, fx, free, bound, seed):
+        """The verified min-max Lambda optimum without the sag bound (None: none found), by continuation
+        in the bound: first with the bound lifted to LIFTS times Lambda_max, where the NLP's box keeps
+        IPOPT near the straight cables (without it, its steps wander to long, sagging branches: a worse
+        local optimum or none, measured in ``benchmarks/audit_verdicts.py``); an optimum below the
+        lifted bound is one of the problem without it. Then without the bound."""
+        for k in (LIFTS if math.isfinite(lam_max) else ()):
+            if not free and capped_cone_proof(self.robot, t, a, self.data.tmax, self.data.tmin, k * lam_max):
+                continue  # certified: nothing within that bound either (a few ms, not a failing multistart)
+            got = self._best(t, a, k * lam_max, "max", fx, free, bound, seed)
+            if got is not None and float(np.max(got["lam"])) < k * lam_max * (1 - 1e-9):
+                return got
+        return self._best(t, a, math.inf, "max", fx, free, bound, seed)
 
     def _across(self, t, a, lam_max, obj, fx, free, bound, incumbent=None):
         """(candidate, optimal) within the sag bound found through the other objectives, or None:
@@ -278,7 +304,7 @@ class BodyInverse:
         prob = self.data.data(t, a, lam_max, obj, fx, free, bound)
         nlp = build(self.robot, obj, free, prob["hrank"])
         best, count, extra = None, 0, []
-        starts = self._starts(t, a, free)
+        starts = self._starts(t, a, free, lam_max)
         if obj == "max":
             s = self._best(t, a, lam_max, "sum", fx, free, bound)
             if s is not None:
@@ -298,74 +324,6 @@ class BodyInverse:
         if best is not None:
             best["starts"] = count
         return best
-
-    def _kkt(self, nlp) -> newton.KKT:
-        """The Newton method's KKT function of one NLP (see ``compiled``)."""
-        return self._fn(nlp, "kkt", lambda: newton.KKT(*nlp.kkt, compile=self.compiled, quick=True))
-
-    def _sens(self, nlp) -> Packed:
-        """The NLP's parametric sensitivity (``inverse.pose_rates``)."""
-        return self._fn(nlp, "sens", lambda: Packed(*nlp.sens, compile=self.compiled, quick=True))
-
-    def _fn(self, nlp, kind: str, make):
-        """One evaluator per NLP and kind, made on first use (the NLP is kept, so its id stays its own)."""
-        key = (id(nlp), kind)
-        if key not in self._kkts:
-            self._kkts[key] = (nlp, make())
-        return self._kkts[key][1]
-
-    def _newton(self, nlp, prob, start, t, a, obj, duals):
-        """The fast path from a neighbour's solution: Newton's method on the KKT system of its
-        active set (corrected where the certification points elsewhere), accepted only as a
-        certified strict local minimum (``compiled.newton.solve``) that passes the independent check."""
-        if len(duals) < 4 or duals[3] is None:
-            return None
-        x0 = self.data.x0(prob, *start)
-        r = newton.solve_active_set(self._kkt(nlp), prob["p"], x0, duals[1], prob["lbx"], prob["ubx"],
-                                    prob["lbg"], prob["ubg"], duals[3])
-        return self._certified(prob, r, t, a, obj)
-
-    def _certified(self, prob, r: newton.NewtonResult, t, a, obj):
-        """The verified candidate of a certified Newton result (None when it is not)."""
-        if not r.ok:
-            return None
-        cand = self.answers.candidate(prob, r.x, t, a, obj, SolverStatus.CONVERGED)
-        if cand is not None:
-            cand["iterations"] = r.iterations
-            cand["method"] = "newton"
-            # the fifth entry: what the rates need at this point (``inverse.pose_rates``), kept from Newton
-            cand["duals"] = ((obj, prob["lbg"].size, prob["lbx"].size), r.lam_g, r.lam_x, r.active,
-                             (r.kkt, r.x, prob["p"], prob["Lr"], prob["hrank"]))
-        return cand
-
-    def _cold(self, nlp, prob, start, t, a, obj, tie: bool = False):
-        """Newton from a cold start with a guessed active set, accepted only when certified (as
-        ``_newton``): for 'sum' and 'tension' no inequality active (their usual optimum); for 'max'
-        from the 'sum' answer (``tie``), the epigraph rows of its redundancy + 1 largest aspect
-        ratios (a min-max optimum ties that many); otherwise None (IPOPT decides)."""
-        if obj == "max" and not tie:
-            return None
-        lbx, ubx, lbg, ubg = prob["lbx"], prob["ubx"], prob["lbg"], prob["ubg"]
-        x0 = self.data.x0(prob, *start)
-        if np.any(x0 <= lbx) or np.any(x0 >= ubx):
-            return None
-        eq = (lbg == ubg) & np.isfinite(lbg)
-        g_hi = eq.copy()
-        if obj == "max":
-            n = self.robot.n
-            lam = np.asarray(start[2]) / prob["l"]
-            k = min(max(self.robot.redundancy, 0) + 1, n)
-            g_hi[lbg.size - n + np.argsort(lam)[-k:]] = True
-        off = np.zeros(lbx.size, bool)
-        act = newton.ActiveSet(off, off.copy(), eq.copy(), g_hi)
-        # the multipliers that best fit the start's gradient on the guessed rows (least squares): with
-        # none, a linear objective's KKT matrix has no curvature and is singular
-        kkt = self._kkt(nlp)
-        grad, _, J, _ = kkt(x0, prob["p"], np.zeros(lbg.size))
-        lam0 = np.zeros(lbg.size)
-        lam0[g_hi] = np.linalg.lstsq(J[g_hi].T, -grad, rcond=None)[0]
-        return self._certified(prob, newton.solve_active_set(kkt, prob["p"], x0, lam0, lbx, ubx, lbg, ubg, act),
-                               t, a, obj)
 
     def _run(self, nlp, prob, start, t, a, obj, duals=None):
         """One IPOPT solve from start (h, V, L0, angles), primal-dual when a neighbour's multipliers
