@@ -201,8 +201,9 @@ class BodyInverse(NewtonPath):
         in the bound: first with the bound lifted to LIFTS times Lambda_max, where the NLP's box keeps
         IPOPT near the straight cables (without it, its steps wander to long, sagging branches: a worse
         local optimum or none, measured in ``benchmarks/audit_verdicts.py``); an optimum below the
-        lifted bound is one of the problem without it. Then without the bound."""
-        for k in (LIFTS if math.isfinite(lam_max) else ()):
+        lifted bound is one of the problem without it. Then without the bound. A warm solve (paths,
+        sweeps: ``seed``) goes from its seed, near its neighbour's answer, without the lifts."""
+        for k in (LIFTS if math.isfinite(lam_max) and seed is None else ()):  # (a warm solve: from its seed)
             if not free and capped_cone_proof(self.robot, t, a, self.data.tmax, self.data.tmin, k * lam_max):
                 continue  # certified: nothing within that bound either (a few ms, not a failing multistart)
             got = self._best(t, a, k * lam_max, "max", fx, free, bound, seed)
