@@ -17,7 +17,7 @@ import numpy as np
 from cdpm_nlp.compiled.fastcall import Packed
 from cdpm_nlp.model.robot import Robot
 from cdpm_nlp.model.rotations import rotation, wrapped_degrees
-from cdpm_nlp.statics.verify import Verification
+from cdpm_nlp.statics.verify import Verification, forces_on_platform
 
 
 def number(x) -> float | None:
@@ -91,14 +91,12 @@ def cable_states(robot: Robot, position, angles, h, V, L0, states=None) -> tuple
     D = P - robot.anchors
     chord = np.sqrt((D * D).sum(axis=1))
     lam = np.divide(L0, chord, out=np.full(n, np.inf), where=chord > 0)
-    f = np.empty((n, dim))
-    f[:, :-1] = -h
-    f[:, -1] = V - robot.weight_per_length * L0
+    f = forces_on_platform(robot, h, V, L0)
     Hmag = np.abs(h[:, 0]) if dim == 2 else np.sqrt((h * h).sum(axis=1))
     if states is None:
         states = _states(n)(Hmag, V, L0, robot.weight_per_length, robot.EA)[:3]
     ta, te, length = (np.asarray(s, dtype=float).ravel() for s in states)
-    Hs = (h[:, 0] if robot.dim == 2 else Hmag).tolist()
+    Hs = (h[:, 0] if dim == 2 else Hmag).tolist()
     hs, Ps, fs = h.tolist(), P.tolist(), f.tolist()  # Python floats in one pass each (a hot path)
     return tuple(CableState(*row) for row in zip(Hs, map(tuple, hs), V.tolist(), L0.tolist(), length.tolist(),
                                                   te.tolist(), ta.tolist(), lam.tolist(),

@@ -126,7 +126,10 @@ def position_tol(robot: Robot) -> float:
 def forces_on_platform(robot: Robot, h, V, L0) -> np.ndarray:
     """(n, dim) pull of each cable on the platform [N]: (-h, V - w L0)."""
     h = np.asarray(h, dtype=float).reshape(robot.n, robot.dim - 1)
-    return np.column_stack([-h, np.asarray(V, dtype=float) - robot.weight_per_length * np.asarray(L0, dtype=float)])
+    f = np.empty((robot.n, robot.dim))
+    f[:, :-1] = -h
+    f[:, -1] = np.asarray(V, dtype=float).ravel() - robot.weight_per_length * np.asarray(L0, dtype=float).ravel()
+    return f
 
 
 def wrench(robot: Robot, angles, f: np.ndarray) -> np.ndarray:
